@@ -1,0 +1,5 @@
+import sys
+
+from humanoid_primitives.cli import main
+
+sys.exit(main())

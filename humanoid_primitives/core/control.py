@@ -1,0 +1,93 @@
+"""Joint-space feedback that is safe to run in torque mode at the simulator's time step.
+
+Torque-mode PD is integrated explicitly by the physics: a damping gain above about
+``I_eff / dt`` (``I_eff`` the inertia a joint's torque meets with everything else free, see
+:meth:`RigidBodyDynamics.effective_joint_inertia`) makes the joint oscillate at the step rate
+and blow up. The human-like segment inertias of this robot are small where two joints meet
+on a light link (toes 2·10⁻⁴ kg·m², trunk pitch about 0.03 kg·m²), so gains are always
+passed through :func:`bounded_gains` before use.
+"""
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import dataclass
+
+import numpy as np
+
+from humanoid_primitives.core.dynamics import RigidBodyDynamics
+from humanoid_primitives.core.robot_model import SIDES, RobotModel
+
+# Nominal holding gains by joint-name pattern (first match wins): kp N·m/rad, kd N·m·s/rad.
+DEFAULT_HOLD_GAINS: tuple[tuple[str, float, float], ...] = (
+    ("*_hip_z", 200.0, 5.0),
+    ("*_hip_*", 800.0, 20.0),
+    ("*_knee", 800.0, 20.0),
+    ("*_ankle_*", 800.0, 20.0),
+    ("*_toe", 20.0, 0.5),
+    ("lumbar_*", 600.0, 20.0),
+    ("thoracolumbar_*", 600.0, 20.0),
+    ("midthoracic_*", 600.0, 20.0),
+    ("neck_*", 100.0, 5.0),
+    ("*_shoulder_*", 150.0, 5.0),
+    ("*_elbow", 60.0, 2.0),
+    ("*_wrist", 10.0, 0.5),
+)
+DAMPING_STABILITY_FRACTION = 0.5  # kd ≤ fraction · I_eff / dt
+STIFFNESS_STABILITY_FRACTION = 0.25  # kp ≤ fraction · I_eff / dt²  (ω·dt ≤ 0.5)
+
+
+def gains_by_pattern(
+    model: RobotModel, table: tuple[tuple[str, float, float], ...] = DEFAULT_HOLD_GAINS
+) -> tuple[np.ndarray, np.ndarray]:
+    """(kp, kd), each (n_joints,), from a table of (joint-name glob, kp, kd)."""
+    kp, kd = np.zeros(model.n_joints), np.zeros(model.n_joints)
+    for i, name in enumerate(model.joint_names):
+        for pattern, p_gain, d_gain in table:
+            if fnmatch.fnmatchcase(name, pattern):
+                kp[i], kd[i] = p_gain, d_gain
+                break
+        else:
+            raise ValueError(f"no gain pattern matches joint {name}")
+    return kp, kd
+
+
+def bounded_gains(
+    kp: np.ndarray, kd: np.ndarray, effective_inertia: np.ndarray, time_step: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Clip (kp, kd) to what explicit integration at ``time_step`` keeps stable for a joint
+    whose torque meets ``effective_inertia`` (all (n,), SI units)."""
+    kd_max = DAMPING_STABILITY_FRACTION * effective_inertia / time_step
+    kp_max = STIFFNESS_STABILITY_FRACTION * effective_inertia / time_step**2
+    return np.minimum(kp, kp_max), np.minimum(kd, kd_max)
+
+
+@dataclass
+class PostureController:
+    """Hold a posture in double support: PD about ``q_ref`` plus the static-equilibrium
+    (gravity and foot contact) torques of the current configuration.
+
+    Use :meth:`for_model` to build one with bounded default gains.
+    """
+
+    dynamics: RigidBodyDynamics
+    q_ref: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    support: tuple[str, ...] = SIDES
+
+    @classmethod
+    def for_model(
+        cls,
+        dynamics: RigidBodyDynamics,
+        q_ref: np.ndarray,
+        time_step: float,
+        table: tuple[tuple[str, float, float], ...] = DEFAULT_HOLD_GAINS,
+    ) -> "PostureController":
+        kp, kd = gains_by_pattern(dynamics.model, table)
+        kp, kd = bounded_gains(kp, kd, dynamics.effective_joint_inertia(q_ref), time_step)
+        return cls(dynamics, np.asarray(q_ref, float).copy(), kp, kd)
+
+    def torques(self, q: np.ndarray, dq: np.ndarray, base_position, base_orientation) -> np.ndarray:
+        """(n,) N·m for joint state ``q`` (rad), ``dq`` (rad/s) and the pelvis pose."""
+        hold, _ = self.dynamics.standing_torques(q, base_position, base_orientation, self.support)
+        return hold + self.kp * (self.q_ref - q) - self.kd * dq

@@ -1,0 +1,252 @@
+"""Rigid-body kinematics and dynamics of the humanoid (the paper's eq. 1 and 3), no contact.
+
+:class:`RigidBodyDynamics` keeps a private pybullet client holding only the robot (no ground,
+no stepping) and answers model questions for a given configuration: forward kinematics,
+point Jacobians, the mass matrix, inverse dynamics, and the joint torques that hold a posture
+still with given feet on the ground (static equilibrium, eq. 3 with Q̇ = Q̈ = 0).
+
+Generalized coordinates follow pybullet's floating-base convention, re-ordered to one
+layout used everywhere in this module: ``[base linear (3), base angular (3), joints (n)]``,
+base velocities and forces in the world frame, base torques about the pelvis origin (which is
+the pelvis centre of mass, see the URDF).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pybullet
+
+from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.simulator import GRAVITY_MPS2, _ClientBound
+
+IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """(3, 3) matrix of the cross product ``v × ·``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+class RigidBodyDynamics:
+    """Model queries on the humanoid; ``fixed_base=True`` bolts the pelvis to the world."""
+
+    def __init__(self, model: RobotModel | None = None, fixed_base: bool = False) -> None:
+        self.model = model or RobotModel.load()
+        self.fixed_base = fixed_base
+        self._client = pybullet.connect(pybullet.DIRECT)
+        self._pb = _ClientBound(self._client)
+        self._pb.setGravity(0, 0, -GRAVITY_MPS2)
+        self.robot_id = self._pb.loadURDF(
+            self.model.source, useFixedBase=fixed_base, flags=pybullet.URDF_USE_INERTIA_FROM_FILE
+        )
+        index = {}
+        link_index = {self.model.base_link: -1}
+        for i in range(self._pb.getNumJoints(self.robot_id)):
+            info = self._pb.getJointInfo(self.robot_id, i)
+            index[info[1].decode()] = i
+            link_index[info[12].decode()] = i
+        self._joint_ids = [index[n] for n in self.model.joint_names]
+        self._link_index = link_index
+        self.n = self.model.n_joints
+        self._pose_key: tuple | None = None
+        self._sole_points: dict[str, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ state
+    def _set_configuration(self, q: np.ndarray, base_position, base_orientation) -> None:
+        key = (q.tobytes(), np.asarray(base_position, float).tobytes(), np.asarray(base_orientation, float).tobytes())
+        if key == self._pose_key:
+            return
+        pb = self._pb
+        if not self.fixed_base:
+            pb.resetBasePositionAndOrientation(self.robot_id, list(base_position), list(base_orientation))
+        for joint, angle in zip(self._joint_ids, q):
+            pb.resetJointState(self.robot_id, joint, float(angle))
+        self._pose_key = key
+
+    def _check(self, q: np.ndarray, name: str = "q") -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"{name} must be {self.n} finite values, got shape {q.shape}")
+        return q
+
+    # ------------------------------------------------------------ kinematics
+    def link_pose(
+        self, link: str, q: np.ndarray, base_position=(0, 0, 0), base_orientation=IDENTITY_QUATERNION
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """World position (3,) m and orientation quaternion (4,) xyzw of a link frame."""
+        self._set_configuration(self._check(q), base_position, base_orientation)
+        index = self._link_index[link]
+        if index < 0:
+            position, orientation = self._pb.getBasePositionAndOrientation(self.robot_id)
+            return np.asarray(position), np.asarray(orientation)
+        state = self._pb.getLinkState(self.robot_id, index, computeForwardKinematics=True)
+        return np.asarray(state[4]), np.asarray(state[5])
+
+    def point_jacobian(
+        self,
+        link: str,
+        q: np.ndarray,
+        local_point=(0.0, 0.0, 0.0),
+        base_position=(0, 0, 0),
+        base_orientation=IDENTITY_QUATERNION,
+    ) -> np.ndarray:
+        """(6, 6 + n) Jacobian of a point fixed in ``link`` (``local_point`` in the link
+        frame, m): rows linear (3) then angular (3) velocity in the world frame; columns
+        ``[base linear, base angular, joints]`` (for a fixed base the base columns are 0)."""
+        q = self._check(q)
+        self._set_configuration(q, base_position, base_orientation)
+        index = self._link_index[link]
+        # pybullet wants the point in the link's centre-of-mass frame.
+        point_in_com = np.asarray(local_point, float)
+        if index >= 0:
+            state = self._pb.getLinkState(self.robot_id, index, computeForwardKinematics=True)
+            inertial_rotation = np.array(pybullet.getMatrixFromQuaternion(state[3])).reshape(3, 3)
+            point_in_com = inertial_rotation.T @ (point_in_com - np.asarray(state[2]))
+        zeros = [0.0] * self.n
+        linear, angular = self._pb.calculateJacobian(
+            self.robot_id, index, point_in_com.tolist(), q.tolist(), zeros, zeros
+        )
+        jacobian = np.zeros((6, 6 + self.n))
+        jacobian[:3, 6:] = np.asarray(linear)[:, -self.n :]
+        jacobian[3:, 6:] = np.asarray(angular)[:, -self.n :]
+        if not self.fixed_base:
+            # Base columns for a world-frame base twist (v, ω) about the pelvis origin:
+            # the point moves with v + ω × (p − p_base) and turns with ω.
+            point = self._world_point(index, local_point)
+            base = np.asarray(self._pb.getBasePositionAndOrientation(self.robot_id)[0])
+            jacobian[:3, :3] = np.eye(3)
+            jacobian[:3, 3:6] = -skew(point - base)
+            jacobian[3:, 3:6] = np.eye(3)
+        return jacobian
+
+    def _world_point(self, index: int, local_point) -> np.ndarray:
+        if index < 0:
+            position, orientation = self._pb.getBasePositionAndOrientation(self.robot_id)
+        else:
+            state = self._pb.getLinkState(self.robot_id, index, computeForwardKinematics=True)
+            position, orientation = state[4], state[5]
+        rotation = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        return np.asarray(position) + rotation @ np.asarray(local_point, float)
+
+    # --------------------------------------------------------------- dynamics
+    def inverse_dynamics(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        ddq: np.ndarray,
+        base_position=(0, 0, 0),
+        base_orientation=IDENTITY_QUATERNION,
+        base_twist: np.ndarray | None = None,
+        base_acceleration: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Generalized forces ``H Q̈ + h0`` with no contact, (6 + n,): base force N and torque
+        N·m (world frame; zeros for a fixed base), then joint torques N·m.
+
+        q, dq, ddq: (n,) rad, rad/s, rad/s². base_twist, base_acceleration: (6,) linear then
+        angular, world frame (default zero).
+        """
+        q, dq, ddq = self._check(q), self._check(dq, "dq"), self._check(ddq, "ddq")
+        self._set_configuration(q, base_position, base_orientation)
+        if self.fixed_base:
+            forces = self._pb.calculateInverseDynamics(self.robot_id, q.tolist(), dq.tolist(), ddq.tolist())
+            return np.concatenate([np.zeros(6), forces])
+        twist = np.zeros(6) if base_twist is None else np.asarray(base_twist, float)
+        accel = np.zeros(6) if base_acceleration is None else np.asarray(base_acceleration, float)
+        positions = list(base_position) + list(base_orientation) + q.tolist()
+        forces = self._pb.calculateInverseDynamics(
+            self.robot_id, positions, twist.tolist() + dq.tolist(), accel.tolist() + ddq.tolist()
+        )
+        return np.asarray(forces)
+
+    def generalized_gravity(self, q: np.ndarray, base_position=(0, 0, 0), base_orientation=IDENTITY_QUATERNION) -> np.ndarray:
+        """(6 + n,) generalized forces that hold the configuration against gravity when the
+        pelvis is supported (the gravity part of h0)."""
+        zeros = np.zeros(self.n)
+        return self.inverse_dynamics(q, zeros, zeros, base_position, base_orientation)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """(6 + n, 6 + n) inertia matrix H at ``q`` (kg, kg·m²); for a fixed base the base
+        rows and columns are zero. Base coordinates are pybullet's internal ones, so use the
+        joint block or quantities invariant to the base coordinates (e.g. joint rows of H⁻¹)."""
+        q = self._check(q)
+        full = np.asarray(self._pb.calculateMassMatrix(self.robot_id, q.tolist()))
+        if self.fixed_base:
+            padded = np.zeros((6 + self.n, 6 + self.n))
+            padded[6:, 6:] = full
+            return padded
+        return full
+
+    def effective_joint_inertia(self, q: np.ndarray) -> np.ndarray:
+        """(n,) kg·m²: 1 / (H⁻¹)_ii, the inertia a torque at joint i meets when every other
+        joint and the base are free. Explicit (torque-mode) feedback at time step dt stays
+        stable for damping gains well below ``effective_joint_inertia / dt``."""
+        full = self.mass_matrix(q)
+        if self.fixed_base:
+            return 1.0 / np.diag(np.linalg.inv(full[6:, 6:]))
+        return 1.0 / np.diag(np.linalg.inv(full))[6:]
+
+    # ---------------------------------------------------- standing equilibrium
+    def sole_point(self, side: str) -> tuple[str, np.ndarray]:
+        """The foot link and the point (m, in its frame) at the centre of the four foot-body
+        contact spheres: where a foot's ground wrench is expressed."""
+        if side not in self._sole_points:
+            zero = np.zeros(self.n)
+            foot_position, _ = self.link_pose(f"{side}_foot", zero)
+            corners = [
+                self.link_pose(f"{side}_contact_{p}", zero)[0] - foot_position
+                for p in ("heel_inner", "heel_outer", "ball_inner", "ball_outer")
+            ]
+            self._sole_points[side] = np.mean(corners, axis=0)
+        return f"{side}_foot", self._sole_points[side]
+
+    def standing_torques(
+        self,
+        q: np.ndarray,
+        base_position,
+        base_orientation,
+        support: tuple[str, ...] = SIDES,
+        load_share: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint torques (n,) N·m that hold posture ``q`` still with the ``support`` feet on
+        the ground, and the foot wrenches (len(support), 6) [force N, moment N·m] at the sole
+        centres that go with them.
+
+        Static equilibrium of the floating base: sum_f [F_f; r_f × F_f + M_f] equals the base
+        part of the generalized gravity; each foot's wrench is the weighted least-norm split
+        (horizontal forces cost more than foot moments, so the feet hold the body by shifting
+        their centres of pressure rather than by friction); ``load_share`` (per support foot,
+        summing to 1) fixes the vertical split instead. Then τ = g_joints − Σ J_fᵀ W_f.
+        """
+        gravity = self.generalized_gravity(q, base_position, base_orientation)
+        base_wrench = gravity[:6]
+        jacobians, columns = [], []
+        for side in support:
+            link, point = self.sole_point(side)
+            jac = self.point_jacobian(link, q, point, base_position, base_orientation)
+            jacobians.append(jac)
+            # Base rows of Jᵀ map a foot wrench to the force/torque it exerts about the pelvis.
+            columns.append(jac[:, :6].T)
+        A = np.hstack(columns)  # (6, 6 k)
+        weights = np.tile([3.0, 3.0, 1.0, 1.0, 1.0, 0.3], len(support))  # cost of Fx Fy Fz Mx My Mz
+        if load_share is not None:
+            share = np.asarray(load_share, float)
+            fz_rows = np.zeros((len(support), 6 * len(support)))
+            for k in range(len(support)):
+                fz_rows[k, 6 * k + 2] = 1.0
+            A = np.vstack([A, fz_rows])
+            rhs = np.concatenate([base_wrench, share * base_wrench[2]])
+        else:
+            rhs = base_wrench
+        W_inv = np.diag(1.0 / weights)
+        wrenches = W_inv @ A.T @ np.linalg.solve(A @ W_inv @ A.T, rhs)
+        tau = gravity[6:].copy()
+        for k, jac in enumerate(jacobians):
+            tau -= jac[:, 6:].T @ wrenches[6 * k : 6 * k + 6]
+        return tau, wrenches.reshape(len(support), 6)
+
+    def close(self) -> None:
+        if self._client >= 0:
+            try:
+                pybullet.disconnect(self._client)
+            except pybullet.error:
+                pass
+            self._client = -1

@@ -1,0 +1,181 @@
+"""The robot description as the rest of the code sees it: one place for URDF loading and for
+the canonical ordering of joints and contact points.
+
+Every array indexed by joint (``q``, ``dq``, ``tau``, limits) uses :attr:`RobotModel.joint_names`
+order, which is the order of the actuated joints in the URDF. Contact-point arrays use
+:attr:`RobotModel.contact_point_names` order: the left foot's six points, then the right's, each
+foot as heel inner, heel outer, ball inner, ball outer, toe inner, toe outer (the paper's
+points 1-6, Fig. 2).
+"""
+from __future__ import annotations
+
+import hashlib
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from humanoid_primitives import paths
+
+SIDES = ("left", "right")
+CONTACT_POINTS_PER_FOOT = ("heel_inner", "heel_outer", "ball_inner", "ball_outer", "toe_inner", "toe_outer")
+ACTUATED_TYPES = ("revolute", "continuous", "prismatic")
+STANDING_KNEE_FLEXION_RAD = 0.2
+
+
+@dataclass(frozen=True)
+class Joint:
+    """An actuated 1-DOF joint of the URDF (angles in rad, effort in N·m, speed in rad/s)."""
+
+    name: str
+    parent: str
+    child: str
+    axis: tuple[float, float, float]
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+
+
+@dataclass(frozen=True)
+class Link:
+    """A URDF link: mass in kg, centre of mass in the link frame (m)."""
+
+    name: str
+    mass: float
+    com: tuple[float, float, float]
+
+
+class RobotModel:
+    """Structure of the humanoid read from its URDF (no physics engine involved)."""
+
+    def __init__(self, urdf_text: str, source: str = "<string>") -> None:
+        self.urdf_text = urdf_text
+        self.source = source
+        root = ET.fromstring(urdf_text)
+        self.name = root.get("name", "")
+        self.links: dict[str, Link] = {}
+        for element in root.findall("link"):
+            mass_el = element.find("inertial/mass")
+            origin_el = element.find("inertial/origin")
+            mass = float(mass_el.get("value", 0.0)) if mass_el is not None else 0.0
+            com = _triple(origin_el.get("xyz") if origin_el is not None else None)
+            self.links[element.get("name")] = Link(element.get("name"), mass, com)
+        joints = []
+        self.parent_of: dict[str, str] = {}
+        for element in root.findall("joint"):
+            parent = element.find("parent").get("link")
+            child = element.find("child").get("link")
+            self.parent_of[child] = parent
+            if element.get("type") not in ACTUATED_TYPES:
+                continue
+            limit = element.find("limit")
+            if limit is None:
+                raise ValueError(f"{source}: joint {element.get('name')} has no <limit>")
+            joints.append(
+                Joint(
+                    name=element.get("name"),
+                    parent=parent,
+                    child=child,
+                    axis=_triple(element.find("axis").get("xyz") if element.find("axis") is not None else "1 0 0"),
+                    lower=float(limit.get("lower", "-inf")),
+                    upper=float(limit.get("upper", "inf")),
+                    effort=float(limit.get("effort")),
+                    velocity=float(limit.get("velocity", "inf")),
+                )
+            )
+        self.joints: tuple[Joint, ...] = tuple(joints)
+        roots = set(self.links) - set(self.parent_of)
+        if len(roots) != 1:
+            raise ValueError(f"{source}: expected one root link, found {sorted(roots)}")
+        self.base_link = roots.pop()
+        missing = [n for n in self.contact_point_names if n not in self.links]
+        if missing:
+            raise ValueError(f"{source}: contact point links missing: {missing}")
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "RobotModel":
+        """Load the URDF at ``path`` (default: the package's ``urdf/humanoid.urdf``)."""
+        path = Path(path) if path is not None else paths.urdf_path()
+        return cls(path.read_text(), source=str(path))
+
+    @cached_property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    @cached_property
+    def joint_index(self) -> dict[str, int]:
+        return {name: i for i, name in enumerate(self.joint_names)}
+
+    @cached_property
+    def lower_limits(self) -> np.ndarray:
+        """(n_joints,) rad"""
+        return np.array([j.lower for j in self.joints])
+
+    @cached_property
+    def upper_limits(self) -> np.ndarray:
+        """(n_joints,) rad"""
+        return np.array([j.upper for j in self.joints])
+
+    @cached_property
+    def effort_limits(self) -> np.ndarray:
+        """(n_joints,) N·m"""
+        return np.array([j.effort for j in self.joints])
+
+    @cached_property
+    def contact_point_names(self) -> tuple[str, ...]:
+        return tuple(f"{side}_contact_{point}" for side in SIDES for point in CONTACT_POINTS_PER_FOOT)
+
+    @cached_property
+    def foot_links(self) -> dict[str, tuple[str, ...]]:
+        """Per side, the links that may touch the ground without it being a fall."""
+        return {
+            side: (f"{side}_foot", f"{side}_toes") + tuple(f"{side}_contact_{p}" for p in CONTACT_POINTS_PER_FOOT)
+            for side in SIDES
+        }
+
+    @property
+    def total_mass(self) -> float:
+        """kg"""
+        return sum(link.mass for link in self.links.values())
+
+    @cached_property
+    def sha256(self) -> str:
+        """Hash of the URDF text, recorded beside datasets and models trained on this robot."""
+        return hashlib.sha256(self.urdf_text.encode()).hexdigest()
+
+    def standing_posture(self, knee_flexion: float = STANDING_KNEE_FLEXION_RAD) -> np.ndarray:
+        """(n_joints,) rad: upright double-support stance with the knees flexed by
+        ``knee_flexion`` and hip and ankle pitch sharing the opposite angle, so that the feet
+        stay flat and the trunk upright (a straight knee sits on its joint limit)."""
+        q = np.zeros(self.n_joints)
+        for side in SIDES:
+            q[self.joint_index[f"{side}_hip_y"]] = -knee_flexion / 2
+            q[self.joint_index[f"{side}_knee"]] = knee_flexion
+            q[self.joint_index[f"{side}_ankle_y"]] = -knee_flexion / 2
+        return q
+
+    def side_of(self, joint_name: str) -> str | None:
+        for side in SIDES:
+            if joint_name.startswith(side + "_"):
+                return side
+        return None
+
+    def joint_mask(self, names: list[str] | tuple[str, ...]) -> np.ndarray:
+        """(n_joints,) bool: True at the listed joints."""
+        mask = np.zeros(self.n_joints, dtype=bool)
+        mask[[self.joint_index[n] for n in names]] = True
+        return mask
+
+
+def _triple(text: str | None) -> tuple[float, float, float]:
+    if not text:
+        return (0.0, 0.0, 0.0)
+    x, y, z = (float(v) for v in text.split())
+    return (x, y, z)

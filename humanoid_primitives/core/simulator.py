@@ -1,0 +1,348 @@
+"""The physics: a pybullet humanoid stepped at a fixed 1 ms in torque mode (no rclpy here).
+
+:class:`HumanoidSim` owns one pybullet physics client. It loads the URDF on a ground plane,
+disables pybullet's default velocity motors, applies joint torques clamped to the URDF effort
+limits (pybullet itself does not clamp), rejects non-finite torques before they reach the
+engine, and reads out everything the rest of the product needs in :class:`SimState`.
+
+Contact follows the paper's model: each foot touches the ground only through its six contact
+spheres, whose visco-elastic contact (stiffness, damping, friction) is set from
+:class:`ContactParams` (values in ``config/simulator.yaml``).
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+import pybullet
+import pybullet_data
+import yaml
+
+from humanoid_primitives import paths
+from humanoid_primitives.core.robot_model import SIDES, RobotModel
+
+GRAVITY_MPS2 = 9.81
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Visco-elastic foot-ground contact of each contact sphere.
+
+    stiffness: N/m, damping: N·s/m, friction coefficients dimensionless. pybullet turns
+    stiffness and damping into the contact constraint's ERP and CFM for the time step.
+    """
+
+    stiffness: float = 3.0e5
+    damping: float = 3.0e3
+    lateral_friction: float = 0.9
+    spinning_friction: float = 0.005
+    rolling_friction: float = 0.0
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Settings of the physics. ``time_step`` in s, ``fall_pelvis_height`` in m."""
+
+    time_step: float = 0.001
+    solver_iterations: int = 50
+    fall_pelvis_height: float = 0.6
+    contact: ContactParams = field(default_factory=ContactParams)
+
+    @classmethod
+    def from_parameters(cls, params: dict) -> "SimConfig":
+        """Build from a flat dict of node parameters (``contact_stiffness`` etc.); unknown keys
+        are ignored so that one YAML block can serve both the node and this class."""
+        contact = {f.name: float(params[f"contact_{f.name}"]) for f in fields(ContactParams) if f"contact_{f.name}" in params}
+        own = {f.name: params[f.name] for f in fields(cls) if f.name != "contact" and f.name in params}
+        return cls(contact=ContactParams(**contact), **own)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path | None = None, node_name: str = "simulator") -> "SimConfig":
+        """Read the ``node_name.ros__parameters`` block of ``config/simulator.yaml``."""
+        path = Path(path) if path is not None else paths.config_path("simulator.yaml")
+        document = yaml.safe_load(Path(path).read_text()) or {}
+        return cls.from_parameters(document.get(node_name, {}).get("ros__parameters", {}))
+
+
+@dataclass
+class SimState:
+    """One read-out of the simulation. World frame: x forward, y left, z up.
+
+    time_s: s since reset
+    q, dq: (n_joints,) rad, rad/s, in :attr:`RobotModel.joint_names` order
+    tau: (n_joints,) N·m actually applied in the last step (after clamping)
+    base_position: (3,) m; base_orientation: (4,) quaternion x, y, z, w
+    base_linear_velocity, base_angular_velocity: (3,) m/s, rad/s, world frame
+    contact_forces: (12,) N, normal force at each contact point (contact_point_names order)
+    cop: (2, 3) m, centre of pressure of the left and right foot on the ground; NaN where a
+        foot carries no load
+    foreign_ground_contacts: names of links other than the feet touching the ground
+    """
+
+    time_s: float
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    base_position: np.ndarray
+    base_orientation: np.ndarray
+    base_linear_velocity: np.ndarray
+    base_angular_velocity: np.ndarray
+    contact_forces: np.ndarray
+    cop: np.ndarray
+    foreign_ground_contacts: tuple[str, ...] = ()
+
+    @property
+    def foot_loads(self) -> np.ndarray:
+        """(2,) N: total normal force on the left and right foot."""
+        return self.contact_forces.reshape(2, -1).sum(axis=1)
+
+
+class HumanoidSim:
+    """A pybullet humanoid on flat ground, torque controlled at a fixed time step."""
+
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        model: RobotModel | None = None,
+        gui: bool = False,
+    ) -> None:
+        self.config = config or SimConfig()
+        self.model = model or RobotModel.load()
+        self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+        if self._client < 0:
+            raise RuntimeError("pybullet could not connect (GUI needs a display)")
+        self._pb = _ClientBound(self._client)
+        self._load_world()
+        self._n = self.model.n_joints
+        self._tau = np.zeros(self._n)
+        self._steps = 0
+        self.reset()
+
+    # ----------------------------------------------------------------- set-up
+    def _load_world(self) -> None:
+        pb = self._pb
+        pb.setGravity(0, 0, -GRAVITY_MPS2)
+        pb.setTimeStep(self.config.time_step)
+        pb.setPhysicsEngineParameter(numSolverIterations=self.config.solver_iterations, numSubSteps=0)
+        pb.setAdditionalSearchPath(pybullet_data.getDataPath())
+        self.ground_id = pb.loadURDF("plane.urdf")
+        self.robot_id = pb.loadURDF(
+            str(Path(self.model.source)) if Path(self.model.source).is_file() else str(paths.urdf_path()),
+            basePosition=[0, 0, 1],
+            useFixedBase=False,
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+        )
+        link_index = {self.model.base_link: -1}
+        joint_index = {}
+        for i in range(pb.getNumJoints(self.robot_id)):
+            info = pb.getJointInfo(self.robot_id, i)
+            joint_index[info[1].decode()] = i
+            link_index[info[12].decode()] = i
+        missing = [n for n in self.model.joint_names if n not in joint_index]
+        if missing:
+            raise ValueError(f"URDF loaded by pybullet lacks joints {missing}")
+        self._joint_ids = [joint_index[n] for n in self.model.joint_names]
+        self._link_index = link_index
+        self._link_name = {i: name for name, i in link_index.items()}
+        self._contact_link_ids = np.array([link_index[n] for n in self.model.contact_point_names])
+        self._contact_slot = {link: slot for slot, link in enumerate(self._contact_link_ids)}
+        self._contact_radius = pb.getCollisionShapeData(self.robot_id, int(self._contact_link_ids[0]))[0][3][0]
+        self._foot_link_ids = {link_index[n] for side in SIDES for n in self.model.foot_links[side]}
+        # No hidden drag: pybullet's default per-link velocity damping (0.04) is switched off.
+        for link in link_index.values():
+            pb.changeDynamics(self.robot_id, link, linearDamping=0.0, angularDamping=0.0)
+        contact = self.config.contact
+        for link in self._contact_link_ids:
+            pb.changeDynamics(
+                self.robot_id,
+                int(link),
+                contactStiffness=contact.stiffness,
+                contactDamping=contact.damping,
+                lateralFriction=contact.lateral_friction,
+                spinningFriction=contact.spinning_friction,
+                rollingFriction=contact.rolling_friction,
+            )
+        pb.changeDynamics(self.ground_id, -1, lateralFriction=1.0)
+        # Torque control needs pybullet's default velocity motors disabled (force 0).
+        pb.setJointMotorControlArray(
+            self.robot_id, self._joint_ids, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self._joint_ids)
+        )
+
+    def _lowest_contact_height(self) -> float:
+        """m: height of the lowest contact-sphere bottom in the current configuration."""
+        centres = [self._pb.getLinkState(self.robot_id, int(link), computeForwardKinematics=True)[4][2] for link in self._contact_link_ids]
+        return min(centres) - self._contact_radius
+
+    def standing_base_position(self) -> np.ndarray:
+        """(3,) m: pelvis position at which the zero pose stands with the soles on the ground."""
+        pb = self._pb
+        pb.resetBasePositionAndOrientation(self.robot_id, [0, 0, 1.0], [0, 0, 0, 1])
+        for joint in self._joint_ids:
+            pb.resetJointState(self.robot_id, joint, 0.0, 0.0)
+        return np.array([0.0, 0.0, 1.0 - self._lowest_contact_height()])
+
+    # ----------------------------------------------------------------- properties
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.model.joint_names
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """(n_joints,) N·m"""
+        return self.model.effort_limits
+
+    @property
+    def time_s(self) -> float:
+        return self._steps * self.config.time_step
+
+    @property
+    def time_step(self) -> float:
+        return self.config.time_step
+
+    @property
+    def client_id(self) -> int:
+        return self._client
+
+    # ----------------------------------------------------------------- control
+    def reset(self, q: np.ndarray | None = None) -> SimState:
+        """Stand still in double support in posture ``q`` ((n_joints,) rad; default zeros)."""
+        q = np.zeros(self._n) if q is None else np.asarray(q, dtype=float)
+        if q.shape != (self._n,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"reset posture must be {self._n} finite angles, got shape {q.shape}")
+        base = self.standing_base_position()
+        pb = self._pb
+        for joint, angle in zip(self._joint_ids, q):
+            pb.resetJointState(self.robot_id, joint, float(angle), 0.0)
+        pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
+        # Lower (or raise) the robot so that its lowest contact sphere just touches the ground.
+        base[2] -= self._lowest_contact_height()
+        pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
+        pb.resetBaseVelocity(self.robot_id, [0, 0, 0], [0, 0, 0])
+        self._tau = np.zeros(self._n)
+        self._steps = 0
+        return self.read_state()
+
+    def clamp(self, tau: np.ndarray) -> np.ndarray:
+        """Validate ``tau`` ((n_joints,) N·m) and clamp it to the effort limits.
+
+        Raises ValueError for a wrong shape or any non-finite value (nothing is applied).
+        """
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self._n,):
+            raise ValueError(f"expected {self._n} joint torques, got shape {tau.shape}")
+        if not np.all(np.isfinite(tau)):
+            bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
+            raise ValueError(f"non-finite torque at {', '.join(bad)}")
+        return np.clip(tau, -self.effort_limits, self.effort_limits)
+
+    def step(self, tau: np.ndarray) -> np.ndarray:
+        """Apply ``tau`` ((n_joints,) N·m) for one time step and advance the physics.
+
+        Returns the torques actually applied (clamped to the effort limits).
+        """
+        applied = self.clamp(tau)
+        self._pb.setJointMotorControlArray(self.robot_id, self._joint_ids, pybullet.TORQUE_CONTROL, forces=applied.tolist())
+        self._pb.stepSimulation()
+        self._tau = applied
+        self._steps += 1
+        return applied
+
+    # ----------------------------------------------------------------- read-out
+    def read_state(self) -> SimState:
+        pb = self._pb
+        joint_states = pb.getJointStates(self.robot_id, self._joint_ids)
+        q = np.fromiter((s[0] for s in joint_states), float, self._n)
+        dq = np.fromiter((s[1] for s in joint_states), float, self._n)
+        position, orientation = pb.getBasePositionAndOrientation(self.robot_id)
+        linear, angular = pb.getBaseVelocity(self.robot_id)
+        forces = np.zeros(len(self._contact_link_ids))
+        moments = np.zeros((len(self._contact_link_ids), 2))
+        foreign = set()
+        for contact in pb.getContactPoints(bodyA=self.robot_id, bodyB=self.ground_id):
+            link, on_ground, normal_force = contact[3], contact[6], contact[9]
+            slot = self._contact_slot.get(link)
+            if slot is not None:
+                forces[slot] += normal_force
+                moments[slot] += normal_force * np.asarray(on_ground[:2])
+            elif link not in self._foot_link_ids:
+                foreign.add(self._link_name[link])
+        cop = np.full((2, 3), np.nan)
+        per_foot = len(forces) // 2
+        for side in range(2):
+            part = slice(side * per_foot, (side + 1) * per_foot)
+            load = forces[part].sum()
+            if load > 1e-6:
+                cop[side, :2] = moments[part].sum(axis=0) / load
+                cop[side, 2] = 0.0
+        return SimState(
+            time_s=self.time_s,
+            q=q,
+            dq=dq,
+            tau=self._tau.copy(),
+            base_position=np.asarray(position),
+            base_orientation=np.asarray(orientation),
+            base_linear_velocity=np.asarray(linear),
+            base_angular_velocity=np.asarray(angular),
+            contact_forces=forces,
+            cop=cop,
+            foreign_ground_contacts=tuple(sorted(foreign)),
+        )
+
+    def has_fallen(self, state: SimState | None = None) -> bool:
+        """True when the pelvis is below ``fall_pelvis_height`` or a link other than a foot
+        touches the ground."""
+        state = state or self.read_state()
+        return bool(state.base_position[2] < self.config.fall_pelvis_height or state.foreign_ground_contacts)
+
+    def link_position(self, link_name: str) -> np.ndarray:
+        """(3,) m: world position of a link frame."""
+        index = self._link_index[link_name]
+        if index < 0:
+            return np.asarray(self._pb.getBasePositionAndOrientation(self.robot_id)[0])
+        return np.asarray(self._pb.getLinkState(self.robot_id, index, computeForwardKinematics=True)[4])
+
+    def render(
+        self, width: int = 640, height: int = 480, target: np.ndarray | None = None, yaw_deg: float = 60.0
+    ) -> np.ndarray:
+        """(height, width, 3) uint8 RGB picture (TinyRenderer, no display needed); the default
+        camera looks at the robot from its front left."""
+        pb = self._pb
+        if target is None:
+            target = np.asarray(pb.getBasePositionAndOrientation(self.robot_id)[0]) * np.array([1, 1, 0]) + [0, 0, 0.85]
+        view = pb.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=list(target), distance=3.0, yaw=yaw_deg, pitch=-12.0, roll=0.0, upAxisIndex=2
+        )
+        projection = pb.computeProjectionMatrixFOV(fov=45.0, aspect=width / height, nearVal=0.1, farVal=20.0)
+        _, _, rgba, _, _ = pb.getCameraImage(
+            width, height, view, projection, renderer=pybullet.ER_TINY_RENDERER, lightDirection=[1, 1, 2]
+        )
+        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+
+    def close(self) -> None:
+        if self._client is not None and self._client >= 0:
+            try:
+                pybullet.disconnect(self._client)
+            except pybullet.error:
+                pass
+            self._client = -1
+
+    def __enter__(self) -> "HumanoidSim":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class _ClientBound:
+    """pybullet's module functions with ``physicsClientId`` bound, so that several simulators
+    (and dynamics models) can live in one process."""
+
+    def __init__(self, client: int) -> None:
+        self._client = client
+
+    def __getattr__(self, name: str):
+        bound = functools.partial(getattr(pybullet, name), physicsClientId=self._client)
+        setattr(self, name, bound)  # cached: __getattr__ runs once per function
+        return bound

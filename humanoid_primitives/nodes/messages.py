@@ -1,0 +1,116 @@
+"""Message conversion and QoS for the package's topics: one place for msg <-> numpy.
+
+Topics of the simulator (all stamps are sim time):
+
+============== ============================ ===================================================
+topic          type                         content
+============== ============================ ===================================================
+/joint_states  sensor_msgs/JointState       name, position (rad), velocity (rad/s), effort (N·m
+                                            actually applied) of every actuated joint
+/clock         rosgraph_msgs/Clock          sim time, one message per step
+/base_state    nav_msgs/Odometry            pelvis pose in ``world``; twist of the pelvis in the
+                                            ``pelvis`` frame (REP 105 convention)
+/foot_contacts std_msgs/Float64MultiArray   2 × 9 table, rows left and right foot; columns the
+                                            normal forces (N) at the six contact points (heel
+                                            inner, heel outer, ball inner, ball outer, toe inner,
+                                            toe outer), then the centre of pressure x, y (m,
+                                            world; 0 when the foot is unloaded) and the foot's
+                                            total normal force (N). The time is the last
+                                            /clock (it is published just before).
+============== ============================ ===================================================
+
+QoS: the simulator publishes state reliably with depth 1 so that any subscriber, best-effort
+or reliable, matches; the package's own subscribers to 1 kHz streams are best-effort depth 1
+(latest value wins).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pybullet
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Quaternion
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from humanoid_primitives.core.robot_model import CONTACT_POINTS_PER_FOOT
+from humanoid_primitives.core.simulator import SimState
+
+STATE_PUBLISH_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
+LATEST_VALUE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
+)
+
+FOOT_CONTACT_COLUMNS = tuple(f"fz_{p}" for p in CONTACT_POINTS_PER_FOOT) + ("cop_x", "cop_y", "fz_total")
+
+
+def stamp(seconds: float) -> Time:
+    """builtin_interfaces/Time for ``seconds`` ≥ 0."""
+    nanoseconds = int(round(seconds * 1e9))
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def seconds(time_msg: Time) -> float:
+    return time_msg.sec + time_msg.nanosec * 1e-9
+
+
+def joint_state_message(names: tuple[str, ...], state: SimState) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp(state.time_s)
+    msg.name = list(names)
+    msg.position = state.q.tolist()
+    msg.velocity = state.dq.tolist()
+    msg.effort = state.tau.tolist()
+    return msg
+
+
+def clock_message(time_s: float) -> Clock:
+    return Clock(clock=stamp(time_s))
+
+
+def odometry_message(state: SimState) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = stamp(state.time_s)
+    msg.header.frame_id = "world"
+    msg.child_frame_id = "pelvis"
+    p = msg.pose.pose.position
+    p.x, p.y, p.z = (float(v) for v in state.base_position)
+    x, y, z, w = (float(v) for v in state.base_orientation)
+    msg.pose.pose.orientation = Quaternion(x=x, y=y, z=z, w=w)
+    rotation = np.reshape(pybullet.getMatrixFromQuaternion(state.base_orientation.tolist()), (3, 3))
+    linear = rotation.T @ state.base_linear_velocity
+    angular = rotation.T @ state.base_angular_velocity
+    t = msg.twist.twist
+    t.linear.x, t.linear.y, t.linear.z = (float(v) for v in linear)
+    t.angular.x, t.angular.y, t.angular.z = (float(v) for v in angular)
+    return msg
+
+
+def foot_contact_table(state: SimState) -> np.ndarray:
+    """(2, 9) table of :data:`FOOT_CONTACT_COLUMNS` for the left and right foot."""
+    forces = state.contact_forces.reshape(2, len(CONTACT_POINTS_PER_FOOT))
+    cop = np.nan_to_num(state.cop[:, :2], nan=0.0)
+    return np.hstack([forces, cop, forces.sum(axis=1, keepdims=True)])
+
+
+def foot_contacts_message(state: SimState) -> Float64MultiArray:
+    table = foot_contact_table(state)
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label="foot", size=2, stride=table.size),
+        MultiArrayDimension(label=",".join(FOOT_CONTACT_COLUMNS), size=table.shape[1], stride=table.shape[1]),
+    ]
+    msg.data = table.ravel().tolist()
+    return msg
+
+
+def parse_foot_contacts(msg: Float64MultiArray) -> np.ndarray:
+    """(2, 9) table from a /foot_contacts message; ValueError if the shape is wrong."""
+    data = np.asarray(msg.data, dtype=float)
+    if data.size != 2 * len(FOOT_CONTACT_COLUMNS):
+        raise ValueError(f"/foot_contacts has {data.size} values, expected {2 * len(FOOT_CONTACT_COLUMNS)}")
+    return data.reshape(2, len(FOOT_CONTACT_COLUMNS))

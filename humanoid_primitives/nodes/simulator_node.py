@@ -1,0 +1,196 @@
+"""The simulator node: a thin rclpy shell over :class:`HumanoidSim`.
+
+Publishes /joint_states, /clock, /base_state and /foot_contacts (see
+:mod:`humanoid_primitives.nodes.messages`) and takes /effort_commands
+(sensor_msgs/JointState, ``name`` + ``effort``).
+
+Clock modes (parameter ``clock_mode``):
+
+* ``lockstep``: one physics step per valid effort command; the state after the step is
+  published at once. Deterministic. While no command arrives the last state is republished
+  every ``idle_republish_period`` s of wall time, so a controller that starts late (or lost a
+  best-effort message) can join.
+* ``realtime``: a dedicated thread steps at 1 / time_step Hz of wall time, holding the latest
+  valid command. If no valid command arrived within ``command_timeout`` s of sim time
+  (0 disables), the joints get the safe damping torque from the next step on and a warning
+  is logged; a fresh command resumes control.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from humanoid_primitives.core.commands import CommandError, CommandWatchdog, EffortCommandParser, damping_torques
+from humanoid_primitives.core.control import bounded_gains
+from humanoid_primitives.core.dynamics import RigidBodyDynamics
+from humanoid_primitives.core.robot_model import STANDING_KNEE_FLEXION_RAD, RobotModel
+from humanoid_primitives.core.simulator import ContactParams, HumanoidSim, SimConfig
+from humanoid_primitives.nodes import messages
+
+CLOCK_MODES = ("lockstep", "realtime")
+LOG_THROTTLE_S = 1.0
+
+
+class SimulatorNode(Node):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("simulator", **node_kwargs)
+        contact = ContactParams()
+        config = SimConfig()
+        self.clock_mode = self.declare_parameter("clock_mode", "lockstep").value
+        if self.clock_mode not in CLOCK_MODES:
+            raise ValueError(f"parameter clock_mode must be one of {CLOCK_MODES}, got {self.clock_mode!r}")
+        command_timeout = float(self.declare_parameter("command_timeout", 0.02).value)
+        gui = bool(self.declare_parameter("gui", False).value)
+        urdf_path = self.declare_parameter("urdf_path", "").value
+        params = {
+            "time_step": float(self.declare_parameter("time_step", config.time_step).value),
+            "solver_iterations": int(self.declare_parameter("solver_iterations", config.solver_iterations).value),
+            "fall_pelvis_height": float(self.declare_parameter("fall_pelvis_height", config.fall_pelvis_height).value),
+        }
+        for name, default in vars(contact).items():
+            params[f"contact_{name}"] = float(self.declare_parameter(f"contact_{name}", default).value)
+        knee = float(self.declare_parameter("standing_knee_flexion", STANDING_KNEE_FLEXION_RAD).value)
+        safe_damping = float(self.declare_parameter("safe_damping_gain", 10.0).value)
+        self._idle_period = float(self.declare_parameter("idle_republish_period", 0.1).value)
+
+        model = RobotModel.load(urdf_path or None)
+        self.sim = HumanoidSim(SimConfig.from_parameters(params), model, gui=gui)
+        self.sim.reset(model.standing_posture(knee))
+        self.parser = EffortCommandParser(model.joint_names, model.effort_limits)
+        self.watchdog = CommandWatchdog(command_timeout)
+        dynamics = RigidBodyDynamics(model)
+        inertia = dynamics.effective_joint_inertia(model.standing_posture(knee))
+        dynamics.close()
+        _, self.damping_gains = bounded_gains(
+            np.zeros(model.n_joints), np.full(model.n_joints, safe_damping), inertia, self.sim.time_step
+        )
+        self.stats = {"steps": 0, "rejected": 0, "clamped": 0, "watchdog_expiries": 0}
+        self.fallen = False
+
+        self._joint_pub = self.create_publisher(JointState, "/joint_states", messages.STATE_PUBLISH_QOS)
+        self._clock_pub = self.create_publisher(Clock, "/clock", messages.STATE_PUBLISH_QOS)
+        self._base_pub = self.create_publisher(Odometry, "/base_state", messages.STATE_PUBLISH_QOS)
+        self._contact_pub = self.create_publisher(Float64MultiArray, "/foot_contacts", messages.STATE_PUBLISH_QOS)
+        self.create_subscription(JointState, "/effort_commands", self._on_command, messages.LATEST_VALUE_QOS)
+
+        self._lock = threading.Lock()
+        self._latest_tau: np.ndarray | None = None
+        self._last_publish_wall = time.monotonic()
+        self._running = True
+        self._loop_thread: threading.Thread | None = None
+        self._last_state = self.sim.read_state()
+        self._publish(self._last_state)
+        if self.clock_mode == "lockstep":
+            self.create_timer(self._idle_period, self._republish_if_idle)
+        else:
+            self._loop_thread = threading.Thread(target=self._realtime_loop, name="sim_loop", daemon=True)
+            self._loop_thread.start()
+        self.get_logger().info(
+            f"{model.n_joints} joints, {self.clock_mode} mode, time step {self.sim.time_step * 1e3:g} ms, "
+            f"command timeout {command_timeout * 1e3:g} ms"
+        )
+
+    # ------------------------------------------------------------- commands
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            command = self.parser.parse(msg.name, msg.effort)
+        except CommandError as error:
+            self.stats["rejected"] += 1
+            self.get_logger().warning(f"rejected /effort_commands: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+            return
+        if command.clamped:
+            self.stats["clamped"] += 1
+            self.get_logger().warning(
+                f"clamped to effort limits: {', '.join(command.clamped)}", throttle_duration_sec=LOG_THROTTLE_S
+            )
+        if self.clock_mode == "lockstep":
+            self.watchdog.feed(self.sim.time_s)
+            self._step_and_publish(command.tau)
+        else:
+            with self._lock:
+                self._latest_tau = command.tau
+                self.watchdog.feed(self.sim.time_s)
+
+    # ----------------------------------------------------------------- loop
+    def _step_and_publish(self, tau: np.ndarray) -> None:
+        self.sim.step(tau)
+        self.stats["steps"] += 1
+        state = self._last_state = self.sim.read_state()
+        self._publish(state)
+        if not self.fallen and self.sim.has_fallen(state):
+            self.fallen = True
+            self.get_logger().warning(
+                f"robot has fallen at t={state.time_s:.3f} s (pelvis {state.base_position[2]:.3f} m, "
+                f"ground contact: {', '.join(state.foreign_ground_contacts) or 'none'})"
+            )
+
+    def _realtime_loop(self) -> None:
+        period = self.sim.time_step
+        next_deadline = time.monotonic()
+        while self._running:
+            with self._lock:
+                stale = self.watchdog.check(self.sim.time_s)
+                transition = self.watchdog.take_transition()
+                tau = self._latest_tau
+            if transition == "expired":
+                self.stats["watchdog_expiries"] += 1
+                self.get_logger().warning(
+                    f"no valid /effort_commands for {self.watchdog.timeout * 1e3:g} ms: safe damping",
+                    throttle_duration_sec=LOG_THROTTLE_S,
+                )
+            elif transition == "resumed":
+                self.get_logger().info("effort commands resumed", throttle_duration_sec=LOG_THROTTLE_S)
+            if stale or tau is None:
+                tau = damping_torques(self._last_state.dq, self.damping_gains)
+            self._step_and_publish(tau)
+            next_deadline += period
+            delay = next_deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -0.05:  # far behind (machine busy): drop the backlog, keep stepping
+                next_deadline = time.monotonic()
+
+    def _republish_if_idle(self) -> None:
+        if time.monotonic() - self._last_publish_wall >= self._idle_period:
+            self._publish(self._last_state)
+
+    def _publish(self, state) -> None:
+        self._clock_pub.publish(messages.clock_message(state.time_s))
+        self._joint_pub.publish(messages.joint_state_message(self.sim.joint_names, state))
+        self._base_pub.publish(messages.odometry_message(state))
+        self._contact_pub.publish(messages.foot_contacts_message(state))
+        self._last_publish_wall = time.monotonic()
+
+    def destroy_node(self) -> None:
+        self._running = False
+        if self._loop_thread is not None:
+            self._loop_thread.join(timeout=1.0)
+        self.sim.close()
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimulatorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
