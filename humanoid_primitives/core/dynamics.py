@@ -95,19 +95,20 @@ class RigidBodyDynamics:
         q = self._check(q)
         self._set_configuration(q, base_position, base_orientation)
         index = self._link_index[link]
-        # pybullet wants the point in the link's centre-of-mass frame.
-        point_in_com = np.asarray(local_point, float)
-        if index >= 0:
-            state = self._pb.getLinkState(self.robot_id, index, computeForwardKinematics=True)
-            inertial_rotation = np.array(pybullet.getMatrixFromQuaternion(state[3])).reshape(3, 3)
-            point_in_com = inertial_rotation.T @ (point_in_com - np.asarray(state[2]))
+        # pybullet 3.2.7 takes the point in the link (URDF) frame, whatever its docs say about
+        # the centre of mass, and returns joint columns in the base frame; test_dynamics
+        # checks both against finite differences.
+        point_in_link = np.asarray(local_point, float)
         zeros = [0.0] * self.n
         linear, angular = self._pb.calculateJacobian(
-            self.robot_id, index, point_in_com.tolist(), q.tolist(), zeros, zeros
+            self.robot_id, index, point_in_link.tolist(), q.tolist(), zeros, zeros
         )
+        # pybullet gives the joint columns in the base frame; rotate them into the world.
+        _, base_orientation_now = self._pb.getBasePositionAndOrientation(self.robot_id)
+        base_rotation = np.reshape(pybullet.getMatrixFromQuaternion(base_orientation_now), (3, 3))
         jacobian = np.zeros((6, 6 + self.n))
-        jacobian[:3, 6:] = np.asarray(linear)[:, -self.n :]
-        jacobian[3:, 6:] = np.asarray(angular)[:, -self.n :]
+        jacobian[:3, 6:] = base_rotation @ np.asarray(linear)[:, -self.n :]
+        jacobian[3:, 6:] = base_rotation @ np.asarray(angular)[:, -self.n :]
         if not self.fixed_base:
             # Base columns for a world-frame base twist (v, ω) about the pelvis origin:
             # the point moves with v + ω × (p − p_base) and turns with ω.

@@ -1,0 +1,129 @@
+"""The pybullet simulator core: torque mode, clamping, read-out, contact and fall detection."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet
+import pytest
+
+from humanoid_primitives.core.simulator import GRAVITY_MPS2, ContactParams, HumanoidSim, SimConfig
+
+
+@pytest.fixture(scope="module")
+def sim():
+    with HumanoidSim() as simulator:
+        yield simulator
+
+
+def test_config_file_sets_the_contact_parameters():
+    config = SimConfig.from_yaml()
+    assert config.time_step == 0.001
+    assert config.contact == ContactParams(
+        stiffness=config.contact.stiffness,
+        damping=config.contact.damping,
+        lateral_friction=config.contact.lateral_friction,
+        spinning_friction=config.contact.spinning_friction,
+        rolling_friction=config.contact.rolling_friction,
+    )
+    assert config.contact.stiffness > 0 and config.contact.damping > 0
+
+
+def test_contact_parameters_reach_pybullet():
+    contact = ContactParams(stiffness=2.0e5, damping=1.5e3, lateral_friction=0.7)
+    with HumanoidSim(SimConfig(contact=contact)) as sim:
+        link = int(sim._contact_link_ids[0])
+        info = pybullet.getDynamicsInfo(sim.robot_id, link, physicsClientId=sim.client_id)
+        assert info[1] == pytest.approx(0.7)  # lateral friction
+        assert info[9] == pytest.approx(2.0e5) and info[8] == pytest.approx(1.5e3)  # stiffness, damping
+
+
+def test_read_out_shapes_and_standing_reset(sim):
+    state = sim.reset(sim.model.standing_posture())
+    n = sim.model.n_joints
+    assert state.q.shape == state.dq.shape == state.tau.shape == (n,)
+    assert state.contact_forces.shape == (12,) and state.cop.shape == (2, 3)
+    assert state.time_s == 0.0
+    np.testing.assert_allclose(state.q, sim.model.standing_posture(), atol=1e-12)
+    assert state.base_position[2] == pytest.approx(0.92, abs=0.02)
+
+
+def test_torques_are_clamped_to_effort_limits(sim):
+    sim.reset()
+    applied = sim.step(np.full(sim.model.n_joints, 1e6))
+    np.testing.assert_array_equal(applied, sim.effort_limits)
+    np.testing.assert_array_equal(sim.read_state().tau, sim.effort_limits)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_torque_is_rejected_before_the_engine(sim, bad):
+    sim.reset()
+    tau = np.zeros(sim.model.n_joints)
+    tau[3] = bad
+    with pytest.raises(ValueError, match="non-finite torque at left_knee"):
+        sim.step(tau)
+    assert sim.time_s == 0.0, "nothing was stepped"
+    assert np.all(np.isfinite(sim.read_state().q))
+
+
+def test_wrong_torque_shape_is_rejected(sim):
+    with pytest.raises(ValueError, match="expected 32 joint torques"):
+        sim.step(np.zeros(5))
+
+
+def test_default_motors_are_disabled(sim):
+    """With zero torque nothing holds the joints: a raised arm falls under gravity."""
+    q = sim.model.standing_posture()
+    q[sim.model.joint_index["left_shoulder_y"]] = -1.2  # arm forward
+    sim.reset(q)
+    for _ in range(200):
+        sim.step(np.zeros(sim.model.n_joints))
+    assert sim.read_state().q[sim.model.joint_index["left_shoulder_y"]] > -1.0
+
+
+def test_standing_robot_loads_its_twelve_contact_points(sim):
+    """Straight legs rest on the knee stops, so the robot stands a moment with zero torque."""
+    sim.reset()
+    for _ in range(100):
+        sim.step(np.zeros(sim.model.n_joints))
+    state = sim.read_state()
+    assert np.all(state.contact_forces > 0), "all 12 points carry load at first"
+    weight = sim.model.total_mass * GRAVITY_MPS2
+    assert state.contact_forces.sum() == pytest.approx(weight, rel=0.05)
+    for side, foot in enumerate(("left", "right")):
+        heel = sim.link_position(f"{foot}_contact_heel_inner")
+        ball = sim.link_position(f"{foot}_contact_ball_outer")
+        assert min(heel[0], ball[0]) <= state.cop[side, 0] <= max(heel[0], ball[0])
+    assert not sim.has_fallen(state)
+
+
+def test_fall_detector(sim):
+    sim.reset(sim.model.standing_posture())
+    for _ in range(3000):  # no torques: the robot collapses
+        sim.step(np.zeros(sim.model.n_joints))
+    state = sim.read_state()
+    assert sim.has_fallen(state)
+    assert state.base_position[2] < sim.config.fall_pelvis_height or state.foreign_ground_contacts
+
+
+def test_foreign_contact_counts_as_fall(sim):
+    sim.reset(sim.model.standing_posture())
+    pybullet.resetBasePositionAndOrientation(
+        sim.robot_id, [0, 0, 0.95], pybullet.getQuaternionFromEuler([math.pi / 2, 0, 0]), physicsClientId=sim.client_id
+    )
+    sim.step(np.zeros(sim.model.n_joints))
+    state = sim.read_state()
+    for _ in range(400):
+        sim.step(np.zeros(sim.model.n_joints))
+        state = sim.read_state()
+        if state.foreign_ground_contacts:
+            break
+    assert state.foreign_ground_contacts and sim.has_fallen(state)
+
+
+def test_reset_restores_time_and_posture(sim):
+    sim.step(np.zeros(sim.model.n_joints))
+    state = sim.reset()
+    assert state.time_s == 0.0 and np.allclose(state.q, 0.0) and np.allclose(state.dq, 0.0)
+    with pytest.raises(ValueError):
+        sim.reset(np.full(sim.model.n_joints, np.nan))
