@@ -110,17 +110,33 @@ def wait_for_topic(node: Node, topic: str, timeout: float = DISCOVERY_TIMEOUT_S)
         rclpy.spin_once(node, timeout_sec=0.05)
 
 
-def _settled_graph(node: Node, read: Callable[[], list], settle_s: float = 0.5, timeout: float = 2.0) -> list:
-    """Spin until ``read()`` has not changed for ``settle_s`` (discovery takes a moment)."""
+def _other_nodes(node: Node) -> list[str]:
+    """Fully qualified names of the nodes in the graph other than ``node``."""
+    own = node.get_fully_qualified_name()
+    names = []
+    for name, namespace in node.get_node_names_and_namespaces():
+        full = (namespace.rstrip("/") + "/" + name) if namespace != "/" else "/" + name
+        if full != own:
+            names.append(full)
+    return sorted(names)
+
+
+def _settled_graph(
+    node: Node, read: Callable[[], list], min_wait: float = 1.0, settle_s: float = 0.5, timeout: float = 5.0
+) -> list:
+    """Spin for discovery until another node is known, at least ``min_wait`` s have passed and
+    ``read()`` has not changed for ``settle_s``; at most ``timeout`` s. There is no daemon that
+    remembers the graph, and a new participant can take over a second to learn the others."""
     start = time.monotonic()
     last = read()
     last_change = start
     while time.monotonic() - start < timeout:
         rclpy.spin_once(node, timeout_sec=0.05)
         current = read()
+        now = time.monotonic()
         if current != last:
-            last, last_change = current, time.monotonic()
-        elif time.monotonic() - last_change >= settle_s:
+            last, last_change = current, now
+        elif _other_nodes(node) and now - start >= min_wait and now - last_change >= settle_s:
             break
     return last
 
@@ -133,17 +149,7 @@ def topic_list(node: Node, show_types: bool, out: TextIO) -> int:
 
 
 def node_list(node: Node, out: TextIO) -> int:
-    own = node.get_fully_qualified_name()
-
-    def read():
-        names = []
-        for name, namespace in node.get_node_names_and_namespaces():
-            full = (namespace.rstrip("/") + "/" + name) if namespace != "/" else "/" + name
-            if full != own:
-                names.append(full)
-        return sorted(names)
-
-    for full in _settled_graph(node, read):
+    for full in _settled_graph(node, lambda: _other_nodes(node)):
         out.write(full + "\n")
     return 0
 

@@ -114,3 +114,75 @@ def parse_foot_contacts(msg: Float64MultiArray) -> np.ndarray:
     if data.size != 2 * len(FOOT_CONTACT_COLUMNS):
         raise ValueError(f"/foot_contacts has {data.size} values, expected {2 * len(FOOT_CONTACT_COLUMNS)}")
     return data.reshape(2, len(FOOT_CONTACT_COLUMNS))
+
+
+class StateSynchronizer:
+    """Assembles one :class:`SimState` per simulator step from /joint_states and /base_state
+    (matched by stamp), with the latest /foot_contacts table, for controllers that need the
+    whole state. Feed every message in; :meth:`add_joint_state` and :meth:`add_base_state`
+    return the state once, when both parts of the newest step are in, else None. Parts of
+    older steps are dropped."""
+
+    def __init__(self, joint_names: tuple[str, ...]) -> None:
+        self.joint_names = tuple(joint_names)
+        self._order: tuple[list[str], np.ndarray] | None = None
+        self._time: float | None = None
+        self._joints: JointState | None = None
+        self._base: Odometry | None = None
+        self._emitted = False
+        self._contacts = np.zeros((2, len(FOOT_CONTACT_COLUMNS)))
+
+    def _accept(self, time_s: float) -> bool:
+        if self._time is None or time_s > self._time:
+            self._time, self._joints, self._base, self._emitted = time_s, None, None, False
+        return time_s == self._time
+
+    def add_joint_state(self, msg: JointState) -> SimState | None:
+        if self._accept(seconds(msg.header.stamp)):
+            self._joints = msg
+        return self._complete()
+
+    def add_base_state(self, msg: Odometry) -> SimState | None:
+        if self._accept(seconds(msg.header.stamp)):
+            self._base = msg
+        return self._complete()
+
+    def add_foot_contacts(self, msg: Float64MultiArray) -> None:
+        self._contacts = parse_foot_contacts(msg)
+
+    def _complete(self) -> SimState | None:
+        if self._joints is None or self._base is None or self._emitted:
+            return None
+        self._emitted = True
+        joints, base = self._joints, self._base
+        pose, twist = base.pose.pose, base.twist.twist
+        orientation = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
+        rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation.tolist()), (3, 3))
+        contacts = self._contacts
+        cop = np.full((2, 3), np.nan)
+        loaded = contacts[:, -1] > 0
+        cop[loaded, :2] = contacts[loaded, 6:8]
+        cop[loaded, 2] = 0.0
+        order = self._reorder(list(joints.name))
+        return SimState(
+            time_s=self._time,
+            q=np.asarray(joints.position, float)[order],
+            dq=np.asarray(joints.velocity, float)[order],
+            tau=np.asarray(joints.effort, float)[order],
+            base_position=np.array([pose.position.x, pose.position.y, pose.position.z]),
+            base_orientation=orientation,
+            base_linear_velocity=rotation @ np.array([twist.linear.x, twist.linear.y, twist.linear.z]),
+            base_angular_velocity=rotation @ np.array([twist.angular.x, twist.angular.y, twist.angular.z]),
+            contact_forces=contacts[:, :6].ravel(),
+            cop=cop,
+        )
+
+    def _reorder(self, names: list[str]) -> np.ndarray:
+        """Indices that put a message's joints into :attr:`joint_names` order (cached)."""
+        if self._order is None or self._order[0] != names:
+            position = {name: i for i, name in enumerate(names)}
+            missing = [n for n in self.joint_names if n not in position]
+            if missing:
+                raise ValueError(f"/joint_states lacks joints {missing[:5]}")
+            self._order = (names, np.array([position[n] for n in self.joint_names]))
+        return self._order[1]

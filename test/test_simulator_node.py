@@ -1,0 +1,188 @@
+"""The simulator node in-process: standing through /effort_commands in lockstep, every
+bad-input path, and the command watchdog in realtime mode."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from humanoid_primitives.core.control import PostureController
+from humanoid_primitives.core.dynamics import RigidBodyDynamics
+from humanoid_primitives.core.simulator import GRAVITY_MPS2
+from humanoid_primitives.nodes import messages
+from humanoid_primitives.nodes.simulator_node import SimulatorNode
+from rosutil import spin_until
+
+
+class StandingTestController(Node):
+    """Test scaffold: PD + gravity (standing equilibrium) torques sent on /effort_commands
+    for every state the simulator publishes."""
+
+    def __init__(self, context, model):
+        super().__init__("standing_test_controller", context=context)
+        self.model = model
+        self.dynamics = RigidBodyDynamics(model)
+        self.controller = PostureController.for_model(self.dynamics, model.standing_posture(), 0.001)
+        self.sync = messages.StateSynchronizer(model.joint_names)
+        self.states = []
+        self.pub = self.create_publisher(JointState, "/effort_commands", 10)
+        self.create_subscription(JointState, "/joint_states", lambda m: self._on(self.sync.add_joint_state(m)), 10)
+        self.create_subscription(Odometry, "/base_state", lambda m: self._on(self.sync.add_base_state(m)), 10)
+        self.create_subscription(Float64MultiArray, "/foot_contacts", self.sync.add_foot_contacts, 10)
+
+    def _on(self, state) -> None:
+        if state is None:
+            return
+        self.states.append(state)
+        tau = self.controller.torques(state.q, state.dq, state.base_position, state.base_orientation)
+        self.pub.publish(JointState(name=list(self.model.joint_names), effort=tau.tolist()))
+
+
+def make_sim(context, **parameters) -> SimulatorNode:
+    overrides = [Parameter(name, value=value) for name, value in parameters.items()]
+    return SimulatorNode(context=context, parameter_overrides=overrides)
+
+
+def test_stands_five_seconds_through_effort_commands_in_lockstep(ros_context, robot_model):
+    sim = make_sim(ros_context, clock_mode="lockstep")
+    controller = StandingTestController(ros_context, robot_model)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(controller)
+    try:
+        start_height = sim.sim.read_state().base_position[2]
+        assert spin_until(executor, lambda: sim.sim.time_s >= 5.0, timeout=240.0), f"only {sim.sim.time_s} s simulated"
+        heights = np.array([s.base_position[2] for s in controller.states])
+        assert len(controller.states) >= 5000, "one state per step reached the controller"
+        assert np.abs(heights - start_height).max() < 0.02
+        assert not sim.fallen
+        weight = robot_model.total_mass * GRAVITY_MPS2
+        final = sim.sim.read_state()
+        assert final.contact_forces.sum() == pytest.approx(weight, rel=0.05)
+        assert controller.states[-1].contact_forces.sum() == pytest.approx(weight, rel=0.05)
+        assert sim.stats["rejected"] == 0
+    finally:
+        executor.shutdown()
+        controller.destroy_node()
+        sim.destroy_node()
+
+
+@pytest.fixture
+def lockstep(ros_context):
+    sim = make_sim(ros_context, clock_mode="lockstep")
+    tester = Node("bad_input_tester", context=ros_context)
+    received: list[JointState] = []
+    tester.create_subscription(JointState, "/joint_states", received.append, 10)
+    pub = tester.create_publisher(JointState, "/effort_commands", 10)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(tester)
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and received, 10.0)
+    yield sim, pub, executor, received
+    executor.shutdown()
+    tester.destroy_node()
+    sim.destroy_node()
+
+
+def _send_and_wait(executor, pub, sim, msg, expect_step: bool) -> None:
+    steps, rejected = sim.stats["steps"], sim.stats["rejected"]
+    pub.publish(msg)
+    if expect_step:
+        assert spin_until(executor, lambda: sim.stats["steps"] > steps, 5.0)
+    else:
+        assert spin_until(executor, lambda: sim.stats["rejected"] > rejected, 5.0)
+        assert sim.stats["steps"] == steps, "a rejected command does not step the simulation"
+
+
+@pytest.mark.parametrize(
+    "names, efforts",
+    [
+        (["left_knee", "no_such_joint"], [1.0, 2.0]),
+        (["left_knee"], [math.nan]),
+        (["left_knee", "right_knee"], [1.0, math.inf]),
+        (["left_knee"], [-math.inf]),
+        (["left_knee", "right_knee", "left_elbow"], [1.0, 2.0]),
+        (["left_knee"], [1.0, 2.0]),
+        (["left_knee", "left_knee"], [1.0, 2.0]),
+        ([], []),
+    ],
+    ids=["unknown-name", "nan", "inf", "-inf", "fewer-efforts", "more-efforts", "repeated-name", "empty"],
+)
+def test_bad_commands_are_rejected_and_change_nothing(lockstep, names, efforts):
+    sim, pub, executor, received = lockstep
+    before = sim.sim.read_state()
+    _send_and_wait(executor, pub, sim, JointState(name=names, effort=efforts), expect_step=False)
+    after = sim.sim.read_state()
+    assert after.time_s == before.time_s
+    np.testing.assert_array_equal(after.q, before.q)
+    # The node keeps working after the bad message.
+    _send_and_wait(executor, pub, sim, JointState(name=["left_knee"], effort=[0.0]), expect_step=True)
+
+
+def test_effort_beyond_limit_is_clamped(lockstep, robot_model):
+    sim, pub, executor, received = lockstep
+    knee = robot_model.joint_index["left_knee"]
+    limit = robot_model.effort_limits[knee]
+    _send_and_wait(executor, pub, sim, JointState(name=["left_knee", "right_elbow"], effort=[10 * limit, -1e9]), True)
+    assert spin_until(executor, lambda: received[-1].header.stamp.nanosec == 1_000_000, 5.0)
+    effort = dict(zip(received[-1].name, received[-1].effort))
+    assert effort["left_knee"] == limit
+    assert effort["right_elbow"] == -robot_model.effort_limits[robot_model.joint_index["right_elbow"]]
+    assert sim.stats["clamped"] == 1
+
+
+def test_watchdog_damps_within_one_step_and_recovers(ros_context, robot_model):
+    timeout = 0.02
+    sim = make_sim(ros_context, clock_mode="realtime", command_timeout=timeout)
+    tester = Node("watchdog_tester", context=ros_context)
+    received: list[JointState] = []
+    tester.create_subscription(JointState, "/joint_states", received.append, 1000)
+    pub = tester.create_publisher(JointState, "/effort_commands", 10)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(tester)
+    elbow = robot_model.joint_index["left_elbow"]
+    command = JointState(name=["left_elbow"], effort=[3.0])
+    try:
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and received, 10.0)
+        # 1. commands flow: the elbow torque is applied
+        for _ in range(200):
+            pub.publish(command)
+            executor.spin_once(timeout_sec=0.001)
+        last_feed = sim.watchdog.last_command_time
+        assert last_feed is not None
+        # 2. commands stop: wait well past the timeout
+        assert spin_until(executor, lambda: messages.seconds(received[-1].header.stamp) > last_feed + 5 * timeout, 10.0)
+        by_time = {round(messages.seconds(m.header.stamp), 6): m for m in received}
+        dt = sim.sim.time_step
+        commanded = [m for t, m in by_time.items() if last_feed < t <= last_feed + timeout + dt + 1e-9]
+        damped = {t: m for t, m in by_time.items() if t >= last_feed + timeout + 2 * dt - 1e-9}
+        assert commanded and all(m.effort[elbow] == 3.0 for m in commanded), "the command holds until the timeout"
+        pairs = [(damped[t], by_time[round(t - dt, 6)]) for t in sorted(damped) if round(t - dt, 6) in by_time]
+        assert len(pairs) > 10
+        for state, previous in pairs:
+            expected = -sim.damping_gains * np.asarray(previous.velocity)
+            np.testing.assert_allclose(state.effort, expected, atol=1e-9)
+        assert sim.stats["watchdog_expiries"] >= 1
+        # 3. fresh commands resume control
+        count = len(received)
+        for _ in range(100):
+            pub.publish(command)
+            executor.spin_once(timeout_sec=0.001)
+        assert spin_until(executor, lambda: len(received) > count + 5 and received[-1].effort[elbow] == 3.0, 5.0)
+    finally:
+        executor.shutdown()
+        tester.destroy_node()
+        sim.destroy_node()
+
+
+def test_invalid_clock_mode_is_refused(ros_context):
+    with pytest.raises(ValueError, match="clock_mode must be one of"):
+        make_sim(ros_context, clock_mode="warp")
