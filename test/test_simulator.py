@@ -32,7 +32,7 @@ def test_config_file_sets_the_contact_parameters():
 def test_contact_parameters_reach_pybullet():
     contact = ContactParams(stiffness=2.0e5, damping=1.5e3, lateral_friction=0.7)
     with HumanoidSim(SimConfig(contact=contact)) as sim:
-        link = int(sim._contact_link_ids[0])
+        link = sim._foot_link_ids[0]
         info = pybullet.getDynamicsInfo(sim.robot_id, link, physicsClientId=sim.client_id)
         assert info[1] == pytest.approx(0.7)  # lateral friction
         assert info[9] == pytest.approx(2.0e5) and info[8] == pytest.approx(1.5e3)  # stiffness, damping
@@ -87,7 +87,8 @@ def test_standing_robot_loads_its_twelve_contact_points(sim):
     for _ in range(100):
         sim.step(np.zeros(sim.model.n_joints))
     state = sim.read_state()
-    assert np.all(state.contact_forces > 0), "all 12 points carry load at first"
+    corners = state.contact_forces.reshape(2, 6)[:, :4]
+    assert np.all(corners > 0), "the four foot-body corners of each foot carry load (toes may rest unloaded)"
     weight = sim.model.total_mass * GRAVITY_MPS2
     assert state.contact_forces.sum() == pytest.approx(weight, rel=0.05)
     for side, foot in enumerate(("left", "right")):

@@ -16,7 +16,7 @@ import numpy as np
 import pybullet
 
 from humanoid_primitives.core.robot_model import SIDES, RobotModel
-from humanoid_primitives.core.simulator import GRAVITY_MPS2, _ClientBound
+from humanoid_primitives.core.simulator import GRAVITY_MPS2, _ClientBound, load_robot
 
 IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
 
@@ -35,9 +35,7 @@ class RigidBodyDynamics:
         self._client = pybullet.connect(pybullet.DIRECT)
         self._pb = _ClientBound(self._client)
         self._pb.setGravity(0, 0, -GRAVITY_MPS2)
-        self.robot_id = self._pb.loadURDF(
-            self.model.source, useFixedBase=fixed_base, flags=pybullet.URDF_USE_INERTIA_FROM_FILE
-        )
+        self.robot_id = load_robot(self._pb, self.model, fixed_base)
         index = {}
         link_index = {self.model.base_link: -1}
         for i in range(self._pb.getNumJoints(self.robot_id)):
@@ -48,7 +46,6 @@ class RigidBodyDynamics:
         self._link_index = link_index
         self.n = self.model.n_joints
         self._pose_key: tuple | None = None
-        self._sole_points: dict[str, np.ndarray] = {}
 
     # ------------------------------------------------------------------ state
     def _set_configuration(self, q: np.ndarray, base_position, base_orientation) -> None:
@@ -189,15 +186,9 @@ class RigidBodyDynamics:
     def sole_point(self, side: str) -> tuple[str, np.ndarray]:
         """The foot link and the point (m, in its frame) at the centre of the four foot-body
         contact spheres: where a foot's ground wrench is expressed."""
-        if side not in self._sole_points:
-            zero = np.zeros(self.n)
-            foot_position, _ = self.link_pose(f"{side}_foot", zero)
-            corners = [
-                self.link_pose(f"{side}_contact_{p}", zero)[0] - foot_position
-                for p in ("heel_inner", "heel_outer", "ball_inner", "ball_outer")
-            ]
-            self._sole_points[side] = np.mean(corners, axis=0)
-        return f"{side}_foot", self._sole_points[side]
+        link = f"{side}_foot"
+        corners = [offset for _, parent, offset in self.model.contact_points if parent == link]
+        return link, np.mean(corners, axis=0)
 
     def standing_torques(
         self,

@@ -65,10 +65,14 @@ class RobotModel:
             self.links[element.get("name")] = Link(element.get("name"), mass, com)
         joints = []
         self.parent_of: dict[str, str] = {}
+        self.fixed_offset: dict[str, np.ndarray] = {}
         for element in root.findall("joint"):
             parent = element.find("parent").get("link")
             child = element.find("child").get("link")
             self.parent_of[child] = parent
+            if element.get("type") == "fixed":
+                origin = element.find("origin")
+                self.fixed_offset[child] = np.array(_triple(origin.get("xyz") if origin is not None else None))
             if element.get("type") not in ACTUATED_TYPES:
                 continue
             limit = element.find("limit")
@@ -91,9 +95,9 @@ class RobotModel:
         if len(roots) != 1:
             raise ValueError(f"{source}: expected one root link, found {sorted(roots)}")
         self.base_link = roots.pop()
-        missing = [n for n in self.contact_point_names if n not in self.links]
+        missing = [n for n in self.contact_point_names if n not in self.fixed_offset]
         if missing:
-            raise ValueError(f"{source}: contact point links missing: {missing}")
+            raise ValueError(f"{source}: contact point links missing (each a fixed child of a foot link): {missing}")
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "RobotModel":
@@ -133,12 +137,16 @@ class RobotModel:
         return tuple(f"{side}_contact_{point}" for side in SIDES for point in CONTACT_POINTS_PER_FOOT)
 
     @cached_property
-    def foot_links(self) -> dict[str, tuple[str, ...]]:
-        """Per side, the links that may touch the ground without it being a fall."""
-        return {
-            side: (f"{side}_foot", f"{side}_toes") + tuple(f"{side}_contact_{p}" for p in CONTACT_POINTS_PER_FOOT)
-            for side in SIDES
-        }
+    def foot_links(self) -> dict[str, tuple[str, str]]:
+        """Per side, the links that may touch the ground without it being a fall (the foot
+        body and the toes, which carry the contact points)."""
+        return {side: (f"{side}_foot", f"{side}_toes") for side in SIDES}
+
+    @cached_property
+    def contact_points(self) -> tuple[tuple[str, str, np.ndarray], ...]:
+        """(name, parent link, sphere centre (3,) m in the parent's frame) of each contact
+        point, in :attr:`contact_point_names` order."""
+        return tuple((n, self.parent_of[n], self.fixed_offset[n]) for n in self.contact_point_names)
 
     @property
     def total_mass(self) -> float:

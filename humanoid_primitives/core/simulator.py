@@ -7,11 +7,16 @@ engine, and reads out everything the rest of the product needs in :class:`SimSta
 
 Contact follows the paper's model: each foot touches the ground only through its six contact
 spheres, whose visco-elastic contact (stiffness, damping, friction) is set from
-:class:`ContactParams` (values in ``config/simulator.yaml``).
+:class:`ContactParams` (values in ``config/simulator.yaml``). The URDF's fixed contact-point
+links are merged into the foot and toe links on loading (a third fewer bodies for the
+physics to step); each contact pybullet reports is assigned to the nearest sphere.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
+import os
+import sys
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -47,6 +52,8 @@ class SimConfig:
 
     time_step: float = 0.001
     solver_iterations: int = 50
+    solver_residual_threshold: float = 1e-4  # N·s; pybullet's default 1e-7 costs 25 % more per step
+    cone_friction: bool = False  # pyramid (Bullet's classic) friction: 15 % faster than the cone
     fall_pelvis_height: float = 0.6
     contact: ContactParams = field(default_factory=ContactParams)
 
@@ -118,6 +125,7 @@ class HumanoidSim:
         self._n = self.model.n_joints
         self._tau = np.zeros(self._n)
         self._steps = 0
+        self._kinematics_stale = True
         self.reset()
 
     # ----------------------------------------------------------------- set-up
@@ -125,15 +133,15 @@ class HumanoidSim:
         pb = self._pb
         pb.setGravity(0, 0, -GRAVITY_MPS2)
         pb.setTimeStep(self.config.time_step)
-        pb.setPhysicsEngineParameter(numSolverIterations=self.config.solver_iterations, numSubSteps=0)
+        pb.setPhysicsEngineParameter(
+            numSolverIterations=self.config.solver_iterations,
+            solverResidualThreshold=self.config.solver_residual_threshold,
+            enableConeFriction=int(self.config.cone_friction),
+            numSubSteps=0,
+        )
         pb.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.ground_id = pb.loadURDF("plane.urdf")
-        self.robot_id = pb.loadURDF(
-            str(Path(self.model.source)) if Path(self.model.source).is_file() else str(paths.urdf_path()),
-            basePosition=[0, 0, 1],
-            useFixedBase=False,
-            flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
-        )
+        self.robot_id = load_robot(pb, self.model, fixed_base=False)
         link_index = {self.model.base_link: -1}
         joint_index = {}
         for i in range(pb.getNumJoints(self.robot_id)):
@@ -146,18 +154,24 @@ class HumanoidSim:
         self._joint_ids = [joint_index[n] for n in self.model.joint_names]
         self._link_index = link_index
         self._link_name = {i: name for name, i in link_index.items()}
-        self._contact_link_ids = np.array([link_index[n] for n in self.model.contact_point_names])
-        self._contact_slot = {link: slot for slot, link in enumerate(self._contact_link_ids)}
-        self._contact_radius = pb.getCollisionShapeData(self.robot_id, int(self._contact_link_ids[0]))[0][3][0]
-        self._foot_link_ids = {link_index[n] for side in SIDES for n in self.model.foot_links[side]}
+        # Contact points: parent link (pybullet index) and sphere centre in that link's frame.
+        self._contact_parent = np.array([link_index[parent] for _, parent, _ in self.model.contact_points])
+        self._contact_local = np.array([offset for _, _, offset in self.model.contact_points])
+        self._foot_link_ids = sorted({int(i) for i in self._contact_parent})
+        self._slots_of_link = {
+            link: np.flatnonzero(self._contact_parent == link) for link in self._foot_link_ids
+        }
+        self._slots_per_foot_link = [self._slots_of_link[link] for link in self._foot_link_ids]
+        self._local_per_foot_link = [self._contact_local[slots] for slots in self._slots_per_foot_link]
+        self._contact_radius = min(shape[3][0] for shape in pb.getCollisionShapeData(self.robot_id, self._foot_link_ids[0]))
         # No hidden drag: pybullet's default per-link velocity damping (0.04) is switched off.
         for link in link_index.values():
             pb.changeDynamics(self.robot_id, link, linearDamping=0.0, angularDamping=0.0)
         contact = self.config.contact
-        for link in self._contact_link_ids:
+        for link in self._foot_link_ids:
             pb.changeDynamics(
                 self.robot_id,
-                int(link),
+                link,
                 contactStiffness=contact.stiffness,
                 contactDamping=contact.damping,
                 lateralFriction=contact.lateral_friction,
@@ -170,10 +184,19 @@ class HumanoidSim:
             self.robot_id, self._joint_ids, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self._joint_ids)
         )
 
+    def contact_point_positions(self, update_kinematics: bool = True) -> np.ndarray:
+        """(12, 3) m: world positions of the contact-sphere centres. Right after a step the
+        link poses are current and ``update_kinematics=False`` saves the recomputation."""
+        states = self._pb.getLinkStates(self.robot_id, self._foot_link_ids, computeForwardKinematics=update_kinematics)
+        centres = np.empty((len(self._contact_parent), 3))
+        for slots, local, state in zip(self._slots_per_foot_link, self._local_per_foot_link, states):
+            rotation = np.reshape(pybullet.getMatrixFromQuaternion(state[5]), (3, 3))
+            centres[slots] = np.add(state[4], local @ rotation.T)
+        return centres
+
     def _lowest_contact_height(self) -> float:
         """m: height of the lowest contact-sphere bottom in the current configuration."""
-        centres = [self._pb.getLinkState(self.robot_id, int(link), computeForwardKinematics=True)[4][2] for link in self._contact_link_ids]
-        return min(centres) - self._contact_radius
+        return float(self.contact_point_positions()[:, 2].min()) - self._contact_radius
 
     def standing_base_position(self) -> np.ndarray:
         """(3,) m: pelvis position at which the zero pose stands with the soles on the ground."""
@@ -222,6 +245,8 @@ class HumanoidSim:
         pb.resetBaseVelocity(self.robot_id, [0, 0, 0], [0, 0, 0])
         self._tau = np.zeros(self._n)
         self._steps = 0
+        self._kinematics_stale = True  # poses were set by hand: link frames need updating
+        self._pb.performCollisionDetection()  # contacts of the new pose, not the old one
         return self.read_state()
 
     def clamp(self, tau: np.ndarray) -> np.ndarray:
@@ -247,6 +272,7 @@ class HumanoidSim:
         self._pb.stepSimulation()
         self._tau = applied
         self._steps += 1
+        self._kinematics_stale = False
         return applied
 
     # ----------------------------------------------------------------- read-out
@@ -257,17 +283,24 @@ class HumanoidSim:
         dq = np.fromiter((s[1] for s in joint_states), float, self._n)
         position, orientation = pb.getBasePositionAndOrientation(self.robot_id)
         linear, angular = pb.getBaseVelocity(self.robot_id)
-        forces = np.zeros(len(self._contact_link_ids))
-        moments = np.zeros((len(self._contact_link_ids), 2))
+        forces = np.zeros(len(self._contact_parent))
+        moments = np.zeros((len(self._contact_parent), 2))
         foreign = set()
+        feet = []  # (link, point on robot, point on ground, normal force) of foot contacts
         for contact in pb.getContactPoints(bodyA=self.robot_id, bodyB=self.ground_id):
-            link, on_ground, normal_force = contact[3], contact[6], contact[9]
-            slot = self._contact_slot.get(link)
-            if slot is not None:
-                forces[slot] += normal_force
-                moments[slot] += normal_force * np.asarray(on_ground[:2])
-            elif link not in self._foot_link_ids:
-                foreign.add(self._link_name[link])
+            if contact[3] in self._slots_of_link:
+                feet.append((contact[3], *contact[5], *contact[6][:2], contact[9]))
+            else:
+                foreign.add(self._link_name[contact[3]])
+        if feet:
+            table = np.array(feet)  # columns: link, robot x y z, ground x y, force
+            centres = self.contact_point_positions(update_kinematics=self._kinematics_stale)
+            distance = np.sum((table[:, None, 1:4] - centres[None]) ** 2, axis=2)
+            distance[table[:, :1] != self._contact_parent[None]] = np.inf  # only the contact's own link
+            slot = np.argmin(distance, axis=1)
+            forces = np.bincount(slot, weights=table[:, 6], minlength=len(forces))
+            moments[:, 0] = np.bincount(slot, weights=table[:, 6] * table[:, 4], minlength=len(forces))
+            moments[:, 1] = np.bincount(slot, weights=table[:, 6] * table[:, 5], minlength=len(forces))
         cop = np.full((2, 3), np.nan)
         per_foot = len(forces) // 2
         for side in range(2):
@@ -297,7 +330,9 @@ class HumanoidSim:
         return bool(state.base_position[2] < self.config.fall_pelvis_height or state.foreign_ground_contacts)
 
     def link_position(self, link_name: str) -> np.ndarray:
-        """(3,) m: world position of a link frame."""
+        """(3,) m: world position of a link frame (contact points included)."""
+        if link_name in self.model.contact_point_names:
+            return self.contact_point_positions()[self.model.contact_point_names.index(link_name)]
         index = self._link_index[link_name]
         if index < 0:
             return np.asarray(self._pb.getBasePositionAndOrientation(self.robot_id)[0])
@@ -333,6 +368,33 @@ class HumanoidSim:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def load_robot(pb: "_ClientBound", model: RobotModel, fixed_base: bool) -> int:
+    """Load the model's URDF into a client: inertias from the file (not recomputed from the
+    collision shapes) and fixed links merged into their parents. Returns the body id."""
+    source = model.source if Path(model.source).is_file() else str(paths.urdf_path())
+    with _quiet_stdout():  # pybullet prints every merged link to stdout
+        return pb.loadURDF(
+            source,
+            basePosition=[0, 0, 0],
+            useFixedBase=fixed_base,
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_MERGE_FIXED_LINKS,
+        )
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level writes to file descriptor 1 for the duration of the block."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as devnull:
+            os.dup2(devnull.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 class _ClientBound:

@@ -25,6 +25,8 @@ or reliable, matches; the package's own subscribers to 1 kHz streams are best-ef
 """
 from __future__ import annotations
 
+import array
+
 import numpy as np
 import pybullet
 from builtin_interfaces.msg import Time
@@ -58,13 +60,19 @@ def seconds(time_msg: Time) -> float:
     return time_msg.sec + time_msg.nanosec * 1e-9
 
 
-def joint_state_message(names: tuple[str, ...], state: SimState) -> JointState:
+def float64_array(values: np.ndarray) -> array.array:
+    """A float64 sequence field value; rosidl accepts ``array('d')`` without a per-element
+    type check, which matters at 1 kHz."""
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
+def joint_state_message(names: list[str], state: SimState) -> JointState:
     msg = JointState()
     msg.header.stamp = stamp(state.time_s)
-    msg.name = list(names)
-    msg.position = state.q.tolist()
-    msg.velocity = state.dq.tolist()
-    msg.effort = state.tau.tolist()
+    msg.name = names
+    msg.position = float64_array(state.q)
+    msg.velocity = float64_array(state.dq)
+    msg.effort = float64_array(state.tau)
     return msg
 
 
@@ -104,7 +112,7 @@ def foot_contacts_message(state: SimState) -> Float64MultiArray:
         MultiArrayDimension(label="foot", size=2, stride=table.size),
         MultiArrayDimension(label=",".join(FOOT_CONTACT_COLUMNS), size=table.shape[1], stride=table.shape[1]),
     ]
-    msg.data = table.ravel().tolist()
+    msg.data = float64_array(table.ravel())
     return msg
 
 

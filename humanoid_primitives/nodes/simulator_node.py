@@ -17,12 +17,14 @@ Clock modes (parameter ``clock_mode``):
 """
 from __future__ import annotations
 
+import sys
 import threading
 import time
 
 import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -38,6 +40,7 @@ from humanoid_primitives.nodes import messages
 
 CLOCK_MODES = ("lockstep", "realtime")
 LOG_THROTTLE_S = 1.0
+MAX_BACKLOG_S = 0.05
 
 
 class SimulatorNode(Node):
@@ -66,6 +69,7 @@ class SimulatorNode(Node):
         self.sim = HumanoidSim(SimConfig.from_parameters(params), model, gui=gui)
         self.sim.reset(model.standing_posture(knee))
         self.parser = EffortCommandParser(model.joint_names, model.effort_limits)
+        self._joint_name_list = list(model.joint_names)
         self.watchdog = CommandWatchdog(command_timeout)
         dynamics = RigidBodyDynamics(model)
         inertia = dynamics.effective_joint_inertia(model.standing_posture(knee))
@@ -73,7 +77,7 @@ class SimulatorNode(Node):
         _, self.damping_gains = bounded_gains(
             np.zeros(model.n_joints), np.full(model.n_joints, safe_damping), inertia, self.sim.time_step
         )
-        self.stats = {"steps": 0, "rejected": 0, "clamped": 0, "watchdog_expiries": 0}
+        self.stats = {"steps": 0, "rejected": 0, "clamped": 0, "watchdog_expiries": 0, "dropped_s": 0.0}
         self.fallen = False
 
         self._joint_pub = self.create_publisher(JointState, "/joint_states", messages.STATE_PUBLISH_QOS)
@@ -134,9 +138,12 @@ class SimulatorNode(Node):
             )
 
     def _realtime_loop(self) -> None:
+        """Step at 1 / time_step Hz of wall time on absolute deadlines: a late step is
+        caught up by not sleeping; a backlog over ``MAX_BACKLOG_S`` (the machine was busy)
+        is dropped and counted in ``stats['dropped_s']`` instead of being raced through."""
         period = self.sim.time_step
         next_deadline = time.monotonic()
-        while self._running:
+        while self._running and self.context.ok():
             with self._lock:
                 stale = self.watchdog.check(self.sim.time_s)
                 transition = self.watchdog.take_transition()
@@ -151,12 +158,18 @@ class SimulatorNode(Node):
                 self.get_logger().info("effort commands resumed", throttle_duration_sec=LOG_THROTTLE_S)
             if stale or tau is None:
                 tau = damping_torques(self._last_state.dq, self.damping_gains)
-            self._step_and_publish(tau)
+            try:
+                self._step_and_publish(tau)
+            except RCLError:
+                if self.context.ok():
+                    raise
+                return  # the context was shut down (Ctrl-C) between the check and the publish
             next_deadline += period
             delay = next_deadline - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            elif delay < -0.05:  # far behind (machine busy): drop the backlog, keep stepping
+            elif delay < -MAX_BACKLOG_S:
+                self.stats["dropped_s"] += -delay
                 next_deadline = time.monotonic()
 
     def _republish_if_idle(self) -> None:
@@ -165,7 +178,7 @@ class SimulatorNode(Node):
 
     def _publish(self, state) -> None:
         self._clock_pub.publish(messages.clock_message(state.time_s))
-        self._joint_pub.publish(messages.joint_state_message(self.sim.joint_names, state))
+        self._joint_pub.publish(messages.joint_state_message(self._joint_name_list, state))
         self._base_pub.publish(messages.odometry_message(state))
         self._contact_pub.publish(messages.foot_contacts_message(state))
         self._last_publish_wall = time.monotonic()
@@ -174,6 +187,14 @@ class SimulatorNode(Node):
         self._running = False
         if self._loop_thread is not None:
             self._loop_thread.join(timeout=1.0)
+            summary = (
+                f"realtime loop: {self.stats['steps']} steps to t={self.sim.time_s:.3f} s, "
+                f"{self.stats['dropped_s']:.3f} s of backlog dropped"
+            )
+            if self.context.ok():
+                self.get_logger().info(summary)
+            else:  # after Ctrl-C the context (and /rosout) is gone
+                print(f"[simulator] {summary}", file=sys.stderr)
         self.sim.close()
         super().destroy_node()
 
