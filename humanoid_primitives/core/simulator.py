@@ -39,8 +39,8 @@ class ContactParams:
     stiffness and damping into the contact constraint's ERP and CFM for the time step.
     """
 
-    stiffness: float = 3.0e5
-    damping: float = 3.0e3
+    stiffness: float = 1.0e5
+    damping: float = 1.0e3
     lateral_friction: float = 0.9
     spinning_friction: float = 0.005
     rolling_friction: float = 0.0
@@ -161,8 +161,7 @@ class HumanoidSim:
         self._slots_of_link = {
             link: np.flatnonzero(self._contact_parent == link) for link in self._foot_link_ids
         }
-        self._slots_per_foot_link = [self._slots_of_link[link] for link in self._foot_link_ids]
-        self._local_per_foot_link = [self._contact_local[slots] for slots in self._slots_per_foot_link]
+        self._contact_parent_row = np.searchsorted(self._foot_link_ids, self._contact_parent)
         self._contact_radius = min(shape[3][0] for shape in pb.getCollisionShapeData(self.robot_id, self._foot_link_ids[0]))
         # No hidden drag: pybullet's default per-link velocity damping (0.04) is switched off.
         for link in link_index.values():
@@ -188,11 +187,10 @@ class HumanoidSim:
         """(12, 3) m: world positions of the contact-sphere centres. Right after a step the
         link poses are current and ``update_kinematics=False`` saves the recomputation."""
         states = self._pb.getLinkStates(self.robot_id, self._foot_link_ids, computeForwardKinematics=update_kinematics)
-        centres = np.empty((len(self._contact_parent), 3))
-        for slots, local, state in zip(self._slots_per_foot_link, self._local_per_foot_link, states):
-            rotation = np.reshape(pybullet.getMatrixFromQuaternion(state[5]), (3, 3))
-            centres[slots] = np.add(state[4], local @ rotation.T)
-        return centres
+        rows = self._contact_parent_row
+        origins = np.array([state[4] for state in states])[rows]
+        rotations = np.array([pybullet.getMatrixFromQuaternion(state[5]) for state in states]).reshape(-1, 3, 3)[rows]
+        return origins + np.einsum("kij,kj->ki", rotations, self._contact_local)
 
     def _lowest_contact_height(self) -> float:
         """m: height of the lowest contact-sphere bottom in the current configuration."""

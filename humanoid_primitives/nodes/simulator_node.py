@@ -40,7 +40,7 @@ from humanoid_primitives.nodes import messages
 
 CLOCK_MODES = ("lockstep", "realtime")
 LOG_THROTTLE_S = 1.0
-MAX_BACKLOG_S = 0.05
+MAX_BACKLOG_S = 0.25
 
 
 class SimulatorNode(Node):
