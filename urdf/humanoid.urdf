@@ -793,21 +793,21 @@
         <color rgba="0.93 0.76 0.62 1" />
       </material>
     </visual>
+    <visual>
+      <origin xyz="0 0 0.054375" rpy="0 0 0" />
+      <geometry>
+        <cylinder radius="0.05" length="0.10875" />
+      </geometry>
+      <material name="head_1_colour">
+        <color rgba="0.93 0.76 0.62 1" />
+      </material>
+    </visual>
     <collision>
       <origin xyz="0 0 0.18875" rpy="0 0 0" />
       <geometry>
         <sphere radius="0.1" />
       </geometry>
     </collision>
-    <visual>
-      <origin xyz="0 0 0.054375" rpy="0 0 0" />
-      <geometry>
-        <cylinder radius="0.05" length="0.10875" />
-      </geometry>
-      <material name="head_neck_colour">
-        <color rgba="0.93 0.76 0.62 1" />
-      </material>
-    </visual>
   </link>
   <link name="neck_x_link">
     <inertial>

@@ -173,6 +173,7 @@ class _UrdfWriter:
         com: tuple[float, float, float] = (0.0, 0.0, 0.0),
         inertia: tuple[float, float, float] = (0.0, 0.0, 0.0),
         visual: tuple[str, dict[str, str], tuple[float, float, float], str] | None = None,
+        extra_visuals: tuple[tuple[str, dict[str, str], tuple[float, float, float], str], ...] = (),
         collision: tuple[str, dict[str, str], tuple[float, float, float]] | None = None,
     ) -> None:
         link = ET.SubElement(self.robot, "link", name=name)
@@ -183,8 +184,8 @@ class _UrdfWriter:
         ET.SubElement(
             inertial, "inertia", ixx=_fmt(ixx), ixy="0", ixz="0", iyy=_fmt(iyy), iyz="0", izz=_fmt(izz)
         )
-        if visual is not None:
-            link.append(_visual_element(name, *visual))
+        for index, shape in enumerate(((visual,) if visual is not None else ()) + extra_visuals):
+            link.append(_visual_element(name if index == 0 else f"{name}_{index}", *shape))
         if collision is not None:
             shape, attrs, origin = collision
             element = ET.SubElement(link, "collision")
@@ -356,16 +357,16 @@ def build_humanoid_urdf(height: float = BODY_HEIGHT_M, mass: float = BODY_MASS_K
         f"radius of gyration {_fmt(GYRATION_FRACTION['head_neck'])} x length (Winter)"
     )
     head_centre = (0.0, 0.0, head_len - head_radius)
+    neck_len = head_len - 2 * head_radius + 0.02
     w.link(
         "head",
         head_mass,
         (0, 0, head_len * 0.6),
         (head_mass * head_k**2, head_mass * head_k**2, 0.4 * head_mass * head_radius**2),
         visual=("sphere", {"radius": _fmt(head_radius)}, head_centre, SKIN),
+        extra_visuals=(("cylinder", {"radius": "0.05", "length": _fmt(neck_len)}, (0, 0, neck_len / 2), SKIN),),
         collision=("sphere", {"radius": _fmt(head_radius)}, head_centre),
     )
-    neck_len = head_len - 2 * head_radius + 0.02
-    w.robot[-1].append(_visual_element("head_neck", "cylinder", {"radius": "0.05", "length": _fmt(neck_len)}, (0, 0, neck_len / 2), SKIN))
     w.chain("neck", "upper_thorax", "head", (0, 0, neck_height - midthoracic_height), [("x", (1, 0, 0), NECK_X), ("y", (0, 1, 0), NECK_Y)])
 
     # --- arms on a 3-DOF shoulder, 1-DOF elbow and 1-DOF wrist.

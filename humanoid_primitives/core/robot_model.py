@@ -169,19 +169,6 @@ class RobotModel:
             q[self.joint_index[f"{side}_ankle_y"]] = -knee_flexion / 2
         return q
 
-    def side_of(self, joint_name: str) -> str | None:
-        for side in SIDES:
-            if joint_name.startswith(side + "_"):
-                return side
-        return None
-
-    def joint_mask(self, names: list[str] | tuple[str, ...]) -> np.ndarray:
-        """(n_joints,) bool: True at the listed joints."""
-        mask = np.zeros(self.n_joints, dtype=bool)
-        mask[[self.joint_index[n] for n in names]] = True
-        return mask
-
-
 def _triple(text: str | None) -> tuple[float, float, float]:
     if not text:
         return (0.0, 0.0, 0.0)

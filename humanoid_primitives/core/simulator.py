@@ -196,14 +196,6 @@ class HumanoidSim:
         """m: height of the lowest contact-sphere bottom in the current configuration."""
         return float(self.contact_point_positions()[:, 2].min()) - self._contact_radius
 
-    def standing_base_position(self) -> np.ndarray:
-        """(3,) m: pelvis position at which the zero pose stands with the soles on the ground."""
-        pb = self._pb
-        pb.resetBasePositionAndOrientation(self.robot_id, [0, 0, 1.0], [0, 0, 0, 1])
-        for joint in self._joint_ids:
-            pb.resetJointState(self.robot_id, joint, 0.0, 0.0)
-        return np.array([0.0, 0.0, 1.0 - self._lowest_contact_height()])
-
     # ----------------------------------------------------------------- properties
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -232,12 +224,12 @@ class HumanoidSim:
         q = np.zeros(self._n) if q is None else np.asarray(q, dtype=float)
         if q.shape != (self._n,) or not np.all(np.isfinite(q)):
             raise ValueError(f"reset posture must be {self._n} finite angles, got shape {q.shape}")
-        base = self.standing_base_position()
         pb = self._pb
+        base = np.array([0.0, 0.0, 1.0])
+        pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
         for joint, angle in zip(self._joint_ids, q):
             pb.resetJointState(self.robot_id, joint, float(angle), 0.0)
-        pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
-        # Lower (or raise) the robot so that its lowest contact sphere just touches the ground.
+        # Lower the robot so that its lowest contact sphere just touches the ground.
         base[2] -= self._lowest_contact_height()
         pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
         pb.resetBaseVelocity(self.robot_id, [0, 0, 0], [0, 0, 0])
