@@ -1,4 +1,5 @@
 """ament_python package definition (colcon and pip both build from it)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup

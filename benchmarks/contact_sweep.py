@@ -10,6 +10,7 @@ and falls.
 
 Usage: python benchmarks/contact_sweep.py [--seconds 2]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,7 +40,9 @@ def trial(stiffness: float, damping: float, seconds: float, dynamics: RigidBodyD
         q_ref = sim.model.standing_posture()
         state = sim.reset(q_ref)
         position, orientation = state.base_position + [0, 0, 0.01], state.base_orientation
-        pybullet.resetBasePositionAndOrientation(sim.robot_id, position.tolist(), orientation.tolist(), physicsClientId=sim.client_id)
+        pybullet.resetBasePositionAndOrientation(
+            sim.robot_id, position.tolist(), orientation.tolist(), physicsClientId=sim.client_id
+        )
         state = sim.read_state()
         controller = PostureController.for_model(dynamics, q_ref, sim.time_step)
         weight = sim.model.total_mass * GRAVITY_MPS2
@@ -76,13 +79,15 @@ def main() -> None:
     args = parser.parse_args()
     dynamics = RigidBodyDynamics()
     chosen = SimConfig.from_yaml().contact
-    print(f"{'stiffness N/m':>13} {'damping N.s/m':>13} {'sink mm':>8} {'chatter N':>10} {'point N':>8} {'landing xW':>10} {'bounce':>6} {'fell':>5}")
+    header = ("stiffness N/m", "damping N.s/m", "sink mm", "chatter N", "point N", "landing xW", "bounce", "fell")
+    widths = (13, 13, 8, 10, 8, 10, 6, 5)
+    print(" ".join(f"{name:>{width}}" for name, width in zip(header, widths)))
     for stiffness, damping in itertools.product(STIFFNESS, DAMPING):
         r = trial(stiffness, damping, args.seconds, dynamics)
         mark = "  <- config" if (stiffness, damping) == (chosen.stiffness, chosen.damping) else ""
         print(
-            f"{stiffness:13.0e} {damping:13.0e} {r['sink_mm']:8.2f} {r['chatter_total_n']:10.2f} {r['chatter_point_n']:8.2f} "
-            f"{r['peak_weights']:10.2f} {str(r['bounce']):>6} {str(r['fell']):>5}{mark}"
+            f"{stiffness:13.0e} {damping:13.0e} {r['sink_mm']:8.2f} {r['chatter_total_n']:10.2f} "
+            f"{r['chatter_point_n']:8.2f} {r['peak_weights']:10.2f} {str(r['bounce']):>6} {str(r['fell']):>5}{mark}"
         )
     dynamics.close()
 

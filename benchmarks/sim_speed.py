@@ -9,6 +9,7 @@
 
 Usage: python benchmarks/sim_speed.py [--seconds 5] [--node-seconds 10]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,7 +39,11 @@ def core_speed(sim_seconds: float) -> dict[str, float]:
             t0 = time.perf_counter()
             applied = sim.clamp(tau)
             pybullet.setJointMotorControlArray(
-                sim.robot_id, sim._joint_ids, pybullet.TORQUE_CONTROL, forces=applied.tolist(), physicsClientId=sim.client_id
+                sim.robot_id,
+                sim._joint_ids,
+                pybullet.TORQUE_CONTROL,
+                forces=applied.tolist(),
+                physicsClientId=sim.client_id,
             )
             t1 = time.perf_counter()
             pybullet.stepSimulation(physicsClientId=sim.client_id)
@@ -67,7 +72,8 @@ def node_rate(seconds: float) -> dict[str, float]:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from humanoid_primitives.nodes.messages import LATEST_VALUE_QOS, seconds as stamp_seconds
+    from humanoid_primitives.nodes.messages import LATEST_VALUE_QOS
+    from humanoid_primitives.nodes.messages import seconds as stamp_seconds
 
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -128,7 +134,9 @@ def main() -> None:
     print(f"core, headless, robot standing, {core['steps']} steps of 1 ms (fell: {core['fell']})")
     print(f"  real-time factor, pybullet.stepSimulation only      {core['rtf_stepSimulation']:6.2f} x")
     print(f"  real-time factor, HumanoidSim.step                  {core['rtf_step']:6.2f} x")
-    print(f"  real-time factor, step + full state read-out        {core['rtf_step_and_readout']:6.2f} x   (goal >= 3 x)")
+    print(
+        f"  real-time factor, step + full state read-out        {core['rtf_step_and_readout']:6.2f} x   (goal >= 3 x)"
+    )
     node = node_rate(args.node_seconds)
     print(f"simulator node, realtime mode, {args.node_seconds:g} s, subscriber in another process")
     print(f"  /joint_states publish rate at the subscriber        {node['publish_rate_hz']:8.1f} Hz (goal >= 990 Hz)")

@@ -12,6 +12,7 @@ It assembles each step's state from /joint_states and /base_state, computes PD +
 (gravity and foot contact) torques and sends them on /effort_commands, then prints how the
 pelvis height and the foot loads went.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,10 +31,15 @@ from humanoid_primitives.nodes.messages import StateSynchronizer
 
 
 class StandClient(Node):
-    def __init__(self) -> None:
-        super().__init__("stand_client")
+    """PD + standing-equilibrium torques for every simulator step (``node_kwargs`` go to
+    rclpy's Node, e.g. ``context=``)."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("stand_client", **node_kwargs)
         self.model = RobotModel.load()
-        self.controller = PostureController.for_model(RigidBodyDynamics(self.model), self.model.standing_posture(), 0.001)
+        self.controller = PostureController.for_model(
+            RigidBodyDynamics(self.model), self.model.standing_posture(), 0.001
+        )
         self.sync = StateSynchronizer(self.model.joint_names)
         self.states = []
         self.commands = self.create_publisher(JointState, "/effort_commands", 10)

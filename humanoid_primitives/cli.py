@@ -1,4 +1,5 @@
 """``hp``: the package's command line (one command, several subcommands)."""
+
 from __future__ import annotations
 
 import argparse
@@ -29,7 +30,9 @@ def _urdf(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hp", description="humanoid_primitives: walking from learned motion primitives")
+    parser = argparse.ArgumentParser(
+        prog="hp", description="humanoid_primitives: walking from learned motion primitives"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     stand = sub.add_parser("stand", help="stand in the simulator (headless), print a summary, write a picture")

@@ -2,6 +2,7 @@
 graph API (the ``ros2`` CLI is not installable from the pip wheels). Output is shaped like
 ``ros2 topic`` / ``ros2 node``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -11,7 +12,8 @@ import os
 import sys
 import time
 from collections import deque
-from typing import Callable, TextIO
+from collections.abc import Callable
+from typing import TextIO
 
 import rclpy
 from rclpy.node import Node
@@ -180,7 +182,9 @@ def topic_hz(node: Node, topic: str, window: int, duration: float | None, timeou
     """Print the receive rate every second, like ``ros2 topic hz`` (wall clock)."""
     msg_type = message_class(wait_for_topic(node, topic, timeout))
     arrivals: deque[float] = deque(maxlen=window + 1)
-    node.create_subscription(msg_type, topic, lambda _msg: arrivals.append(time.monotonic()), compatible_qos(node, topic, depth=100))
+    node.create_subscription(
+        msg_type, topic, lambda _msg: arrivals.append(time.monotonic()), compatible_qos(node, topic, depth=100)
+    )
     start = time.monotonic()
     next_report = start + 1.0
     printed = False
@@ -218,7 +222,9 @@ def add_arguments(subparsers) -> None:
     hz = topic_sub.add_parser("hz", help="print the rate of a topic")
     hz.add_argument("topic")
     hz.add_argument("--window", "-w", type=int, default=10000, help="number of messages the statistics cover")
-    hz.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: run until Ctrl-C)")
+    hz.add_argument(
+        "--duration", type=float, default=None, help="stop after this many seconds (default: run until Ctrl-C)"
+    )
     hz.add_argument("--timeout", type=float, default=DISCOVERY_TIMEOUT_S, help="seconds to wait for the topic")
     node = subparsers.add_parser("node", help="list nodes (like ros2 node list)")
     node_sub = node.add_subparsers(dest="node_command", required=True)

@@ -7,6 +7,7 @@ One place decides it, in this order:
 3. the source tree (running from a checkout, or an editable install);
 4. ``<sys.prefix>/share/humanoid_primitives`` (a plain ``pip install`` of the package).
 """
+
 from __future__ import annotations
 
 import os

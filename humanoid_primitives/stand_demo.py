@@ -3,6 +3,7 @@
 The torques come from :class:`PostureController` (PD about the standing posture plus the
 static-equilibrium torques); nothing else holds the robot up.
 """
+
 from __future__ import annotations
 
 import io
@@ -32,9 +33,7 @@ class StandSummary:
     cop_m: np.ndarray
 
     def lines(self) -> list[str]:
-        cop = ", ".join(
-            f"{side} ({x:+.3f}, {y:+.3f})" for side, (x, y) in zip(("left", "right"), self.cop_m[:, :2])
-        )
+        cop = ", ".join(f"{side} ({x:+.3f}, {y:+.3f})" for side, (x, y) in zip(("left", "right"), self.cop_m[:, :2]))
         return [
             f"simulated        {self.sim_duration_s:.2f} s in {self.wall_duration_s:.2f} s wall "
             f"(real-time factor {self.sim_duration_s / self.wall_duration_s:.2f})",

@@ -1,5 +1,6 @@
 """Test isolation: localhost-only discovery and a ROS domain of this run's own, set before
 any rclpy context is created, so that parallel runs on one machine never cross-talk."""
+
 from __future__ import annotations
 
 import os

@@ -1,4 +1,5 @@
 """Effort command validation and the command watchdog (core, no rclpy)."""
+
 from __future__ import annotations
 
 import math

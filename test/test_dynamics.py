@@ -1,5 +1,6 @@
 """Rigid-body model queries (Jacobians, inverse dynamics, standing equilibrium) and the
 posture controller built on them."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -50,7 +51,9 @@ def test_point_jacobian_matches_finite_differences(dynamics):
         axis = np.zeros(3)
         axis[k] = 1.0
         turned = [
-            pybullet.multiplyTransforms([0, 0, 0], pybullet.getQuaternionFromAxisAngle(axis, sign * eps), [0, 0, 0], base_orientation)[1]
+            pybullet.multiplyTransforms(
+                [0, 0, 0], pybullet.getQuaternionFromAxisAngle(axis, sign * eps), [0, 0, 0], base_orientation
+            )[1]
             for sign in (1, -1)
         ]
         numeric[:, 3 + k] = (
@@ -73,7 +76,9 @@ def test_angular_jacobian_matches_finite_differences(dynamics):
         before = _rotation(dynamics.link_pose("right_toes", q - dq, base_position, base_orientation)[1])
         after = _rotation(dynamics.link_pose("right_toes", q + dq, base_position, base_orientation)[1])
         delta = after @ before.T  # world-frame rotation; small: I + skew(rotation vector)
-        rotation_vector = 0.5 * np.array([delta[2, 1] - delta[1, 2], delta[0, 2] - delta[2, 0], delta[1, 0] - delta[0, 1]])
+        rotation_vector = 0.5 * np.array(
+            [delta[2, 1] - delta[1, 2], delta[0, 2] - delta[2, 0], delta[1, 0] - delta[0, 1]]
+        )
         np.testing.assert_allclose(jacobian[3:, 6 + j], rotation_vector / (2 * eps), atol=2e-4)
 
 

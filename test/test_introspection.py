@@ -1,4 +1,5 @@
 """`hp topic list|echo|hz` and `hp node list` against a simulator running in its own process."""
+
 from __future__ import annotations
 
 import re
@@ -20,17 +21,10 @@ def start_simulator(*parameters: str) -> subprocess.Popen:
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-@pytest.fixture
-def lockstep_simulator():
-    process = start_simulator("clock_mode:=lockstep")
-    yield process
-    process.terminate()
-    process.wait(timeout=10)
-
-
-@pytest.fixture
-def realtime_simulator():
-    process = start_simulator("clock_mode:=realtime")
+@pytest.fixture(params=["lockstep"])
+def simulator_process(request):
+    """A simulator node in its own process; parametrize indirectly for another clock mode."""
+    process = start_simulator(f"clock_mode:={request.param}")
     yield process
     process.terminate()
     process.wait(timeout=10)
@@ -44,12 +38,19 @@ def test_message_to_yaml_is_shaped_like_ros2_topic_echo():
     msg = JointState(name=["a", "b"], position=[0.5, -1.0], velocity=[], effort=[2.0, 3.0])
     msg.header.frame_id = "world"
     text = message_to_yaml(msg)
-    assert text.splitlines()[:6] == ["header:", "  stamp:", "    sec: 0", "    nanosec: 0", "  frame_id: world", "name:"]
+    assert text.splitlines()[:6] == [
+        "header:",
+        "  stamp:",
+        "    sec: 0",
+        "    nanosec: 0",
+        "  frame_id: world",
+        "name:",
+    ]
     assert "- a\n- b" in text and "velocity: []" in text and "- -1.0" in text
     assert "position: '<sequence type: 2 items>'" in message_to_yaml(msg, no_arr=True)
 
 
-def test_echo_once_prints_a_joint_state(lockstep_simulator):
+def test_echo_once_prints_a_joint_state(simulator_process):
     result = hp("topic", "echo", "/joint_states", "--once", "--timeout", "20")
     assert result.returncode == 0, result.stderr
     out = result.stdout
@@ -58,7 +59,7 @@ def test_echo_once_prints_a_joint_state(lockstep_simulator):
     assert re.search(r"^position:\n- ", out, re.M) and re.search(r"^effort:\n- ", out, re.M)
 
 
-def test_topic_and_node_list(lockstep_simulator):
+def test_topic_and_node_list(simulator_process):
     hp("topic", "echo", "/clock", "--once", "--timeout", "20")  # wait until the simulator is up
     listing = hp("topic", "list", "-t")
     assert listing.returncode == 0, listing.stderr
@@ -74,7 +75,8 @@ def test_topic_and_node_list(lockstep_simulator):
     assert "/simulator" in nodes.stdout.splitlines()
 
 
-def test_hz_reports_the_realtime_rate(realtime_simulator):
+@pytest.mark.parametrize("simulator_process", ["realtime"], indirect=True)
+def test_hz_reports_the_realtime_rate(simulator_process):
     result = hp("topic", "hz", "/joint_states", "--duration", "4", "--timeout", "20")
     assert result.returncode == 0, result.stderr
     rates = [float(r) for r in re.findall(r"^average rate: ([0-9.]+)$", result.stdout, re.M)]

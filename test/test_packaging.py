@@ -1,5 +1,6 @@
 """The package as ROS 2 sees it: package.xml, colcon build, executables where `ros2 run`
 looks, and the data files found through the ament index after install."""
+
 from __future__ import annotations
 
 import os
@@ -41,7 +42,9 @@ def test_colcon_build_installs_the_nodes(tmp_path):
     shutil.copytree(
         ROOT,
         source,
-        ignore=shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "*.egg-info", "__pycache__", ".pytest_cache"),
+        ignore=shutil.ignore_patterns(
+            ".venv", ".git", "build", "install", "log", "*.egg-info", "__pycache__", ".pytest_cache"
+        ),
     )
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
     result = subprocess.run(

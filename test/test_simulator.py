@@ -1,4 +1,5 @@
 """The pybullet simulator core: torque mode, clamping, read-out, contact and fall detection."""
+
 from __future__ import annotations
 
 import math

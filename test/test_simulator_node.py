@@ -1,48 +1,23 @@
 """The simulator node in-process: standing through /effort_commands in lockstep, every
 bad-input path, and the command watchdog in realtime mode."""
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
 import pytest
-from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosutil import load_example, spin_until
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
-from humanoid_primitives.core.control import PostureController
-from humanoid_primitives.core.dynamics import RigidBodyDynamics
 from humanoid_primitives.core.simulator import GRAVITY_MPS2
 from humanoid_primitives.nodes import messages
 from humanoid_primitives.nodes.simulator_node import SimulatorNode
-from rosutil import spin_until
 
-
-class StandingTestController(Node):
-    """Test scaffold: PD + gravity (standing equilibrium) torques sent on /effort_commands
-    for every state the simulator publishes."""
-
-    def __init__(self, context, model):
-        super().__init__("standing_test_controller", context=context)
-        self.model = model
-        self.dynamics = RigidBodyDynamics(model)
-        self.controller = PostureController.for_model(self.dynamics, model.standing_posture(), 0.001)
-        self.sync = messages.StateSynchronizer(model.joint_names)
-        self.states = []
-        self.pub = self.create_publisher(JointState, "/effort_commands", 10)
-        self.create_subscription(JointState, "/joint_states", lambda m: self._on(self.sync.add_joint_state(m)), 10)
-        self.create_subscription(Odometry, "/base_state", lambda m: self._on(self.sync.add_base_state(m)), 10)
-        self.create_subscription(Float64MultiArray, "/foot_contacts", self.sync.add_foot_contacts, 10)
-
-    def _on(self, state) -> None:
-        if state is None:
-            return
-        self.states.append(state)
-        tau = self.controller.torques(state.q, state.dq, state.base_position, state.base_orientation)
-        self.pub.publish(JointState(name=list(self.model.joint_names), effort=tau.tolist()))
+StandClient = load_example("stand_client").StandClient
 
 
 def make_sim(context, **parameters) -> SimulatorNode:
@@ -52,7 +27,7 @@ def make_sim(context, **parameters) -> SimulatorNode:
 
 def test_stands_five_seconds_through_effort_commands_in_lockstep(ros_context, robot_model):
     sim = make_sim(ros_context, clock_mode="lockstep")
-    controller = StandingTestController(ros_context, robot_model)
+    controller = StandClient(context=ros_context)  # the user-facing example, in-process
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(controller)
@@ -74,21 +49,32 @@ def test_stands_five_seconds_through_effort_commands_in_lockstep(ros_context, ro
         sim.destroy_node()
 
 
+class SimulatorHarness:
+    """A simulator node and a tester node (publisher of /effort_commands, recorder of
+    /joint_states) on one executor."""
+
+    def __init__(self, context, history: int = 10, **parameters) -> None:
+        self.sim = make_sim(context, **parameters)
+        self.tester = Node("simulator_tester", context=context)
+        self.received: list[JointState] = []
+        self.tester.create_subscription(JointState, "/joint_states", self.received.append, history)
+        self.pub = self.tester.create_publisher(JointState, "/effort_commands", 10)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.sim)
+        self.executor.add_node(self.tester)
+        assert spin_until(self.executor, lambda: self.pub.get_subscription_count() > 0 and self.received, 10.0)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.tester.destroy_node()
+        self.sim.destroy_node()
+
+
 @pytest.fixture
 def lockstep(ros_context):
-    sim = make_sim(ros_context, clock_mode="lockstep")
-    tester = Node("bad_input_tester", context=ros_context)
-    received: list[JointState] = []
-    tester.create_subscription(JointState, "/joint_states", received.append, 10)
-    pub = tester.create_publisher(JointState, "/effort_commands", 10)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(sim)
-    executor.add_node(tester)
-    assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and received, 10.0)
-    yield sim, pub, executor, received
-    executor.shutdown()
-    tester.destroy_node()
-    sim.destroy_node()
+    harness = SimulatorHarness(ros_context, clock_mode="lockstep")
+    yield harness.sim, harness.pub, harness.executor, harness.received
+    harness.close()
 
 
 def _send_and_wait(executor, pub, sim, msg, expect_step: bool) -> None:
@@ -140,18 +126,11 @@ def test_effort_beyond_limit_is_clamped(lockstep, robot_model):
 
 def test_watchdog_damps_within_one_step_and_recovers(ros_context, robot_model):
     timeout = 0.02
-    sim = make_sim(ros_context, clock_mode="realtime", command_timeout=timeout)
-    tester = Node("watchdog_tester", context=ros_context)
-    received: list[JointState] = []
-    tester.create_subscription(JointState, "/joint_states", received.append, 1000)
-    pub = tester.create_publisher(JointState, "/effort_commands", 10)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(sim)
-    executor.add_node(tester)
+    harness = SimulatorHarness(ros_context, history=1000, clock_mode="realtime", command_timeout=timeout)
+    sim, pub, executor, received = harness.sim, harness.pub, harness.executor, harness.received
     elbow = robot_model.joint_index["left_elbow"]
     command = JointState(name=["left_elbow"], effort=[3.0])
     try:
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and received, 10.0)
         # 1. commands flow: the elbow torque is applied
         for _ in range(200):
             pub.publish(command)
@@ -178,9 +157,7 @@ def test_watchdog_damps_within_one_step_and_recovers(ros_context, robot_model):
             executor.spin_once(timeout_sec=0.001)
         assert spin_until(executor, lambda: len(received) > count + 5 and received[-1].effort[elbow] == 3.0, 5.0)
     finally:
-        executor.shutdown()
-        tester.destroy_node()
-        sim.destroy_node()
+        harness.close()
 
 
 def test_invalid_clock_mode_is_refused(ros_context):

@@ -1,4 +1,5 @@
 """The main job for now: `hp stand` prints a summary and writes a picture."""
+
 from __future__ import annotations
 
 import subprocess

@@ -1,5 +1,6 @@
 """The humanoid model: structure of the paper's section II, human proportions, and that the
 committed URDF is exactly what the anthropometric builder produces."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,5 +1,6 @@
 """From outside, as a user would: the example controller in its own process drives the
 simulator node in another, over the documented topics."""
+
 from __future__ import annotations
 
 import re
@@ -12,7 +13,14 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_example_client_holds_the_robot_standing_over_topics():
     simulator = subprocess.Popen(
-        [sys.executable, "-m", "humanoid_primitives.nodes.simulator_node", "--ros-args", "--params-file", str(ROOT / "config" / "simulator.yaml")],
+        [
+            sys.executable,
+            "-m",
+            "humanoid_primitives.nodes.simulator_node",
+            "--ros-args",
+            "--params-file",
+            str(ROOT / "config" / "simulator.yaml"),
+        ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -27,7 +35,11 @@ def test_example_client_holds_the_robot_standing_over_topics():
         simulator.terminate()
         simulator.wait(timeout=10)
     assert result.returncode == 0, result.stderr
-    match = re.search(r"(\d+) steps to t=([0-9.]+) s; pelvis height ([0-9.]+)\.\.([0-9.]+) m; foot loads left ([0-9.]+) N, right ([0-9.]+) N", result.stdout)
+    match = re.search(
+        r"(\d+) steps to t=([0-9.]+) s; pelvis height ([0-9.]+)\.\.([0-9.]+) m; "
+        r"foot loads left ([0-9.]+) N, right ([0-9.]+) N",
+        result.stdout,
+    )
     assert match, result.stdout
     steps, t_end, low, high, left, right = (float(g) for g in match.groups())
     assert t_end >= 1.5 and steps >= 1400

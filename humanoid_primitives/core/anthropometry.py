@@ -25,6 +25,7 @@ and of a right limb inward.
 Regenerate with ``hp urdf`` (writes the file atomically); ``test/test_urdf.py`` checks that
 the committed file equals what this module builds.
 """
+
 from __future__ import annotations
 
 import math
@@ -146,7 +147,9 @@ def _vec(*values: float) -> str:
     return " ".join(_fmt(v) for v in values)
 
 
-def _visual_element(name: str, shape: str, attrs: dict[str, str], origin: tuple[float, float, float], rgba: str) -> ET.Element:
+def _visual_element(
+    name: str, shape: str, attrs: dict[str, str], origin: tuple[float, float, float], rgba: str
+) -> ET.Element:
     element = ET.Element("visual")
     ET.SubElement(element, "origin", xyz=_vec(*origin), rpy="0 0 0")
     geometry = ET.SubElement(element, "geometry")
@@ -181,9 +184,7 @@ class _UrdfWriter:
         ET.SubElement(inertial, "origin", xyz=_vec(*com), rpy="0 0 0")
         ET.SubElement(inertial, "mass", value=_fmt(mass))
         ixx, iyy, izz = inertia
-        ET.SubElement(
-            inertial, "inertia", ixx=_fmt(ixx), ixy="0", ixz="0", iyy=_fmt(iyy), iyz="0", izz=_fmt(izz)
-        )
+        ET.SubElement(inertial, "inertia", ixx=_fmt(ixx), ixy="0", ixz="0", iyy=_fmt(iyy), iyz="0", izz=_fmt(izz))
         for index, shape in enumerate(((visual,) if visual is not None else ()) + extra_visuals):
             link.append(_visual_element(name if index == 0 else f"{name}_{index}", *shape))
         if collision is not None:
@@ -342,7 +343,10 @@ def build_humanoid_urdf(height: float = BODY_HEIGHT_M, mass: float = BODY_MASS_K
             collision=("box", {"size": _vec(*size)}, (0, 0, length / 2)),
         )
         w.chain(
-            joint_name, parent, link_name, (0, 0, bottom_height - parent_height),
+            joint_name,
+            parent,
+            link_name,
+            (0, 0, bottom_height - parent_height),
             [("x", (1, 0, 0), TRUNK_X), ("y", (0, 1, 0), TRUNK_Y)],
         )
         parent_height = bottom_height
@@ -367,11 +371,19 @@ def build_humanoid_urdf(height: float = BODY_HEIGHT_M, mass: float = BODY_MASS_K
         extra_visuals=(("cylinder", {"radius": "0.05", "length": _fmt(neck_len)}, (0, 0, neck_len / 2), SKIN),),
         collision=("sphere", {"radius": _fmt(head_radius)}, head_centre),
     )
-    w.chain("neck", "upper_thorax", "head", (0, 0, neck_height - midthoracic_height), [("x", (1, 0, 0), NECK_X), ("y", (0, 1, 0), NECK_Y)])
+    w.chain(
+        "neck",
+        "upper_thorax",
+        "head",
+        (0, 0, neck_height - midthoracic_height),
+        [("x", (1, 0, 0), NECK_X), ("y", (0, 1, 0), NECK_Y)],
+    )
 
     # --- arms on a 3-DOF shoulder, 1-DOF elbow and 1-DOF wrist.
     for side, sign in (("left", 1.0), ("right", -1.0)):
-        _add_arm(w, side, sign, mass, h, shoulder_height - midthoracic_height, shoulder_height, elbow_height, wrist_height)
+        _add_arm(
+            w, side, sign, mass, h, shoulder_height - midthoracic_height, shoulder_height, elbow_height, wrist_height
+        )
 
     w.comment(f"total mass {_fmt(w.total_mass)} kg")
     return w.xml()
@@ -384,7 +396,9 @@ def _mirror_roll(spec: JointSpec, sign: float) -> JointSpec:
     return JointSpec(-spec.upper, -spec.lower, spec.effort, spec.velocity)
 
 
-def _add_leg(w: _UrdfWriter, side: str, sign: float, mass: float, hip_height: float, knee_height: float, ankle_height: float) -> None:
+def _add_leg(
+    w: _UrdfWriter, side: str, sign: float, mass: float, hip_height: float, knee_height: float, ankle_height: float
+) -> None:
     thigh_len = hip_height - knee_height
     shank_len = knee_height - ankle_height
     foot_len = FOOT_LENGTH_FRACTION * (hip_height / HEIGHT_FRACTION["hip"])
@@ -408,7 +422,10 @@ def _add_leg(w: _UrdfWriter, side: str, sign: float, mass: float, hip_height: fl
         collision=("cylinder", {"radius": _fmt(r * 0.8), "length": _fmt(thigh_len * 0.8)}, (0, 0, -thigh_len / 2)),
     )
     w.chain(
-        f"{side}_hip", "pelvis", f"{side}_thigh", (0, sign * HIP_JOINT_HALF_SPACING, 0),
+        f"{side}_hip",
+        "pelvis",
+        f"{side}_thigh",
+        (0, sign * HIP_JOINT_HALF_SPACING, 0),
         [("z", (0, 0, 1), HIP_Z), ("x", (1, 0, 0), _mirror_roll(HIP_ROLL_OUT, sign)), ("y", (0, 1, 0), HIP_Y)],
     )
 
@@ -441,7 +458,10 @@ def _add_leg(w: _UrdfWriter, side: str, sign: float, mass: float, hip_height: fl
         visual=("box", {"size": _vec(*body_size)}, body_centre, SHOE),
     )
     w.chain(
-        f"{side}_ankle", f"{side}_shank", f"{side}_foot", (0, 0, -shank_len),
+        f"{side}_ankle",
+        f"{side}_shank",
+        f"{side}_foot",
+        (0, 0, -shank_len),
         [("y", (0, 1, 0), ANKLE_Y), ("x", (1, 0, 0), ANKLE_X)],
     )
     toe_height = 0.4 * ankle_height
@@ -478,8 +498,15 @@ def _add_leg(w: _UrdfWriter, side: str, sign: float, mass: float, hip_height: fl
 
 
 def _add_arm(
-    w: _UrdfWriter, side: str, sign: float, mass: float, h: float,
-    shoulder_above_midthoracic: float, shoulder_height: float, elbow_height: float, wrist_height: float,
+    w: _UrdfWriter,
+    side: str,
+    sign: float,
+    mass: float,
+    h: float,
+    shoulder_above_midthoracic: float,
+    shoulder_height: float,
+    elbow_height: float,
+    wrist_height: float,
 ) -> None:
     upper_len = shoulder_height - elbow_height
     fore_len = elbow_height - wrist_height
@@ -507,7 +534,10 @@ def _add_arm(
         )
         if joint_origin is None:
             w.chain(
-                f"{side}_shoulder", parent, f"{side}_upper_arm", (0, sign * SHOULDER_JOINT_HALF_SPACING, shoulder_above_midthoracic),
+                f"{side}_shoulder",
+                parent,
+                f"{side}_upper_arm",
+                (0, sign * SHOULDER_JOINT_HALF_SPACING, shoulder_above_midthoracic),
                 [
                     ("y", (0, 1, 0), SHOULDER_Y),
                     ("x", (1, 0, 0), _mirror_roll(SHOULDER_ROLL_OUT, sign)),

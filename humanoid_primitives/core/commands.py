@@ -4,11 +4,12 @@ No rclpy here: the simulator node converts ``sensor_msgs/JointState`` to plain l
 hands them to :class:`EffortCommandParser`; :class:`CommandWatchdog` decides when the last
 valid command is too old and the joints must fall back to :func:`damping_torques`.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

@@ -7,6 +7,7 @@ and blow up. The human-like segment inertias of this robot are small where two j
 on a light link (toes 2·10⁻⁴ kg·m², trunk pitch about 0.03 kg·m²), so gains are always
 passed through :func:`bounded_gains` before use.
 """
+
 from __future__ import annotations
 
 import fnmatch
@@ -82,7 +83,7 @@ class PostureController:
         q_ref: np.ndarray,
         time_step: float,
         table: tuple[tuple[str, float, float], ...] = DEFAULT_HOLD_GAINS,
-    ) -> "PostureController":
+    ) -> PostureController:
         kp, kd = gains_by_pattern(dynamics.model, table)
         kp, kd = bounded_gains(kp, kd, dynamics.effective_joint_inertia(q_ref), time_step)
         return cls(dynamics, np.asarray(q_ref, float).copy(), kp, kd)

@@ -10,6 +10,7 @@ layout used everywhere in this module: ``[base linear (3), base angular (3), joi
 base velocities and forces in the world frame, base torques about the pelvis origin (which is
 the pelvis centre of mass, see the URDF).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -155,7 +156,9 @@ class RigidBodyDynamics:
         )
         return np.asarray(forces)
 
-    def generalized_gravity(self, q: np.ndarray, base_position=(0, 0, 0), base_orientation=IDENTITY_QUATERNION) -> np.ndarray:
+    def generalized_gravity(
+        self, q: np.ndarray, base_position=(0, 0, 0), base_orientation=IDENTITY_QUATERNION
+    ) -> np.ndarray:
         """(6 + n,) generalized forces that hold the configuration against gravity when the
         pelvis is supported (the gravity part of h0)."""
         zeros = np.zeros(self.n)

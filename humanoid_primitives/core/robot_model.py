@@ -7,6 +7,7 @@ order, which is the order of the actuated joints in the URDF. Contact-point arra
 foot as heel inner, heel outer, ball inner, ball outer, toe inner, toe outer (the paper's
 points 1-6, Fig. 2).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -100,7 +101,7 @@ class RobotModel:
             raise ValueError(f"{source}: contact point links missing (each a fixed child of a foot link): {missing}")
 
     @classmethod
-    def load(cls, path: str | Path | None = None) -> "RobotModel":
+    def load(cls, path: str | Path | None = None) -> RobotModel:
         """Load the URDF at ``path`` (default: the package's ``urdf/humanoid.urdf``)."""
         path = Path(path) if path is not None else paths.urdf_path()
         return cls(path.read_text(), source=str(path))
@@ -168,6 +169,7 @@ class RobotModel:
             q[self.joint_index[f"{side}_knee"]] = knee_flexion
             q[self.joint_index[f"{side}_ankle_y"]] = -knee_flexion / 2
         return q
+
 
 def _triple(text: str | None) -> tuple[float, float, float]:
     if not text:

@@ -11,6 +11,7 @@ spheres, whose visco-elastic contact (stiffness, damping, friction) is set from
 links are merged into the foot and toe links on loading (a third fewer bodies for the
 physics to step); each contact pybullet reports is assigned to the nearest sphere.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -26,7 +27,7 @@ import pybullet_data
 import yaml
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.robot_model import RobotModel
 
 GRAVITY_MPS2 = 9.81
 
@@ -58,15 +59,17 @@ class SimConfig:
     contact: ContactParams = field(default_factory=ContactParams)
 
     @classmethod
-    def from_parameters(cls, params: dict) -> "SimConfig":
+    def from_parameters(cls, params: dict) -> SimConfig:
         """Build from a flat dict of node parameters (``contact_stiffness`` etc.); unknown keys
         are ignored so that one YAML block can serve both the node and this class."""
-        contact = {f.name: float(params[f"contact_{f.name}"]) for f in fields(ContactParams) if f"contact_{f.name}" in params}
+        contact = {
+            f.name: float(params[f"contact_{f.name}"]) for f in fields(ContactParams) if f"contact_{f.name}" in params
+        }
         own = {f.name: params[f.name] for f in fields(cls) if f.name != "contact" and f.name in params}
         return cls(contact=ContactParams(**contact), **own)
 
     @classmethod
-    def from_yaml(cls, path: str | Path | None = None, node_name: str = "simulator") -> "SimConfig":
+    def from_yaml(cls, path: str | Path | None = None, node_name: str = "simulator") -> SimConfig:
         """Read the ``node_name.ros__parameters`` block of ``config/simulator.yaml``."""
         path = Path(path) if path is not None else paths.config_path("simulator.yaml")
         document = yaml.safe_load(Path(path).read_text()) or {}
@@ -158,11 +161,11 @@ class HumanoidSim:
         self._contact_parent = np.array([link_index[parent] for _, parent, _ in self.model.contact_points])
         self._contact_local = np.array([offset for _, _, offset in self.model.contact_points])
         self._foot_link_ids = sorted({int(i) for i in self._contact_parent})
-        self._slots_of_link = {
-            link: np.flatnonzero(self._contact_parent == link) for link in self._foot_link_ids
-        }
+        self._slots_of_link = {link: np.flatnonzero(self._contact_parent == link) for link in self._foot_link_ids}
         self._contact_parent_row = np.searchsorted(self._foot_link_ids, self._contact_parent)
-        self._contact_radius = min(shape[3][0] for shape in pb.getCollisionShapeData(self.robot_id, self._foot_link_ids[0]))
+        self._contact_radius = min(
+            shape[3][0] for shape in pb.getCollisionShapeData(self.robot_id, self._foot_link_ids[0])
+        )
         # No hidden drag: pybullet's default per-link velocity damping (0.04) is switched off.
         for link in link_index.values():
             pb.changeDynamics(self.robot_id, link, linearDamping=0.0, angularDamping=0.0)
@@ -258,7 +261,9 @@ class HumanoidSim:
         Returns the torques actually applied (clamped to the effort limits).
         """
         applied = self.clamp(tau)
-        self._pb.setJointMotorControlArray(self.robot_id, self._joint_ids, pybullet.TORQUE_CONTROL, forces=applied.tolist())
+        self._pb.setJointMotorControlArray(
+            self.robot_id, self._joint_ids, pybullet.TORQUE_CONTROL, forces=applied.tolist()
+        )
         self._pb.stepSimulation()
         self._tau = applied
         self._steps += 1
@@ -353,14 +358,14 @@ class HumanoidSim:
                 pass
             self._client = -1
 
-    def __enter__(self) -> "HumanoidSim":
+    def __enter__(self) -> HumanoidSim:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
 
 
-def load_robot(pb: "_ClientBound", model: RobotModel, fixed_base: bool) -> int:
+def load_robot(pb: _ClientBound, model: RobotModel, fixed_base: bool) -> int:
     """Load the model's URDF into a client: inertias from the file (not recomputed from the
     collision shapes) and fixed links merged into their parents. Returns the body id."""
     source = model.source if Path(model.source).is_file() else str(paths.urdf_path())

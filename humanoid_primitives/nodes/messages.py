@@ -23,6 +23,7 @@ QoS: the simulator publishes state reliably with depth 1 so that any subscriber,
 or reliable, matches; the package's own subscribers to 1 kHz streams are best-effort depth 1
 (latest value wins).
 """
+
 from __future__ import annotations
 
 import array
@@ -41,10 +42,16 @@ from humanoid_primitives.core.robot_model import CONTACT_POINTS_PER_FOOT
 from humanoid_primitives.core.simulator import SimState
 
 STATE_PUBLISH_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
 )
 LATEST_VALUE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
 )
 
 FOOT_CONTACT_COLUMNS = tuple(f"fz_{p}" for p in CONTACT_POINTS_PER_FOOT) + ("cop_x", "cop_y", "fz_total")

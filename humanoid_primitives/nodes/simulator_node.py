@@ -15,6 +15,7 @@ Clock modes (parameter ``clock_mode``):
   (0 disables), the joints get the safe damping torque from the next step on and a warning
   is logged; a fresh command resumes control.
 """
+
 from __future__ import annotations
 
 import sys
