@@ -21,7 +21,7 @@ setup(
     zip_safe=False,
     maintainer="humanoid_primitives developers",
     maintainer_email="dev@humanoid-primitives.invalid",
-    description="A simulated humanoid that walks by composing motion primitives learned by SVM regression (ROS 2 Jazzy).",
+    description="A simulated humanoid walking from motion primitives learned by SVM regression (ROS 2 Jazzy).",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -1,4 +1,5 @@
 """Lint and format checks (ruff, configured in ruff.toml) on all Python in the repository."""
+
 from __future__ import annotations
 
 import subprocess
