@@ -44,7 +44,7 @@ def trial(stiffness: float, damping: float, seconds: float, dynamics: RigidBodyD
             sim.robot_id, position.tolist(), orientation.tolist(), physicsClientId=sim.client_id
         )
         state = sim.read_state()
-        controller = PostureController.for_model(dynamics, q_ref, sim.time_step)
+        controller = PostureController(dynamics, q_ref, sim.time_step)
         weight = sim.model.total_mass * GRAVITY_MPS2
         totals, per_point = [], []
         landed = bounced = fell = False

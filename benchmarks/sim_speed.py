@@ -31,7 +31,7 @@ def core_speed(sim_seconds: float) -> dict[str, float]:
         dynamics = RigidBodyDynamics(sim.model)
         q_ref = sim.model.standing_posture()
         state = sim.reset(q_ref)
-        controller = PostureController.for_model(dynamics, q_ref, sim.time_step)
+        controller = PostureController(dynamics, q_ref, sim.time_step)
         steps = int(sim_seconds / sim.time_step)
         raw = step_only = full = 0.0
         for _ in range(steps):

@@ -13,8 +13,8 @@ simulator:
     safe_damping_gain: 10.0       # N·m·s/rad of the watchdog's damping (bounded per joint for stability)
     idle_republish_period: 0.1    # s of wall time between republished states while lockstep waits
     # Visco-elastic contact of each of the 12 foot contact points (see benchmarks/contact_sweep.py)
-    contact_stiffness: 100000.0   # N/m
-    contact_damping: 1000.0       # N·s/m
+    contact_stiffness: 1000000.0  # N/m
+    contact_damping: 3000.0       # N·s/m
     contact_lateral_friction: 0.9
     contact_spinning_friction: 0.005
     contact_rolling_friction: 0.0

@@ -57,7 +57,7 @@ def stand(duration_s: float = 5.0, picture: Path | None = None, config: SimConfi
         dynamics = RigidBodyDynamics(sim.model)
         q_ref = sim.model.standing_posture()
         state = sim.reset(q_ref)
-        controller = PostureController.for_model(dynamics, q_ref, sim.time_step)
+        controller = PostureController(dynamics, q_ref, sim.time_step)
         steps = int(round(duration_s / sim.time_step))
         heights = np.empty(steps)
         forces = np.empty(steps)

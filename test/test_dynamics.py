@@ -122,7 +122,7 @@ def test_posture_controller_holds_the_robot_standing(dynamics, robot_model):
         q_ref = robot_model.standing_posture()
         state = sim.reset(q_ref)
         start = state.base_position.copy()
-        controller = PostureController.for_model(dynamics, q_ref, sim.time_step)
+        controller = PostureController(dynamics, q_ref, sim.time_step)
         for _ in range(1500):
             sim.step(controller.torques(state.q, state.dq, state.base_position, state.base_orientation))
             state = sim.read_state()

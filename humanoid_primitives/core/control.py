@@ -11,8 +11,6 @@ passed through :func:`bounded_gains` before use.
 from __future__ import annotations
 
 import fnmatch
-from dataclasses import dataclass
-
 import numpy as np
 
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
@@ -20,10 +18,10 @@ from humanoid_primitives.core.robot_model import SIDES, RobotModel
 
 # Nominal holding gains by joint-name pattern (first match wins): kp N·m/rad, kd N·m·s/rad.
 DEFAULT_HOLD_GAINS: tuple[tuple[str, float, float], ...] = (
-    ("*_hip_z", 200.0, 5.0),
-    ("*_hip_*", 800.0, 20.0),
-    ("*_knee", 800.0, 20.0),
-    ("*_ankle_*", 800.0, 20.0),
+    ("*_hip_z", 300.0, 10.0),
+    ("*_hip_*", 1000.0, 30.0),
+    ("*_knee", 1000.0, 30.0),
+    ("*_ankle_*", 1500.0, 40.0),
     ("*_toe", 20.0, 0.5),
     ("lumbar_*", 600.0, 20.0),
     ("thoracolumbar_*", 600.0, 20.0),
@@ -62,33 +60,57 @@ def bounded_gains(
     return np.minimum(kp, kp_max), np.minimum(kd, kd_max)
 
 
-@dataclass
 class PostureController:
-    """Hold a posture in double support: PD about ``q_ref`` plus the static-equilibrium
-    (gravity and foot contact) torques of the current configuration.
+    """Hold (or track) a posture on the supporting feet: PD about the reference plus the
+    static-equilibrium (gravity and foot contact) torques of the current configuration.
 
-    Use :meth:`for_model` to build one with bounded default gains.
+    Gains start from a nominal table and are bounded for explicit stability per support
+    set (:func:`bounded_gains` with the effective inertia of the joints when those feet
+    are held on the ground: a stance ankle meets the whole body, a swing ankle only its
+    foot), computed at ``q_ref`` once per support set.
     """
 
-    dynamics: RigidBodyDynamics
-    q_ref: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
-    support: tuple[str, ...] = SIDES
-
-    @classmethod
-    def for_model(
-        cls,
+    def __init__(
+        self,
         dynamics: RigidBodyDynamics,
         q_ref: np.ndarray,
         time_step: float,
         table: tuple[tuple[str, float, float], ...] = DEFAULT_HOLD_GAINS,
-    ) -> PostureController:
-        kp, kd = gains_by_pattern(dynamics.model, table)
-        kp, kd = bounded_gains(kp, kd, dynamics.effective_joint_inertia(q_ref), time_step)
-        return cls(dynamics, np.asarray(q_ref, float).copy(), kp, kd)
+        support: tuple[str, ...] = SIDES,
+    ) -> None:
+        self.dynamics = dynamics
+        self.q_ref = np.asarray(q_ref, float).copy()
+        self.time_step = time_step
+        self.support = tuple(support)
+        self.nominal_kp, self.nominal_kd = gains_by_pattern(dynamics.model, table)
+        self._gains: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
 
-    def torques(self, q: np.ndarray, dq: np.ndarray, base_position, base_orientation) -> np.ndarray:
-        """(n,) N·m for joint state ``q`` (rad), ``dq`` (rad/s) and the pelvis pose."""
-        hold, _ = self.dynamics.standing_torques(q, base_position, base_orientation, self.support)
-        return hold + self.kp * (self.q_ref - q) - self.kd * dq
+    def gains(self, support: tuple[str, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(kp, kd), each (n,), bounded for the given support feet (default: ``self.support``)."""
+        support = self.support if support is None else tuple(support)
+        if support not in self._gains:
+            inertia = self.dynamics.effective_joint_inertia(self.q_ref, (0, 0, 0.9), (0, 0, 0, 1), support)
+            self._gains[support] = bounded_gains(self.nominal_kp, self.nominal_kd, inertia, self.time_step)
+        return self._gains[support]
+
+    def torques(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        base_position,
+        base_orientation,
+        q_ref: np.ndarray | None = None,
+        dq_ref: np.ndarray | None = None,
+        support: tuple[str, ...] | None = None,
+    ) -> np.ndarray:
+        """(n,) N·m for joint state ``q`` (rad), ``dq`` (rad/s) and the pelvis pose.
+
+        By default the posture ``self.q_ref`` is held on ``self.support``; pass ``q_ref``,
+        ``dq_ref`` (rad/s) and ``support`` to track a moving reference instead.
+        """
+        q_ref = self.q_ref if q_ref is None else q_ref
+        support = self.support if support is None else tuple(support)
+        kp, kd = self.gains(support)
+        hold, _ = self.dynamics.standing_torques(q, base_position, base_orientation, support)
+        velocity_error = -dq if dq_ref is None else dq_ref - dq
+        return hold + kp * (q_ref - q) + kd * velocity_error

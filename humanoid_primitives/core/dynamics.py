@@ -164,26 +164,48 @@ class RigidBodyDynamics:
         zeros = np.zeros(self.n)
         return self.inverse_dynamics(q, zeros, zeros, base_position, base_orientation)
 
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """(6 + n, 6 + n) inertia matrix H at ``q`` (kg, kg·m²); for a fixed base the base
-        rows and columns are zero. Base coordinates are pybullet's internal ones, so use the
-        joint block or quantities invariant to the base coordinates (e.g. joint rows of H⁻¹)."""
+    def mass_matrix(self, q: np.ndarray, base_position=(0, 0, 0), base_orientation=IDENTITY_QUATERNION) -> np.ndarray:
+        """(6 + n, 6 + n) inertia matrix H at ``q`` (kg, kg·m², this module's layout: base
+        linear and angular velocity in the world frame, about the pelvis origin); for a fixed
+        base the base rows and columns are zero."""
         q = self._check(q)
-        full = np.asarray(self._pb.calculateMassMatrix(self.robot_id, q.tolist()))
+        self._set_configuration(q, base_position, base_orientation)
         if self.fixed_base:
             padded = np.zeros((6 + self.n, 6 + self.n))
-            padded[6:, 6:] = full
+            padded[6:, 6:] = self._pb.calculateMassMatrix(self.robot_id, q.tolist())
             return padded
-        return full
+        # flags=1: world-frame base coordinates [linear, angular, (a dummy for the
+        # quaternion's fourth entry), joints]; drop the dummy.
+        positions = list(base_position) + list(base_orientation) + q.tolist()
+        full = np.asarray(self._pb.calculateMassMatrix(self.robot_id, positions, flags=1))
+        keep = np.r_[0:6, 7 : full.shape[0]]
+        return full[np.ix_(keep, keep)]
 
-    def effective_joint_inertia(self, q: np.ndarray) -> np.ndarray:
-        """(n,) kg·m²: 1 / (H⁻¹)_ii, the inertia a torque at joint i meets when every other
-        joint and the base are free. Explicit (torque-mode) feedback at time step dt stays
-        stable for damping gains well below ``effective_joint_inertia / dt``."""
-        full = self.mass_matrix(q)
+    def effective_joint_inertia(
+        self, q: np.ndarray, base_position=(0, 0, 0), base_orientation=IDENTITY_QUATERNION, support: tuple[str, ...] = ()
+    ) -> np.ndarray:
+        """(n,) kg·m²: 1 / (H⁻¹)_ii restricted to the motions the ``support`` feet allow (each
+        held flat on the ground): the inertia a torque at joint i meets when every other
+        joint is free. Explicit (torque-mode) feedback at time step dt stays stable for
+        damping gains well below ``effective_joint_inertia / dt``. A joint the supports
+        lock entirely gets ``inf``."""
+        H = self.mass_matrix(q, base_position, base_orientation)
         if self.fixed_base:
-            return 1.0 / np.diag(np.linalg.inv(full[6:, 6:]))
-        return 1.0 / np.diag(np.linalg.inv(full))[6:]
+            inverse = np.linalg.inv(H[6:, 6:])
+        else:
+            inverse = np.linalg.inv(H)
+            if support:
+                J = np.vstack([self._sole_jacobian(side, q, base_position, base_orientation) for side in support])
+                coupling = inverse @ J.T
+                inverse = inverse - coupling @ np.linalg.pinv(J @ coupling, rcond=1e-9) @ coupling.T
+            inverse = inverse[6:, 6:]
+        diagonal = np.diag(inverse)
+        with np.errstate(divide="ignore"):
+            return np.where(diagonal > 1e-12, 1.0 / np.maximum(diagonal, 1e-300), np.inf)
+
+    def _sole_jacobian(self, side: str, q: np.ndarray, base_position, base_orientation) -> np.ndarray:
+        link, point = self.sole_point(side)
+        return self.point_jacobian(link, q, point, base_position, base_orientation)
 
     # ---------------------------------------------------- standing equilibrium
     def sole_point(self, side: str) -> tuple[str, np.ndarray]:
@@ -215,8 +237,7 @@ class RigidBodyDynamics:
         base_wrench = gravity[:6]
         jacobians, columns = [], []
         for side in support:
-            link, point = self.sole_point(side)
-            jac = self.point_jacobian(link, q, point, base_position, base_orientation)
+            jac = self._sole_jacobian(side, q, base_position, base_orientation)
             jacobians.append(jac)
             # Base rows of Jᵀ map a foot wrench to the force/torque it exerts about the pelvis.
             columns.append(jac[:, :6].T)

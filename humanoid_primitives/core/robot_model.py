@@ -24,6 +24,7 @@ SIDES = ("left", "right")
 CONTACT_POINTS_PER_FOOT = ("heel_inner", "heel_outer", "ball_inner", "ball_outer", "toe_inner", "toe_outer")
 ACTUATED_TYPES = ("revolute", "continuous", "prismatic")
 STANDING_KNEE_FLEXION_RAD = 0.2
+STANDING_ELBOW_FLEXION_RAD = -0.3  # relaxed arms: the elbow's straight end is its joint limit
 
 
 @dataclass(frozen=True)
@@ -67,13 +68,15 @@ class RobotModel:
         joints = []
         self.parent_of: dict[str, str] = {}
         self.fixed_offset: dict[str, np.ndarray] = {}
+        self.joint_origin: dict[str, np.ndarray] = {}  # joint name -> xyz (m) in the parent link frame
         for element in root.findall("joint"):
             parent = element.find("parent").get("link")
             child = element.find("child").get("link")
             self.parent_of[child] = parent
+            origin = element.find("origin")
+            self.joint_origin[element.get("name")] = np.array(_triple(origin.get("xyz") if origin is not None else None))
             if element.get("type") == "fixed":
-                origin = element.find("origin")
-                self.fixed_offset[child] = np.array(_triple(origin.get("xyz") if origin is not None else None))
+                self.fixed_offset[child] = self.joint_origin[element.get("name")]
             if element.get("type") not in ACTUATED_TYPES:
                 continue
             limit = element.find("limit")
@@ -162,12 +165,14 @@ class RobotModel:
     def standing_posture(self, knee_flexion: float = STANDING_KNEE_FLEXION_RAD) -> np.ndarray:
         """(n_joints,) rad: upright double-support stance with the knees flexed by
         ``knee_flexion`` and hip and ankle pitch sharing the opposite angle, so that the feet
-        stay flat and the trunk upright (a straight knee sits on its joint limit)."""
+        stay flat and the trunk upright (a straight knee sits on its joint limit), and the
+        elbows a little flexed."""
         q = np.zeros(self.n_joints)
         for side in SIDES:
             q[self.joint_index[f"{side}_hip_y"]] = -knee_flexion / 2
             q[self.joint_index[f"{side}_knee"]] = knee_flexion
             q[self.joint_index[f"{side}_ankle_y"]] = -knee_flexion / 2
+            q[self.joint_index[f"{side}_elbow"]] = STANDING_ELBOW_FLEXION_RAD
         return q
 
 

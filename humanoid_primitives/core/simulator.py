@@ -181,10 +181,7 @@ class HumanoidSim:
                 rollingFriction=contact.rolling_friction,
             )
         pb.changeDynamics(self.ground_id, -1, lateralFriction=1.0)
-        # Torque control needs pybullet's default velocity motors disabled (force 0).
-        pb.setJointMotorControlArray(
-            self.robot_id, self._joint_ids, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self._joint_ids)
-        )
+        self._disable_motors()
 
     def contact_point_positions(self, update_kinematics: bool = True) -> np.ndarray:
         """(12, 3) m: world positions of the contact-sphere centres. Right after a step the
@@ -269,6 +266,42 @@ class HumanoidSim:
         self._steps += 1
         self._kinematics_stale = False
         return applied
+
+    def step_position_servo(
+        self, q_target: np.ndarray, dq_target: np.ndarray, position_gain: float = 0.3, velocity_gain: float = 1.0
+    ) -> np.ndarray:
+        """Test scaffold for kinematic checks, not a control path of the product: one step
+        with pybullet's implicit joint position servo tracking ``q_target`` (rad) and
+        ``dq_target`` (rad/s), its torques capped at the effort limits. Returns the torques
+        the servo applied. The next :meth:`step` returns to torque control."""
+        q_target, dq_target = (np.asarray(v, dtype=float) for v in (q_target, dq_target))
+        if q_target.shape != (self._n,) or dq_target.shape != (self._n,):
+            raise ValueError(f"servo targets must have {self._n} entries")
+        if not (np.all(np.isfinite(q_target)) and np.all(np.isfinite(dq_target))):
+            raise ValueError("servo targets must be finite")
+        self._pb.setJointMotorControlArray(
+            self.robot_id,
+            self._joint_ids,
+            pybullet.POSITION_CONTROL,
+            targetPositions=q_target.tolist(),
+            targetVelocities=dq_target.tolist(),
+            forces=self.effort_limits.tolist(),
+            positionGains=[position_gain] * self._n,
+            velocityGains=[velocity_gain] * self._n,
+        )
+        self._servo_active = True
+        self._pb.stepSimulation()
+        self._tau = np.array([s[3] for s in self._pb.getJointStates(self.robot_id, self._joint_ids)])
+        self._steps += 1
+        self._kinematics_stale = False
+        return self._tau.copy()
+
+    def _disable_motors(self) -> None:
+        """Torque control needs pybullet's default velocity motors disabled (force 0)."""
+        self._pb.setJointMotorControlArray(
+            self.robot_id, self._joint_ids, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self._joint_ids)
+        )
+        self._servo_active = False
 
     # ----------------------------------------------------------------- read-out
     def read_state(self) -> SimState:
