@@ -6,7 +6,9 @@ standing by the posture controller for 2 s. Reported: static sink of the loaded 
 spheres (mm), chatter (standard deviation of the total normal force over the last second,
 N, and the largest per-point standard deviation), the peak total force of the landing as
 a multiple of body weight, whether the feet left the ground again after landing (bounce),
-and falls.
+falls, and the roll stiffness of one foot on its four corner spheres relative to the
+toppling stiffness m·g·h of the body standing on it (below 1 the robot cannot stand on one
+leg however stiff its ankle: the foot itself rolls over).
 
 Usage: python benchmarks/contact_sweep.py [--seconds 2]
 """
@@ -79,15 +81,30 @@ def main() -> None:
     args = parser.parse_args()
     dynamics = RigidBodyDynamics()
     chosen = SimConfig.from_yaml().contact
-    header = ("stiffness N/m", "damping N.s/m", "sink mm", "chatter N", "point N", "landing xW", "bounce", "fell")
-    widths = (13, 13, 8, 10, 8, 10, 6, 5)
+    header = (
+        "stiffness N/m",
+        "damping N.s/m",
+        "sink mm",
+        "chatter N",
+        "point N",
+        "landing xW",
+        "bounce",
+        "fell",
+        "1-leg roll",
+    )
+    widths = (13, 13, 8, 10, 8, 10, 6, 5, 10)
+    model = dynamics.model
+    corners = [offset for _, parent, offset in model.contact_points if parent == "left_foot"]
+    half_width = (max(c[1] for c in corners) - min(c[1] for c in corners)) / 2
+    toppling = model.total_mass * GRAVITY_MPS2 * 0.92  # N·m/rad, centre of mass about 0.92 m up
     print(" ".join(f"{name:>{width}}" for name, width in zip(header, widths)))
     for stiffness, damping in itertools.product(STIFFNESS, DAMPING):
         r = trial(stiffness, damping, args.seconds, dynamics)
         mark = "  <- config" if (stiffness, damping) == (chosen.stiffness, chosen.damping) else ""
         print(
             f"{stiffness:13.0e} {damping:13.0e} {r['sink_mm']:8.2f} {r['chatter_total_n']:10.2f} "
-            f"{r['chatter_point_n']:8.2f} {r['peak_weights']:10.2f} {str(r['bounce']):>6} {str(r['fell']):>5}{mark}"
+            f"{r['chatter_point_n']:8.2f} {r['peak_weights']:10.2f} {str(r['bounce']):>6} {str(r['fell']):>5} "
+            f"{4 * stiffness * half_width**2 / toppling:10.2f}{mark}"
         )
     dynamics.close()
 

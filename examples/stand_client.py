@@ -37,9 +37,7 @@ class StandClient(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("stand_client", **node_kwargs)
         self.model = RobotModel.load()
-        self.controller = PostureController(
-            RigidBodyDynamics(self.model), self.model.standing_posture(), 0.001
-        )
+        self.controller = PostureController(RigidBodyDynamics(self.model), self.model.standing_posture(), 0.001)
         self.sync = StateSynchronizer(self.model.joint_names)
         self.states = []
         self.commands = self.create_publisher(JointState, "/effort_commands", 10)

@@ -7,6 +7,13 @@ import sys
 from pathlib import Path
 
 
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
+
+
 def _stand(args: argparse.Namespace) -> int:
     from humanoid_primitives.stand_demo import stand
 
@@ -29,6 +36,31 @@ def _urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plot(args: argparse.Namespace) -> int:
+    from humanoid_primitives import plots
+
+    if args.figure == "composition":
+        print(f"wrote {plots.plot_composition(args.output or Path('composition.png'))}")
+        return 0
+    from humanoid_primitives.core.gait import kinematic_walk, replay_with_servo
+    from humanoid_primitives.core.primitives import PrimitiveLibrary
+    from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        library = PrimitiveLibrary.load(model=sim.model)
+        plan = kinematic_walk(sim.model, library, n_steps=args.steps, step_intensity=args.step_intensity)
+        replay = replay_with_servo(plan, sim)
+    title = (
+        f"kinematic walk, {args.steps} half-steps at step intensity {args.step_intensity:g}, replayed with a joint "
+        f"position servo: pelvis {replay.base_position[0, 0]:+.2f} -> {replay.base_position[-1, 0]:+.2f} m"
+        + (f", FELL at {replay.fell_at:.2f} s" if replay.fell else "")
+    )
+    output = args.output or Path("stick.png")
+    plots.plot_stick(output, replay.t, replay.q, replay.base_position, replay.base_orientation, args.spacing, title)
+    print(f"wrote {output} ({title})")
+    return 1 if replay.fell else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hp", description="humanoid_primitives: walking from learned motion primitives"
@@ -43,6 +75,17 @@ def build_parser() -> argparse.ArgumentParser:
     urdf = sub.add_parser("urdf", help="regenerate urdf/humanoid.urdf from the anthropometric table")
     urdf.add_argument("--output", help="write here instead of the package's urdf/humanoid.urdf")
     urdf.set_defaults(run=_urdf)
+
+    plot = sub.add_parser("plot", help="write a figure as PNG")
+    plot_sub = plot.add_subparsers(dest="figure", required=True)
+    composition = plot_sub.add_parser("composition", help="the paper's Fig. 4: primitives superposed at the left hip")
+    composition.add_argument("--output", type=Path, help="PNG to write (default composition.png)")
+    stick = plot_sub.add_parser("stick", help="stick diagrams of the kinematic walk replayed in the simulator (Fig. 3)")
+    stick.add_argument("--steps", type=_positive_int, default=4, help="half-steps (default 4)")
+    stick.add_argument("--step-intensity", type=float, default=1.0, help="step intensity in (0, 1] (default 1)")
+    stick.add_argument("--spacing", type=float, default=1.0, help="seconds between drawn frames (default 1)")
+    stick.add_argument("--output", type=Path, help="PNG to write (default stick.png)")
+    plot.set_defaults(run=_plot)
 
     from humanoid_primitives import introspection
 

@@ -11,6 +11,7 @@ passed through :func:`bounded_gains` before use.
 from __future__ import annotations
 
 import fnmatch
+
 import numpy as np
 
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
@@ -65,9 +66,7 @@ class PostureController:
     static-equilibrium (gravity and foot contact) torques of the current configuration.
 
     Gains start from a nominal table and are bounded for explicit stability per support
-    set (:func:`bounded_gains` with the effective inertia of the joints when those feet
-    are held on the ground: a stance ankle meets the whole body, a swing ankle only its
-    foot), computed at ``q_ref`` once per support set.
+    set (:meth:`gains`), computed at ``q_ref`` once per support set.
     """
 
     def __init__(
@@ -86,11 +85,21 @@ class PostureController:
         self._gains: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     def gains(self, support: tuple[str, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(kp, kd), each (n,), bounded for the given support feet (default: ``self.support``)."""
+        """(kp, kd), each (n,), bounded for the given support feet (default: ``self.support``).
+
+        The stiffness bound uses the joints' effective inertia with those feet held on the
+        ground; the damping bound that with every foot free, because a foot on soft,
+        unilateral contact can always tip or lift, and damping above its own inertia's bound
+        then makes it chatter (seen in the simulator).
+        """
         support = self.support if support is None else tuple(support)
         if support not in self._gains:
-            inertia = self.dynamics.effective_joint_inertia(self.q_ref, (0, 0, 0.9), (0, 0, 0, 1), support)
-            self._gains[support] = bounded_gains(self.nominal_kp, self.nominal_kd, inertia, self.time_step)
+            pose = ((0, 0, 0.9), (0, 0, 0, 1))
+            held = self.dynamics.effective_joint_inertia(self.q_ref, *pose, support)
+            free = self.dynamics.effective_joint_inertia(self.q_ref, *pose, ())
+            kp, _ = bounded_gains(self.nominal_kp, self.nominal_kd, held, self.time_step)
+            _, kd = bounded_gains(self.nominal_kp, self.nominal_kd, free, self.time_step)
+            self._gains[support] = (kp, kd)
         return self._gains[support]
 
     def torques(

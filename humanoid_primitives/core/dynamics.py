@@ -182,7 +182,11 @@ class RigidBodyDynamics:
         return full[np.ix_(keep, keep)]
 
     def effective_joint_inertia(
-        self, q: np.ndarray, base_position=(0, 0, 0), base_orientation=IDENTITY_QUATERNION, support: tuple[str, ...] = ()
+        self,
+        q: np.ndarray,
+        base_position=(0, 0, 0),
+        base_orientation=IDENTITY_QUATERNION,
+        support: tuple[str, ...] = (),
     ) -> np.ndarray:
         """(n,) kg·m²: 1 / (H⁻¹)_ii restricted to the motions the ``support`` feet allow (each
         held flat on the ground): the inertia a torque at joint i meets when every other

@@ -18,6 +18,7 @@ bending and stretching intensities are solved from the library's amplitudes so t
 swing leg lands with that knee (intensities are relative changes, see
 ``config/primitives.yaml``).
 """
+
 from __future__ import annotations
 
 import math
@@ -89,7 +90,7 @@ def kinematic_walk(
     library: PrimitiveLibrary,
     n_steps: int = 2,
     step_intensity: float = 1.0,
-    swing_duration: float = 1.0,
+    swing_duration: float = 1.4,
     transfer_duration: float = 2.0,
     first_swing: str = "left",
     inclination: float = 0.35,
@@ -158,3 +159,42 @@ def _first_swing_intensities(model: RobotModel, library: PrimitiveLibrary, knee_
     if np.any(intensities < 0) or np.any(intensities > 1):
         raise ValueError(f"the first half-step needs intensities {intensities.round(3)} outside [0, 1]")
     return float(intensities[0]), float(intensities[1])
+
+
+@dataclass
+class Replay:
+    """A schedule replayed in the simulator, sampled every ``sample_every`` steps.
+
+    t: (k,) s; q: (k, n) rad; base_position: (k, 3) m; base_orientation: (k, 4) xyzw;
+    foot_loads: (k, 2) N (left, right); fell: whether (and ``fell_at`` when) it fell.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    base_position: np.ndarray
+    base_orientation: np.ndarray
+    foot_loads: np.ndarray
+    fell: bool
+    fell_at: float | None
+
+
+def replay_with_servo(plan: WalkPlan, sim, sample_every: int = 10, settle: float = 0.5) -> Replay:
+    """Replay ``plan`` in ``sim`` (a :class:`HumanoidSim`) with the stiff joint position servo
+    (:meth:`HumanoidSim.step_position_servo`, a test scaffold: it checks that the schedule is
+    a plausible walk before any learning), then hold the last posture for ``settle`` s."""
+    state = sim.reset(plan.schedule.q0)
+    steps = int(round((plan.duration + settle) / sim.time_step))
+    samples: list[tuple] = []
+    fell_at = None
+    for k in range(steps):
+        t = k * sim.time_step
+        q_ref, dq_ref, _ = plan.schedule.evaluate(min(t, plan.duration))
+        sim.step_position_servo(q_ref, dq_ref if t < plan.duration else np.zeros_like(dq_ref))
+        state = sim.read_state()
+        if k % sample_every == 0:
+            samples.append((state.time_s, state.q, state.base_position, state.base_orientation, state.foot_loads))
+        if sim.has_fallen(state):
+            fell_at = state.time_s
+            break
+    t, q, position, orientation, loads = (np.array(column) for column in zip(*samples))
+    return Replay(t, q, position, orientation, loads, fell_at is not None, fell_at)

@@ -19,6 +19,7 @@ fastest = 0.184 s (S = 1); :func:`duration_from_speed` and :func:`speed_from_dur
 Superposition (the paper's Fig. 4): the trajectory of every joint is the start posture plus
 the sum of the contributions of all primitives on that joint (:class:`Schedule`).
 """
+
 from __future__ import annotations
 
 import itertools
@@ -265,7 +266,9 @@ def _parse_definition(name: str, body, model: RobotModel, source: str) -> Primit
         else:
             amplitude, mirror = spec, _default_mirror(template)
         if not _is_finite_number(amplitude) or abs(amplitude) > math.pi:
-            raise LibraryError(f"{where}: field '{field_name}' amplitude must be a finite angle in rad, got {amplitude!r}")
+            raise LibraryError(
+                f"{where}: field '{field_name}' amplitude must be a finite angle in rad, got {amplitude!r}"
+            )
         if mirror not in (-1, 1, -1.0, 1.0):
             raise LibraryError(f"{where}: field '{field_name}' mirror must be 1 or -1, got {mirror!r}")
         if ("{side}" in template or "{other}" in template) and not sided:

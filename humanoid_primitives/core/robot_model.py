@@ -74,7 +74,9 @@ class RobotModel:
             child = element.find("child").get("link")
             self.parent_of[child] = parent
             origin = element.find("origin")
-            self.joint_origin[element.get("name")] = np.array(_triple(origin.get("xyz") if origin is not None else None))
+            self.joint_origin[element.get("name")] = np.array(
+                _triple(origin.get("xyz") if origin is not None else None)
+            )
             if element.get("type") == "fixed":
                 self.fixed_offset[child] = self.joint_origin[element.get("name")]
             if element.get("type") not in ACTUATED_TYPES:

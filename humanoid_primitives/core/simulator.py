@@ -40,8 +40,8 @@ class ContactParams:
     stiffness and damping into the contact constraint's ERP and CFM for the time step.
     """
 
-    stiffness: float = 1.0e5
-    damping: float = 1.0e3
+    stiffness: float = 1.0e6
+    damping: float = 3.0e3
     lateral_friction: float = 0.9
     spinning_friction: float = 0.005
     rolling_friction: float = 0.0

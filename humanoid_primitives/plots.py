@@ -1,0 +1,179 @@
+"""Figures: the composition of a joint trajectory from primitives (the paper's Fig. 4) and
+stick diagrams of a motion (Fig. 3). ``hp plot composition`` and ``hp plot stick``."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pybullet  # noqa: E402
+
+from humanoid_primitives import paths  # noqa: E402
+from humanoid_primitives.core import anthropometry  # noqa: E402
+from humanoid_primitives.core.dynamics import RigidBodyDynamics  # noqa: E402
+from humanoid_primitives.core.primitives import PrimitiveLibrary, Schedule  # noqa: E402
+from humanoid_primitives.core.robot_model import SIDES, RobotModel  # noqa: E402
+
+# The paper's Fig. 4 (left hip, about the axis orthogonal to walking): primitive, side,
+# intensity, start (s), duration (s); the 0.5 s hold after swing stretching and 4 s in all.
+FIG4_SEQUENCE = (
+    ("leg_bending", "left", 0.6, 0.0, 0.9),
+    ("leg_stretching", "left", 0.15, 0.9, 0.6),
+    ("support_stretching", "left", 1.0, 2.0, 1.2),
+    ("inclination", None, 0.35, 3.2, 0.8),
+)
+FIG4_JOINT = "left_hip_y"
+
+
+def save_figure(figure, path: Path, dpi: int = 110) -> None:
+    """Write a matplotlib figure as PNG, atomically."""
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
+    plt.close(figure)
+    paths.write_atomically(Path(path), buffer.getvalue())
+
+
+def composition_schedule(model: RobotModel, library: PrimitiveLibrary) -> Schedule:
+    schedule = Schedule(model, library)
+    for name, side, intensity, start, duration in FIG4_SEQUENCE:
+        schedule.add(name, side, intensity, start, duration)
+    return schedule
+
+
+def plot_composition(path: Path, model: RobotModel | None = None, library: PrimitiveLibrary | None = None) -> Path:
+    """The paper's Fig. 4: each primitive's contribution to the left hip pitch and their sum."""
+    model = model or RobotModel.load()
+    library = library or PrimitiveLibrary.load(model=model)
+    schedule = composition_schedule(model, library)
+    joint = model.joint_index[FIG4_JOINT]
+    t = np.linspace(0.0, 4.0, 801)
+    q, _, _ = schedule.evaluate(t)
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=(1, 1.4))
+    for instance in schedule.instances:
+        contribution = np.degrees(instance.contribution(t)[0][:, joint])
+        top.plot(t, contribution, label=f"{instance.definition.name}, intensity {instance.activation.intensity:g}")
+        top.axvspan(instance.activation.start, instance.activation.end, alpha=0.06, color="grey")
+    top.set_ylabel("contribution (deg)")
+    top.set_title("Primitives superposed at the left hip (pitch, the axis orthogonal to walking)")
+    top.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    top.grid(alpha=0.3)
+    bottom.plot(t, np.degrees(q[:, joint]), color="black", linewidth=2, label="sum + start posture")
+    bottom.axhline(np.degrees(schedule.q0[joint]), color="grey", linestyle=":", label="start posture")
+    bottom.axvspan(1.5, 2.0, alpha=0.12, color="tab:green", label="0.5 s hold")
+    bottom.set_xlabel("time (s)")
+    bottom.set_ylabel("left hip pitch (deg, + = extension)")
+    bottom.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    bottom.grid(alpha=0.3)
+    save_figure(figure, path)
+    return Path(path)
+
+
+# Stick figure: chains of link frames drawn as lines (plus the top of the head).
+HEAD_TOP = "head_top"
+
+
+def _stick_chains(model: RobotModel) -> list[tuple[str, list[str]]]:
+    chains = [("trunk", ["pelvis", "abdomen", "lower_thorax", "upper_thorax", "head", HEAD_TOP])]
+    for side in SIDES:
+        chains.append(
+            (
+                f"{side} leg",
+                [
+                    "pelvis",
+                    f"{side}_thigh",
+                    f"{side}_shank",
+                    f"{side}_foot",
+                    f"{side}_toes",
+                    f"{side}_contact_toe_outer",
+                ],
+            )
+        )
+        chains.append((f"{side} heel", [f"{side}_foot", f"{side}_contact_heel_outer"]))
+        chains.append((f"{side} arm", ["upper_thorax", f"{side}_upper_arm", f"{side}_forearm", f"{side}_hand"]))
+    return chains
+
+
+def _head_length(model: RobotModel) -> float:
+    """m from the neck joint to the top of the head, from the table the URDF is built from."""
+    return anthropometry.BODY_HEIGHT_M * (1.0 - anthropometry.NECK_HEIGHT_FRACTION)
+
+
+def stick_points(dynamics: RigidBodyDynamics, q: np.ndarray, base_position, base_orientation) -> dict[str, np.ndarray]:
+    """World positions (3,) m of the stick figure's points for one configuration."""
+    model = dynamics.model
+    points = {}
+    for _, chain in _stick_chains(model):
+        for name in chain:
+            if name in points:
+                continue
+            if name in model.fixed_offset or name == HEAD_TOP:  # points fixed on a link
+                parent, offset = (
+                    ("head", np.array([0.0, 0.0, _head_length(model)]))
+                    if name == HEAD_TOP
+                    else (model.parent_of[name], model.fixed_offset[name])
+                )
+                position, orientation = dynamics.link_pose(parent, q, base_position, base_orientation)
+                rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation.tolist()), (3, 3))
+                points[name] = position + rotation @ offset
+            else:
+                points[name] = dynamics.link_pose(name, q, base_position, base_orientation)[0]
+    return points
+
+
+def plot_stick(
+    path: Path,
+    t: np.ndarray,
+    q: np.ndarray,
+    base_position: np.ndarray,
+    base_orientation: np.ndarray,
+    frame_spacing: float = 0.5,
+    title: str = "",
+    dynamics: RigidBodyDynamics | None = None,
+) -> Path:
+    """Side view and perspective view of the motion, one stick figure every
+    ``frame_spacing`` s (the paper's Fig. 3). Arrays as in :class:`gait.Replay`."""
+    if not np.isfinite(frame_spacing) or frame_spacing <= 0:
+        raise ValueError(f"frame spacing must be a positive number of seconds, got {frame_spacing}")
+    own = dynamics is None
+    dynamics = dynamics or RigidBodyDynamics()
+    chains = _stick_chains(dynamics.model)
+    picks = np.unique([int(np.argmin(np.abs(t - s))) for s in np.arange(t[0], t[-1] + 1e-9, frame_spacing)])
+    figure = plt.figure(figsize=(12, 5.5))
+    side = figure.add_subplot(1, 2, 1)
+    perspective = figure.add_subplot(1, 2, 2, projection="3d")
+    colours = plt.cm.viridis(np.linspace(0.0, 1.0, len(picks)))
+    for colour, index in zip(colours, picks):
+        points = stick_points(dynamics, q[index], base_position[index], base_orientation[index])
+        for label, chain in chains:
+            xyz = np.array([points[name] for name in chain])
+            width = 1.6 if label.startswith("left") or label == "trunk" else 1.0
+            side.plot(xyz[:, 0], xyz[:, 2], color=colour, linewidth=width)
+            perspective.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color=colour, linewidth=width)
+    side.set_aspect("equal")
+    side.set_xlabel("x, walking direction (m)")
+    side.set_ylabel("z, height (m)")
+    side.set_title("side view (left limbs drawn thicker)")
+    side.grid(alpha=0.3)
+    perspective.set_xlabel("x (m)")
+    perspective.set_ylabel("y (m)")
+    perspective.set_zlabel("z (m)")
+    perspective.set_title("perspective view")
+    x_low, x_high = base_position[:, 0].min() - 0.4, base_position[:, 0].max() + 0.5
+    perspective.set_xlim(x_low, x_high)
+    perspective.set_ylim(-0.5, 0.5)
+    perspective.set_zlim(0.0, 1.8)
+    perspective.set_box_aspect((x_high - x_low, 1.0, 1.8))
+    perspective.view_init(elev=15, azim=-55)
+    mappable = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(t[picks[0]], t[picks[-1]]))
+    figure.colorbar(mappable, ax=[side, perspective], shrink=0.7, label="time (s)")
+    if title:
+        figure.suptitle(title)
+    save_figure(figure, path)
+    if own:
+        dynamics.close()
+    return Path(path)
