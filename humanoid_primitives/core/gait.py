@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from humanoid_primitives.core.primitives import PrimitiveLibrary, Schedule, _check_number
+from humanoid_primitives.core.primitives import PrimitiveLibrary, Schedule, check_number
 from humanoid_primitives.core.robot_model import SIDES, RobotModel
 
 # Walking needs bent knees: a leg turned from the vertical must still reach the ground, and a
@@ -104,10 +104,10 @@ def kinematic_walk(
     paper's Fig. 4 uses 0.35); ``knee_flexion`` (rad) that of the start posture."""
     if not isinstance(n_steps, int) or isinstance(n_steps, bool) or n_steps < 1:
         raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
-    _check_number("step_intensity", step_intensity, low=1e-3, high=1.0)
-    _check_number("swing_duration", swing_duration, low=0.1)
-    _check_number("transfer_duration", transfer_duration, low=0.1)
-    _check_number("inclination", inclination, low=0.0, high=1.0)
+    check_number("step_intensity", step_intensity, low=1e-3, high=1.0)
+    check_number("swing_duration", swing_duration, low=0.1)
+    check_number("transfer_duration", transfer_duration, low=0.1)
+    check_number("inclination", inclination, low=0.0, high=1.0)
     if first_swing not in SIDES:
         raise ValueError(f"first_swing must be one of {SIDES}, got {first_swing!r}")
     schedule = Schedule(model, library, model.standing_posture(knee_flexion))

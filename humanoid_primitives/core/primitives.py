@@ -97,9 +97,9 @@ class Activation:
     """
 
     def __init__(self, start: float, duration: float, intensity: float) -> None:
-        _check_number("start", start, low=0.0)
-        _check_number("duration", duration, low=1e-3)
-        _check_number("intensity", intensity, low=0.0, high=1.0)
+        check_number("start", start, low=0.0)
+        check_number("duration", duration, low=1e-3)
+        check_number("intensity", intensity, low=0.0, high=1.0)
         self.start = float(start)
         self.duration = float(duration)
         self.intensity = float(intensity)
@@ -131,11 +131,11 @@ class Activation:
         time is less than ``MIN_RETARGET_TIME_S`` away (or past), the primitive finishes
         ``MIN_RETARGET_TIME_S`` after ``now``. Before ``start`` the parameters are simply
         replaced."""
-        _check_number("now", now)
+        check_number("now", now)
         if intensity is not None:
-            _check_number("intensity", intensity, low=0.0, high=1.0)
+            check_number("intensity", intensity, low=0.0, high=1.0)
         if duration is not None:
-            _check_number("duration", duration, low=1e-3)
+            check_number("duration", duration, low=1e-3)
         new_intensity = self.intensity if intensity is None else float(intensity)
         new_duration = self.duration if duration is None else float(duration)
         if now < self.start and not self._retargets:
@@ -297,7 +297,7 @@ def _is_finite_number(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _check_number(name: str, value, low: float | None = None, high: float | None = None) -> None:
+def check_number(name: str, value, low: float | None = None, high: float | None = None) -> None:
     if not _is_finite_number(value):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     if (low is not None and value < low) or (high is not None and value > high):
