@@ -163,3 +163,29 @@ def test_watchdog_damps_within_one_step_and_recovers(ros_context, robot_model):
 def test_invalid_clock_mode_is_refused(ros_context):
     with pytest.raises(ValueError, match="clock_mode must be one of"):
         make_sim(ros_context, clock_mode="warp")
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_reset_service_stands_the_robot_up_again(ros_context, mode):
+    from std_srvs.srv import Trigger
+
+    harness = SimulatorHarness(ros_context, clock_mode=mode)
+    client = harness.tester.create_client(Trigger, "/simulator/reset")
+    try:
+        sim, pub, executor = harness.sim, harness.pub, harness.executor
+        assert spin_until(executor, client.service_is_ready, 10.0)
+
+        # Let the robot collapse a little (zero torque), then reset.
+        def collapsed() -> bool:
+            pub.publish(JointState(name=["left_knee"], effort=[0.0]))
+            return sim.sim.time_s > 0.2
+
+        assert spin_until(executor, collapsed, 20.0, step=0.001)
+        future = client.call_async(Trigger.Request())
+        assert spin_until(executor, future.done, 10.0)
+        assert future.result().success, future.result().message
+        state = sim.sim.read_state()
+        assert state.time_s < 0.1 and not sim.fallen
+        np.testing.assert_allclose(state.q, sim.sim.model.standing_posture(), atol=0.05)
+    finally:
+        harness.close()

@@ -2,7 +2,8 @@
 
 Publishes /joint_states, /clock, /base_state and /foot_contacts (see
 :mod:`humanoid_primitives.nodes.messages`) and takes /effort_commands
-(sensor_msgs/JointState, ``name`` + ``effort``).
+(sensor_msgs/JointState, ``name`` + ``effort``). The service ``~/reset`` (std_srvs/Trigger)
+stands the robot up again at t = 0.
 
 Clock modes (parameter ``clock_mode``):
 
@@ -31,6 +32,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
 
 from humanoid_primitives.core.commands import CommandError, CommandWatchdog, EffortCommandParser, damping_torques
 from humanoid_primitives.core.control import bounded_gains
@@ -86,6 +88,10 @@ class SimulatorNode(Node):
         self._base_pub = self.create_publisher(Odometry, "/base_state", messages.STATE_PUBLISH_QOS)
         self._contact_pub = self.create_publisher(Float64MultiArray, "/foot_contacts", messages.STATE_PUBLISH_QOS)
         self.create_subscription(JointState, "/effort_commands", self._on_command, messages.LATEST_VALUE_QOS)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self._standing_posture = model.standing_posture(knee)
+        self._reset_done = threading.Event()
+        self._reset_requested = False
 
         self._lock = threading.Lock()
         self._latest_tau: np.ndarray | None = None
@@ -125,6 +131,29 @@ class SimulatorNode(Node):
                 self._latest_tau = command.tau
                 self.watchdog.feed(self.sim.time_s)
 
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Stand the robot up again in double support at t = 0 (in realtime mode the loop
+        thread does it between two steps; the last command is dropped)."""
+        if self.clock_mode == "lockstep":
+            self._reset()
+        else:
+            self._reset_done.clear()
+            with self._lock:
+                self._reset_requested = True
+            if not self._reset_done.wait(timeout=2.0):
+                response.success, response.message = False, "the simulation loop did not answer within 2 s"
+                return response
+        response.success, response.message = True, "reset to standing at t=0"
+        return response
+
+    def _reset(self) -> None:
+        self._last_state = self.sim.reset(self._standing_posture)
+        self._latest_tau = None
+        self.watchdog = CommandWatchdog(self.watchdog.timeout)
+        self.fallen = False
+        self._publish(self._last_state)
+        self.get_logger().info("reset to standing")
+
     # ----------------------------------------------------------------- loop
     def _step_and_publish(self, tau: np.ndarray) -> None:
         self.sim.step(tau)
@@ -146,6 +175,10 @@ class SimulatorNode(Node):
         next_deadline = time.monotonic()
         while self._running and self.context.ok():
             with self._lock:
+                if self._reset_requested:
+                    self._reset_requested = False
+                    self._reset()
+                    self._reset_done.set()
                 stale = self.watchdog.check(self.sim.time_s)
                 transition = self.watchdog.take_transition()
                 tau = self._latest_tau
