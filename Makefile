@@ -6,7 +6,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test test-fast colcon urdf clean
+.PHONY: venv demo test test-fast urdf models clean
 
 $(STAMP): requirements.txt requirements-colcon.txt setup.py setup.cfg
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,6 +28,9 @@ test-fast: $(STAMP)
 
 urdf: $(STAMP)
 	$(BIN)/hp urdf
+
+models: $(STAMP)
+	$(BIN)/hp train leg_bending --dataset data/leg_bending
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info .pytest_cache

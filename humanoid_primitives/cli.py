@@ -61,6 +61,34 @@ def _plot(args: argparse.Namespace) -> int:
     return 1 if replay.fell else 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    import time
+
+    from humanoid_primitives import paths
+    from humanoid_primitives.learning import dataset, train
+
+    recipe = dataset.Recipe.load(args.recipe, args.primitive)
+    started = time.perf_counter()
+    data = dataset.generate(recipe, workers=args.workers)
+    generation_s = time.perf_counter() - started
+    counts = data.meta["counts"]
+    print(
+        f"dataset: {counts['movements']} movements, {counts['samples']} samples "
+        f"({counts['seconds_of_motion']:.1f} s of motion, {counts['rejected_movements']} movements rejected) "
+        f"in {generation_s:.1f} s ({counts['samples'] / generation_s:.0f} samples/s)"
+    )
+    if args.dataset:
+        print(f"wrote {dataset.save(data, args.dataset)}")
+    started = time.perf_counter()
+    model, report = train.train(data, recipe.training, seed=recipe.seed)
+    training_s = time.perf_counter() - started
+    output = args.output or paths.share_dir() / "models" / args.primitive
+    model.meta["timings_s"] = {"dataset_generation": generation_s, "training": training_s}
+    print(f"wrote {model.save(output)} (training {training_s:.1f} s)")
+    print("held-out nMSE: " + ", ".join(f"{k} {v:.4f}" for k, v in report["held_out_nmse"].items()))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hp", description="humanoid_primitives: walking from learned motion primitives"
@@ -75,6 +103,16 @@ def build_parser() -> argparse.ArgumentParser:
     urdf = sub.add_parser("urdf", help="regenerate urdf/humanoid.urdf from the anthropometric table")
     urdf.add_argument("--output", help="write here instead of the package's urdf/humanoid.urdf")
     urdf.set_defaults(run=_urdf)
+
+    train = sub.add_parser("train", help="generate the dataset of a learned primitive and train its SVR model")
+    train.add_argument("primitive", choices=["leg_bending"])
+    train.add_argument("--recipe", default="default", help="recipe in config/learning.yaml (default: default)")
+    train.add_argument(
+        "--output", type=Path, help="model path without suffix (default: the package's models/<primitive>)"
+    )
+    train.add_argument("--dataset", type=Path, help="also write the dataset here (.npz + .json)")
+    train.add_argument("--workers", type=_positive_int, help="processes for the dataset (default: all cores)")
+    train.set_defaults(run=_train)
 
     plot = sub.add_parser("plot", help="write a figure as PNG")
     plot_sub = plot.add_subparsers(dest="figure", required=True)

@@ -1,0 +1,37 @@
+# Training recipes of the learned primitives (humanoid_primitives.learning).
+# Angles in rad, times in s. `hp train leg_bending` uses `default`; tests use `quick`.
+leg_bending:
+  default:
+    side: left
+    movements: 178             # the paper: 178 leg bendings, about 100 s, about 100 000 samples
+    seed: 20260101
+    sample_period: 0.001
+    # Random starting posture of the three learned joints (hip about x, hip about y, knee).
+    start_ranges:
+      hip_x: [-0.10, 0.10]
+      hip_y: [-0.30, 0.45]     # from slightly flexed to extended (the leg behind, after lift-off)
+      knee: [0.10, 0.80]
+    intensity_range: [0.2, 1.0]
+    speed_range: [0.2, 1.0]    # S; duration = 1.104 s - 0.920 s * S
+    # The ankle target of intensity I: where leg_bending at I takes the ankle from this leg posture.
+    target_reference: [0.0, -0.25, 0.5]
+    hold: 0.05                 # s held at the target once settled (within 2 mm, under 1 cm/s)
+    start_speed_spread: 0.0    # rad/s, standard deviation of the joint speeds at the start (0: from rest)
+    ankle_motion: min_jerk     # min_jerk (the paper's straight line in time) or attractor (see learning/dataset.py)
+    ik_gain: 40.0              # 1/s, the PD pull onto the min_jerk reference
+    min_knee: 0.05             # rad; a straighter knee makes the leg Jacobian singular: movement rejected
+    training:
+      subsample: 0.10          # the paper trains on 10 % of the samples
+      held_out_movements: 0.2  # share of movements kept out of training for the scores
+      C: 100.0
+      epsilon: 0.1
+      gamma_grid: [0.01, 0.02, 0.05]   # RBF width on standardized inputs, picked on validation movements
+  quick:
+    inherit: default
+    movements: 12
+    training:
+      subsample: 0.10
+      held_out_movements: 0.25
+      C: 100.0
+      epsilon: 0.1
+      gamma_grid: [0.05, 0.1]

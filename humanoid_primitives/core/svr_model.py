@@ -1,0 +1,207 @@
+"""Learned primitive models at run time: loading from data (no pickles) and a fast
+evaluator for the 1 kHz loop.
+
+A model holds one RBF support vector regression per output, trained on the same
+standardized inputs: ``f_j(x) = Σ_i w_ij · exp(−γ‖z − c_i‖²) + b_j`` with
+``z = (x − mean) / scale``. The support vectors of all outputs are merged into one set, so
+one kernel row ``exp(−γ(‖z‖² + ‖c‖² − 2 z·c))`` serves every output (repeated support
+vectors accumulate their coefficients). The evaluator equals scikit-learn's
+``SVR.predict`` to 1e-9 (tested) and refuses non-finite inputs.
+
+It also says when an input lies outside the training domain: outside the per-feature range
+seen in training, or farther from every support vector than held-out training samples ever
+are (the largest kernel value of the row below a threshold calibrated at training time).
+
+Files: ``<name>.npz`` (arrays, loaded with ``allow_pickle=False``) and ``<name>.json``
+(names, versions, recipe, dataset hash, scores, and the sha256 of every array, checked on
+loading so that a corrupted or edited file is refused).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from humanoid_primitives import paths
+
+MODEL_FORMAT = 1
+ARRAYS = ("mean", "scale", "support_vectors", "support_sq_norms", "coefficients", "intercepts", "x_min", "x_max")
+
+
+class ModelFileError(ValueError):
+    """A model file that cannot be trusted or read; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """outputs: (n_outputs,); in_domain: False when the input is outside the training
+    domain, with ``reason`` naming the feature or the distance test."""
+
+    outputs: np.ndarray
+    in_domain: bool
+    reason: str = ""
+
+
+class SvrModel:
+    """The merged RBF-SVR of one primitive (see the module text)."""
+
+    def __init__(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        self.meta = meta
+        self.gamma = float(meta["gamma"])
+        self.kernel_threshold = float(meta.get("kernel_threshold", 0.0))
+        self.input_names = tuple(meta["inputs"])
+        self.output_names = tuple(meta["outputs"])
+        self.mean = arrays["mean"]
+        self.scale = arrays["scale"]
+        self.support_vectors = arrays["support_vectors"]
+        self.support_sq_norms = arrays["support_sq_norms"]
+        self.coefficients = arrays["coefficients"]
+        self.intercepts = arrays["intercepts"]
+        self.x_min = arrays["x_min"]
+        self.x_max = arrays["x_max"]
+        n_inputs, n_outputs = len(self.input_names), len(self.output_names)
+        shapes_ok = (
+            self.mean.shape == self.scale.shape == self.x_min.shape == self.x_max.shape == (n_inputs,)
+            and self.support_vectors.ndim == 2
+            and self.support_vectors.shape[1] == n_inputs
+            and self.support_sq_norms.shape == (len(self.support_vectors),)
+            and self.coefficients.shape == (len(self.support_vectors), n_outputs)
+            and self.intercepts.shape == (n_outputs,)
+        )
+        if not shapes_ok:
+            raise ModelFileError("model arrays have inconsistent shapes")
+        self._inverse_scale = 1.0 / self.scale
+        # Evaluation in one pass over the support vectors, standardization folded in:
+        # exp(-γ‖z - c‖²) = exp(-γ‖z‖²) · exp(a_i + x·B_i) with B = 2γ c / scale and
+        # a_i = -γ‖c_i‖² - B_i·mean; B stored (n_inputs, n_sv) so x·B streams through memory.
+        self._B = np.ascontiguousarray((2.0 * self.gamma * self.support_vectors * self._inverse_scale).T)
+        self._a = -self.gamma * self.support_sq_norms - self.mean @ self._B
+        self._weights_t = np.ascontiguousarray(self.coefficients.T)
+        self._row = np.empty(len(self.support_vectors))  # scratch: the evaluator is not re-entrant
+
+    @classmethod
+    def from_svrs(cls, svrs, mean, scale, x_min, x_max, meta: dict) -> SvrModel:
+        """Merge fitted ``sklearn.svm.SVR`` models (one per output, same γ, trained on the
+        standardized inputs) into one model."""
+        vectors: dict[bytes, int] = {}
+        rows: list[np.ndarray] = []
+        entries: list[tuple[int, int, float]] = []
+        for output, svr in enumerate(svrs):
+            for vector, coefficient in zip(svr.support_vectors_, svr.dual_coef_[0]):
+                key = vector.tobytes()
+                if key not in vectors:
+                    vectors[key] = len(rows)
+                    rows.append(vector)
+                entries.append((vectors[key], output, float(coefficient)))
+        support = np.array(rows, dtype=float)
+        coefficients = np.zeros((len(support), len(svrs)))
+        for row, output, coefficient in entries:  # accumulate: identical vectors do occur
+            coefficients[row, output] += coefficient
+        arrays = {
+            "mean": np.asarray(mean, float),
+            "scale": np.asarray(scale, float),
+            "support_vectors": support,
+            "support_sq_norms": np.einsum("ij,ij->i", support, support),
+            "coefficients": coefficients,
+            "intercepts": np.array([float(svr.intercept_[0]) for svr in svrs]),
+            "x_min": np.asarray(x_min, float),
+            "x_max": np.asarray(x_max, float),
+        }
+        return cls(arrays, meta)
+
+    # ------------------------------------------------------------- evaluation
+    def kernel_row(self, x: np.ndarray) -> np.ndarray:
+        """(n_sv,) the kernel values exp(−γ‖z − c_i‖²) of one raw input (a fresh array)."""
+        scale = self._unnormalized_row(np.asarray(x, dtype=float))
+        return scale * self._row
+
+    def _unnormalized_row(self, x: np.ndarray) -> float:
+        """Fill the scratch row with exp(a + x·B); return the factor exp(−γ‖z‖²)."""
+        z = (x - self.mean) * self._inverse_scale
+        exponent = self.gamma * float(z @ z)
+        if exponent > 600.0:  # so far out that exp(a + x·B) could overflow: the direct form
+            distance = exponent / self.gamma + self.support_sq_norms - 2.0 * (self.support_vectors @ z)
+            np.exp(-self.gamma * np.maximum(distance, 0.0), out=self._row)
+            return 1.0
+        np.dot(x, self._B, out=self._row)
+        self._row += self._a
+        np.exp(self._row, out=self._row)
+        return float(np.exp(-exponent))
+
+    def _checked(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.shape != self.mean.shape:
+            raise ValueError(f"expected {len(self.mean)} inputs, got shape {x.shape}")
+        if not np.all(np.isfinite(x)):
+            bad = [self.input_names[i] for i in np.flatnonzero(~np.isfinite(x))]
+            raise ValueError(f"non-finite input: {', '.join(bad)}")
+        return x
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """(n_outputs,) for one input (n_inputs,); ValueError for a wrong shape or a
+        non-finite value."""
+        x = self._checked(x)
+        scale = self._unnormalized_row(x)
+        return scale * (self._weights_t @ self._row) + self.intercepts
+
+    def evaluate(self, x: np.ndarray) -> Prediction:
+        """Outputs and the training-domain verdict for one input, from one kernel pass."""
+        x = self._checked(x)
+        scale = self._unnormalized_row(x)
+        outputs = scale * (self._weights_t @ self._row) + self.intercepts
+        outside = np.flatnonzero((x < self.x_min) | (x > self.x_max))
+        if len(outside):
+            return Prediction(outputs, False, f"{self.input_names[outside[0]]} outside its training range")
+        if scale * self._row.max() < self.kernel_threshold:
+            return Prediction(outputs, False, "far from every training sample")
+        return Prediction(outputs, True)
+
+    def predict_many(self, X: np.ndarray) -> np.ndarray:
+        """(m, n_outputs) for inputs (m, n_inputs), vectorized (for evaluation and tests)."""
+        Z = (np.asarray(X, float) - self.mean) * self._inverse_scale
+        distance = np.einsum("ij,ij->i", Z, Z)[:, None] + self.support_sq_norms[None] - 2.0 * Z @ self.support_vectors.T
+        return np.exp(-self.gamma * np.maximum(distance, 0.0)) @ self.coefficients + self.intercepts
+
+    # ------------------------------------------------------------------ files
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in ARRAYS}
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path).with_suffix("")
+        arrays = self.arrays()
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **arrays)
+        meta = dict(self.meta, format=MODEL_FORMAT, sha256={n: array_sha256(a) for n, a in arrays.items()})
+        paths.write_atomically(path.with_suffix(".npz"), buffer.getvalue())
+        paths.write_atomically(path.with_suffix(".json"), (json.dumps(meta, indent=2) + "\n").encode())
+        return path.with_suffix(".npz")
+
+    @classmethod
+    def load(cls, path: str | Path) -> SvrModel:
+        path = Path(path).with_suffix("")
+        try:
+            meta = json.loads(path.with_suffix(".json").read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise ModelFileError(f"{path}.json: cannot read the model metadata ({error})") from None
+        if meta.get("format") != MODEL_FORMAT:
+            raise ModelFileError(f"{path}.json: model format {meta.get('format')!r}, expected {MODEL_FORMAT}")
+        try:
+            with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
+                arrays = {name: np.array(data[name]) for name in ARRAYS}
+        except (OSError, ValueError, KeyError) as error:
+            raise ModelFileError(f"{path}.npz: cannot read the model arrays ({error})") from None
+        for name, array in arrays.items():
+            if array_sha256(array) != meta.get("sha256", {}).get(name):
+                raise ModelFileError(
+                    f"{path}.npz: array {name} does not match its sha256 in {path}.json (corrupted or edited)"
+                )
+        return cls(arrays, meta)
+
+
+def array_sha256(array: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(array).tobytes()).hexdigest()

@@ -1,0 +1,258 @@
+"""The leg-bending training set, generated as in the paper's section IV (steps 1–6).
+
+For each movement: a random starting posture of the swing leg's hip x, hip y and knee
+(step 1; optionally with random joint speeds, so that the learned law sees states off the
+nominal paths), a random intensity I and speed S (step 2), and the ankle's desired motion
+toward the intensity's target (step 3), one of:
+
+* ``min_jerk`` (the paper's): along the straight line from the start to the target with a
+  minimum-jerk velocity profile over the duration of S, tracked with a stiff PD pull that
+  removes integration drift;
+* ``attractor``: a critically damped second-order attractor ``a = ω²(p_target − p) − 2ω·v``
+  with ω = 5.83 / duration(S): from rest it too moves the ankle along the straight line
+  with a smooth velocity profile and arrives within 2 % after the duration, and since it is
+  one law for every state, the torque it needs is a function of the state alone (the
+  paper's "vector field" of ref. [7]).
+
+At every 1 ms sample (step 4) the joint accelerations follow from the 3×3 leg Jacobian,
+q̈ = J⁻¹(a − J̇q̇), the driving torques from inverse dynamics of the robot with the pelvis
+held (eq. 3; the foot is in the air), and the state is integrated. A movement ends after a
+short hold once settled at the target (step 5); then the next (step 6). Movements that
+leave the joint range, come near the straight-knee singularity or do not settle are
+rejected and counted.
+
+Each sample's inputs are ``[I, S, v_ankle (3), q_L (3), q̇_L (3)]`` (dimension 11) and its
+outputs the torques at hip x, hip y and knee (dimension 3).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import platform
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from humanoid_primitives import paths
+from humanoid_primitives.core.leg import SwingLeg, bending_target
+from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed, s_profile
+from humanoid_primitives.core.robot_model import RobotModel
+from humanoid_primitives.core.svr_model import array_sha256
+
+INPUT_NAMES = ("intensity", "speed", "v_ankle_x", "v_ankle_y", "v_ankle_z", "q_hip_x", "q_hip_y", "q_knee",
+               "dq_hip_x", "dq_hip_y", "dq_knee")  # fmt: skip
+OUTPUT_NAMES = ("tau_hip_x", "tau_hip_y", "tau_knee")
+DATASET_FORMAT = 1
+ATTRACTOR_SETTLING = 5.83  # ω·duration: a critically damped approach is within 2 % after the duration
+MAX_DURATION_FACTOR = 4.0  # a movement that has not settled after 4 durations is rejected
+SETTLED_DISTANCE_M = 0.002
+SETTLED_SPEED_MPS = 0.01
+
+
+@dataclass
+class Recipe:
+    """A training recipe from ``config/learning.yaml`` (see the comments there)."""
+
+    name: str
+    side: str
+    movements: int
+    seed: int
+    sample_period: float
+    start_ranges: dict[str, list[float]]
+    intensity_range: list[float]
+    speed_range: list[float]
+    target_reference: list[float]
+    hold: float
+    start_speed_spread: float
+    ankle_motion: str
+    ik_gain: float
+    min_knee: float
+    training: dict = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, recipe: str = "default", primitive: str = "leg_bending", path: str | Path | None = None) -> Recipe:
+        path = Path(path) if path is not None else paths.config_path("learning.yaml")
+        recipes = (yaml.safe_load(Path(path).read_text()) or {}).get(primitive)
+        if not recipes or recipe not in recipes:
+            raise KeyError(f"{path}: no recipe {recipe!r} for {primitive!r}; known: {sorted(recipes or {})}")
+        body = dict(recipes[recipe])
+        if "inherit" in body:
+            base = dict(recipes[body.pop("inherit")])
+            base.update(body)
+            body = base
+        fields_ = {f for f in cls.__dataclass_fields__ if f != "name"}
+        unknown = set(body) - fields_
+        missing = fields_ - set(body) - {"training"}
+        if unknown or missing:
+            raise ValueError(f"{path}: recipe {recipe}: unknown {sorted(unknown)}, missing {sorted(missing)}")
+        return cls(name=recipe, **body)
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+@dataclass
+class Dataset:
+    """X: (N, 11) inputs, Y: (N, 3) N·m outputs, movement: (N,) movement index of each sample."""
+
+    X: np.ndarray
+    Y: np.ndarray
+    movement: np.ndarray
+    meta: dict
+
+
+def _movement(leg: SwingLeg, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Generator):
+    """One movement's samples (inputs, outputs), or None when it is rejected."""
+    ranges = [recipe.start_ranges[j] for j in ("hip_x", "hip_y", "knee")]
+    q = np.array([rng.uniform(*r) for r in ranges])
+    dq = rng.normal(0.0, recipe.start_speed_spread, 3)  # perturbed starts (0: at rest)
+    intensity = rng.uniform(*recipe.intensity_range)
+    speed = rng.uniform(*recipe.speed_range)
+    duration = duration_from_speed(speed)
+    target = bending_target(leg, library, intensity, np.array(recipe.target_reference))
+    start = leg.ankle_position(q)
+    if np.linalg.norm(target - start) < 0.01:
+        return None
+    if recipe.ankle_motion == "min_jerk":
+        desired = _min_jerk_line(start, target, duration, recipe.ik_gain)
+    elif recipe.ankle_motion == "attractor":
+        desired = _attractor(target, ATTRACTOR_SETTLING / duration)
+    else:
+        raise ValueError(f"recipe {recipe.name}: ankle_motion {recipe.ankle_motion!r} is not min_jerk or attractor")
+    dt = recipe.sample_period
+    rows, taus = [], []
+    settled_for = 0.0
+    for k in range(int(MAX_DURATION_FACTOR * duration / dt)):
+        if q[2] < recipe.min_knee or np.any(q < leg.lower) or np.any(q > leg.upper):
+            return None
+        jacobian = leg.jacobian(q)
+        position, velocity = leg.ankle_position(q), jacobian @ dq
+        acceleration = desired(k * dt, position, velocity)
+        h = 1e-5
+        drift = (leg.jacobian(q + h * dq) @ dq - velocity) / h  # J̇ q̇
+        ddq = np.linalg.solve(jacobian, acceleration - drift)
+        rows.append(np.concatenate([[intensity, speed], velocity, q, dq]))
+        taus.append(leg.torques(q, dq, ddq))
+        if np.linalg.norm(target - position) < SETTLED_DISTANCE_M and np.linalg.norm(velocity) < SETTLED_SPEED_MPS:
+            settled_for += dt
+            if settled_for >= recipe.hold:
+                break
+        dq = dq + ddq * dt
+        q = q + dq * dt
+    else:
+        return None
+    return np.array(rows), np.array(taus)
+
+
+def _min_jerk_line(start: np.ndarray, target: np.ndarray, duration: float, gain: float):
+    """The paper's reference: along the straight line with a minimum-jerk profile over the
+    duration, plus a stiff PD pull (``gain`` 1/s, critically damped) onto the reference
+    that removes integration drift and brings perturbed starts onto the line."""
+
+    def acceleration(t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        s, ds, dds = s_profile(min(t / duration, 1.0))
+        moving = t < duration
+        p_ref = start + (target - start) * s
+        v_ref = (target - start) * ds / duration if moving else np.zeros(3)
+        a_ref = (target - start) * dds / duration**2 if moving else np.zeros(3)
+        return a_ref + gain**2 * (p_ref - position) + 2.0 * gain * (v_ref - velocity)
+
+    return acceleration
+
+
+def _attractor(target: np.ndarray, omega: float):
+    """A critically damped second-order attractor to the target: from rest it moves the
+    ankle along the straight line with a smooth velocity profile, arriving within 2 % after
+    the duration, and from any state it converges: one torque law for every state."""
+
+    def acceleration(t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        return omega**2 * (target - position) - 2.0 * omega * velocity
+
+    return acceleration
+
+
+def _generate_chunk(args) -> tuple[list, int]:
+    recipe_dict, seeds = args
+    recipe = Recipe(**recipe_dict)
+    model = RobotModel.load()
+    library = PrimitiveLibrary.load(model=model)
+    leg = SwingLeg(model, recipe.side)
+    results, rejected = [], 0
+    for seed in seeds:
+        rng = np.random.default_rng(seed)
+        while True:
+            movement = _movement(leg, library, recipe, rng)
+            if movement is not None:
+                results.append(movement)
+                break
+            rejected += 1
+    leg.close()
+    return results, rejected
+
+
+def generate(recipe: Recipe, workers: int | None = None) -> Dataset:
+    """Generate the dataset of ``recipe``, spread over ``workers`` processes (default: the
+    machine's cores). The result depends only on the recipe, not on the number of workers."""
+    workers = workers or min(os.cpu_count() or 1, recipe.movements)
+    seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(recipe.seed).spawn(recipe.movements)]
+    chunks = [seeds[i::workers] for i in range(workers)]
+    payload = {k: v for k, v in recipe.as_dict().items() if k != "name"} | {"name": recipe.name}
+    if workers == 1:
+        outputs = [_generate_chunk((payload, chunks[0]))]
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            outputs = list(pool.map(_generate_chunk, [(payload, chunk) for chunk in chunks]))
+    # Undo the round-robin split so that movement i is the one of seed i.
+    movements: list = [None] * recipe.movements
+    for worker, (results, _) in enumerate(outputs):
+        for j, result in enumerate(results):
+            movements[worker + j * workers] = result
+    X = np.vstack([m[0] for m in movements])
+    Y = np.vstack([m[1] for m in movements])
+    index = np.concatenate([np.full(len(m[0]), i) for i, m in enumerate(movements)])
+    model = RobotModel.load()
+    meta = {
+        "format": DATASET_FORMAT,
+        "primitive": "leg_bending",
+        "recipe": recipe.as_dict(),
+        "robot_model_sha256": model.sha256,
+        "inputs": list(INPUT_NAMES),
+        "outputs": list(OUTPUT_NAMES),
+        "counts": {
+            "movements": recipe.movements,
+            "samples": int(len(X)),
+            "rejected_movements": int(sum(r for _, r in outputs)),
+            "seconds_of_motion": float(len(X) * recipe.sample_period),
+        },
+        "versions": {"numpy": np.__version__, "python": platform.python_version()},
+    }
+    return Dataset(X, Y, index, meta)
+
+
+def save(dataset: Dataset, path: str | Path) -> Path:
+    """Write ``<path>.npz`` and the JSON sidecar ``<path>.json`` atomically."""
+    path = Path(path).with_suffix("")
+    arrays = {"X": dataset.X, "Y": dataset.Y, "movement": dataset.movement}
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    meta = dict(dataset.meta, sha256={name: array_sha256(a) for name, a in arrays.items()})
+    paths.write_atomically(path.with_suffix(".npz"), buffer.getvalue())
+    paths.write_atomically(path.with_suffix(".json"), (json.dumps(meta, indent=2) + "\n").encode())
+    return path.with_suffix(".npz")
+
+
+def load(path: str | Path) -> Dataset:
+    """Read a dataset written by :func:`save`, checking the arrays against the sidecar."""
+    path = Path(path).with_suffix("")
+    meta = json.loads(path.with_suffix(".json").read_text())
+    with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
+        arrays = {name: data[name] for name in ("X", "Y", "movement")}
+    for name, array in arrays.items():
+        if array_sha256(array) != meta["sha256"][name]:
+            raise ValueError(f"{path}.npz: array {name} does not match the sha256 in {path}.json")
+    return Dataset(arrays["X"], arrays["Y"], arrays["movement"], meta)

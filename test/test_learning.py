@@ -1,0 +1,186 @@
+"""The learned leg-bending primitive on a quick dataset: the leg model, the dataset and its
+sidecar, training, model files, and the fast evaluator against scikit-learn."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from sklearn.svm import SVR
+
+from humanoid_primitives.core.leg import SwingLeg, bending_target
+from humanoid_primitives.core.primitives import PrimitiveLibrary
+from humanoid_primitives.core.svr_model import ModelFileError, SvrModel
+from humanoid_primitives.learning import dataset, train
+
+
+@pytest.fixture(scope="module")
+def quick():
+    recipe = dataset.Recipe.load("quick")
+    return recipe, dataset.generate(recipe, workers=2)
+
+
+@pytest.fixture(scope="module")
+def leg(robot_model):
+    swing = SwingLeg(robot_model, "left")
+    yield swing
+    swing.close()
+
+
+def test_leg_jacobian_matches_finite_differences(leg):
+    q = np.array([0.05, -0.3, 0.6])
+    jacobian = leg.jacobian(q)
+    eps = 1e-3
+    numeric = np.column_stack(
+        [(leg.ankle_position(q + eps * e) - leg.ankle_position(q - eps * e)) / (2 * eps) for e in np.eye(3)]
+    )
+    np.testing.assert_allclose(jacobian, numeric, atol=2e-4)
+
+
+def test_bending_target_rises_with_intensity(robot_model, leg):
+    library = PrimitiveLibrary.load(model=robot_model)
+    reference = np.array([0.0, -0.25, 0.5])
+    heights = [bending_target(leg, library, i, reference)[2] for i in (0.0, 0.5, 1.0)]
+    assert heights[0] < heights[1] < heights[2]
+
+
+def test_dataset_schema_and_sidecar(quick, tmp_path, robot_model):
+    recipe, data = quick
+    assert data.X.shape[1] == 11 and data.Y.shape[1] == 3 and len(data.X) == len(data.Y) == len(data.movement)
+    assert set(np.unique(data.movement)) == set(range(recipe.movements))
+    assert np.all(np.isfinite(data.X)) and np.all(np.isfinite(data.Y))
+    path = dataset.save(data, tmp_path / "ds")
+    sidecar = json.loads(path.with_suffix(".json").read_text())
+    assert sidecar["recipe"]["seed"] == recipe.seed and sidecar["robot_model_sha256"] == robot_model.sha256
+    assert sidecar["counts"]["samples"] == len(data.X) and sidecar["inputs"][0] == "intensity"
+    again = dataset.load(path)
+    np.testing.assert_array_equal(again.X, data.X)
+
+
+def test_dataset_does_not_depend_on_the_number_of_workers(quick):
+    recipe, data = quick
+    np.testing.assert_array_equal(dataset.generate(recipe, workers=1).X, data.X)
+
+
+def test_a_movement_from_rest_follows_a_straight_ankle_line_to_its_target(quick, leg, robot_model):
+    recipe = dataclasses.replace(quick[0], start_speed_spread=0.0, movements=3)
+    data = dataset.generate(recipe, workers=1)
+    library = PrimitiveLibrary.load(model=robot_model)
+    for movement in range(3):
+        rows = data.X[data.movement == movement]
+        positions = np.array([leg.ankle_position(q) for q in rows[:, 5:8]])
+        target = bending_target(leg, library, rows[0, 0], np.array(recipe.target_reference))
+        assert np.linalg.norm(positions[-1] - target) < 2e-3
+        direction = (target - positions[0]) / np.linalg.norm(target - positions[0])
+        offsets = positions - positions[0]
+        off_line = offsets - np.outer(offsets @ direction, direction)
+        assert np.abs(off_line).max() < 2e-3, "the ankle stays on its straight line"
+        assert np.linalg.norm(rows[-1, 2:5]) < dataset.SETTLED_SPEED_MPS, "settled at the end"
+
+
+def test_inverse_dynamics_torques_reproduce_the_motion(quick, leg):
+    """The dataset's torques, applied forward on the fixed-base model, move the leg as
+    planned (forward dynamics from the mass matrix; nothing else acts)."""
+    recipe, data = quick
+    rows = data.X[data.movement == 0]
+    taus = data.Y[data.movement == 0]
+    dt = recipe.sample_period
+    q, dq = rows[0, 5:8].copy(), rows[0, 8:11].copy()
+    n = leg.model.n_joints
+    for k in range(len(rows) - 1):
+        full_q = leg.full(q)
+        M = leg.dynamics.mass_matrix(full_q)[6:, 6:][np.ix_(leg.indices, leg.indices)]
+        dq_full = np.zeros(n)
+        dq_full[leg.indices] = dq
+        bias = leg.dynamics.inverse_dynamics(full_q, dq_full, np.zeros(n))[6 + leg.indices]
+        ddq = np.linalg.solve(M, taus[k] - bias)
+        dq = dq + ddq * dt
+        q = q + dq * dt
+    assert np.abs(q - rows[-1, 5:8]).max() < 0.02, "within about a degree after the whole movement"
+
+
+def test_training_model_files_and_evaluator(quick, tmp_path):
+    recipe, data = quick
+    model, report = train.train(data, recipe.training, seed=1)
+    assert set(report["held_out_nmse"]) == {"tau_hip_x", "tau_hip_y", "tau_knee"}
+    path = model.save(tmp_path / "m")
+    loaded = SvrModel.load(path)
+    x = data.X[data.movement == 0][50]
+    np.testing.assert_array_equal(loaded.predict(x), model.predict(x))
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["versions"]["scikit-learn"] and meta["dataset_sha256"]["X"] and meta["scores"]
+    with pytest.raises(ValueError, match="non-finite input: q_knee"):
+        loaded.predict(np.where(np.arange(11) == 7, np.nan, x))
+    with pytest.raises(ValueError, match="expected 11 inputs"):
+        loaded.predict(x[:5])
+    assert loaded.evaluate(x).in_domain
+    far = x.copy()
+    far[7] = 5.0
+    verdict = loaded.evaluate(far)
+    assert not verdict.in_domain and "q_knee" in verdict.reason
+
+
+def test_tampered_or_corrupted_model_is_refused(quick, tmp_path):
+    recipe, data = quick
+    model, _ = train.train(data, recipe.training, seed=1)
+    path = model.save(tmp_path / "m")
+    meta = json.loads(path.with_suffix(".json").read_text())
+    meta["sha256"]["coefficients"] = "0" * 64
+    path.with_suffix(".json").write_text(json.dumps(meta))
+    with pytest.raises(ModelFileError, match="coefficients does not match its sha256"):
+        SvrModel.load(path)
+    path.write_bytes(b"not a zip file")
+    with pytest.raises(ModelFileError, match="cannot read the model arrays"):
+        SvrModel.load(path)
+
+
+def test_fast_evaluator_equals_sklearn(quick):
+    recipe, data = quick
+    rng = np.random.default_rng(0)
+    rows = rng.choice(len(data.X), 400, replace=False)
+    X, Y = data.X[rows], data.Y[rows]
+    mean, scale = X.mean(0), X.std(0)
+    Z = (X - mean) / scale
+    # Duplicate samples give identical support vectors: their coefficients must accumulate.
+    Z = np.vstack([Z, Z[:20]])
+    Y = np.vstack([Y, Y[:20]])
+    svrs = [SVR(kernel="rbf", C=100.0, epsilon=0.1, gamma=0.07).fit(Z, Y[:, j]) for j in range(3)]
+    model = SvrModel.from_svrs(
+        svrs,
+        mean,
+        scale,
+        X.min(0),
+        X.max(0),
+        {"gamma": 0.07, "inputs": dataset.INPUT_NAMES, "outputs": dataset.OUTPUT_NAMES},
+    )
+    tests = data.X[rng.choice(len(data.X), 200, replace=False)]
+    expected = np.column_stack([svr.predict((tests - mean) / scale) for svr in svrs])
+    fast = np.array([model.predict(x) for x in tests])
+    np.testing.assert_allclose(fast, expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(model.predict_many(tests), expected, rtol=0, atol=1e-9)
+
+
+def test_shipped_model_loads_and_belongs_to_this_robot(robot_model):
+    from humanoid_primitives import paths
+
+    model = SvrModel.load(paths.share_dir() / "models" / "leg_bending")
+    assert model.meta["robot_model_sha256"] == robot_model.sha256, "URDF changed: run `make models`"
+    assert model.input_names == dataset.INPUT_NAMES and model.output_names == dataset.OUTPUT_NAMES
+    assert model.meta["C"] == 100.0 and model.meta["epsilon"] == 0.1
+    assert model.meta["recipe"] == dataset.Recipe.load("default").as_dict(), "recipe changed: run `make models`"
+
+
+def test_hp_train_quick_writes_a_model(tmp_path):
+    import subprocess
+    import sys
+
+    result = subprocess.run(
+        [sys.executable, "-m", "humanoid_primitives", "train", "leg_bending", "--recipe", "quick",
+         "--output", str(tmp_path / "m"), "--workers", "1"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "held-out nMSE" in result.stdout and "samples/s" in result.stdout
+    assert SvrModel.load(tmp_path / "m").meta["recipe"]["name"] == "quick"
