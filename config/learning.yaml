@@ -9,7 +9,7 @@ leg_bending:
     # Random starting posture of the three learned joints (hip about x, hip about y, knee).
     start_ranges:
       hip_x: [-0.10, 0.10]
-      hip_y: [-0.30, 0.45]     # from slightly flexed to extended (the leg behind, after lift-off)
+      hip_y: [-0.80, 0.45]     # from flexed 46 deg (the paper's cases start at 30 and 40 deg) to extended
       knee: [0.10, 0.80]
     intensity_range: [0.2, 1.0]
     speed_range: [0.2, 1.0]    # S; duration = 1.104 s - 0.920 s * S

@@ -89,6 +89,41 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    from humanoid_primitives import paths, plots
+    from humanoid_primitives.core.svr_model import SvrModel
+    from humanoid_primitives.learning import evaluate
+    from humanoid_primitives.learning.dataset import Recipe
+
+    model = SvrModel.load(args.model or paths.share_dir() / "models" / args.primitive)
+    recipe = Recipe(**model.meta["recipe"])
+    evaluation = evaluate.LegBendingEvaluation(model, recipe)
+    try:
+        paper = [evaluation.trial(c["start"], c["intensity"], c["speed"]) for c in evaluate.PAPER_CASES]
+        random = evaluation.random_trials(args.trials, args.seed)
+    finally:
+        evaluation.close()
+    document = evaluate.report(paper, random, args.seed)
+    print(f"{'case':28} {'error':>9} {'paper':>9} {'t_prim':>8} {'paper':>8}")
+    for case in document["paper_cases"]:
+        print(
+            f"I={case['intensity']:.2f} S={case['speed']:.2f}{'':14} {100 * case['error_m']:7.2f}cm "
+            f"{100 * case['paper_error_m']:7.1f}cm {case['t_prim_s']:7.2f}s {case['paper_t_prim_s']:7.2f}s"
+        )
+    stats = document["random"]
+    if stats["n"]:
+        print(
+            f"{stats['n']} random trials (seed {args.seed}): median {100 * stats['median_error_m']:.2f} cm, "
+            f"p90 {100 * stats['p90_error_m']:.2f} cm, max {100 * stats['max_error_m']:.2f} cm, "
+            f"median t_prim {stats['median_t_prim_s']:.2f} s"
+        )
+    if args.json:
+        evaluate.write_json(args.json, document)
+        print(f"wrote {args.json}")
+    print(f"wrote {plots.plot_leg_bending(args.png, paper, random)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hp", description="humanoid_primitives: walking from learned motion primitives"
@@ -113,6 +148,19 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--dataset", type=Path, help="also write the dataset here (.npz + .json)")
     train.add_argument("--workers", type=_positive_int, help="processes for the dataset (default: all cores)")
     train.set_defaults(run=_train)
+
+    evaluation = sub.add_parser("evaluate", help="closed-loop evaluation of a learned primitive (paper Fig. 7)")
+    evaluation.add_argument("primitive", choices=["leg_bending"])
+    evaluation.add_argument(
+        "--trials", type=int, default=20, help="random trials besides the paper's cases (default 20)"
+    )
+    evaluation.add_argument("--seed", type=int, default=0, help="seed of the random trials (default 0)")
+    evaluation.add_argument("--model", type=Path, help="model path without suffix (default: the shipped one)")
+    evaluation.add_argument("--json", type=Path, help="write the report as JSON here")
+    evaluation.add_argument(
+        "--png", type=Path, default=Path("leg_bending.png"), help="figure (default leg_bending.png)"
+    )
+    evaluation.set_defaults(run=_evaluate)
 
     plot = sub.add_parser("plot", help="write a figure as PNG")
     plot_sub = plot.add_subparsers(dest="figure", required=True)

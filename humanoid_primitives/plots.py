@@ -177,3 +177,36 @@ def plot_stick(
     if own:
         dynamics.close()
     return Path(path)
+
+
+def plot_leg_bending(path: Path, paper_trials: list, random_trials: list) -> Path:
+    """Ankle paths of closed-loop leg bendings in the sagittal plane (like the paper's
+    Figs. 5 and 7): start (circle), intensity target (cross), where the ankle ended (dot)."""
+    figure, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    for axis, trials, title in (
+        (axes[0], paper_trials, "the paper's two cases"),
+        (axes[1], random_trials, "random trials"),
+    ):
+        for trial in trials:
+            line = axis.plot(trial.path[:, 0], trial.path[:, 2], linewidth=1.0, alpha=0.8)[0]
+            colour = line.get_color()
+            axis.plot(*trial.path[0, [0, 2]], "o", color=colour, markersize=5, fillstyle="none")
+            axis.plot(*trial.target[[0, 2]], "x", color=colour, markersize=7)
+            axis.plot(*trial.path[-1, [0, 2]], ".", color=colour, markersize=8)
+            if trials is paper_trials:
+                label = f"I={trial.intensity:.2f}, S={trial.speed:.2f}: "
+                label += f"{100 * trial.error_m:.1f} cm, {trial.t_prim_s:.2f} s"
+                axis.annotate(
+                    label, trial.target[[0, 2]], textcoords="offset points", xytext=(6, 6), fontsize=8, color=colour
+                )
+        errors = np.array([t.error_m for t in trials]) * 100
+        if len(errors):
+            title += f": median {np.median(errors):.1f} cm, max {errors.max():.1f} cm (n={len(errors)})"
+        axis.set_title(title, fontsize=10)
+        axis.set_xlabel("ankle x, forward of the pelvis (m)")
+        axis.set_aspect("equal", adjustable="datalim")
+        axis.grid(alpha=0.3)
+    axes[0].set_ylabel("ankle z, relative to the pelvis (m)")
+    figure.suptitle("Learned leg bending in closed loop: o start, x target of the intensity, . reached")
+    save_figure(figure, path)
+    return Path(path)

@@ -184,3 +184,25 @@ def test_hp_train_quick_writes_a_model(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "held-out nMSE" in result.stdout and "samples/s" in result.stdout
     assert SvrModel.load(tmp_path / "m").meta["recipe"]["name"] == "quick"
+
+
+def test_closed_loop_evaluation_of_the_shipped_model(tmp_path):
+    """The paper's Fig. 7 test on the shipped model: SVR torques alone drive the leg."""
+    import subprocess
+    import sys
+
+    report_path = tmp_path / "report.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "humanoid_primitives", "evaluate", "leg_bending", "--trials", "2", "--seed", "3",
+         "--json", str(report_path), "--png", str(tmp_path / "leg.png")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    report = json.loads(report_path.read_text())
+    assert [c["intensity"] for c in report["paper_cases"]] == [0.41, 0.92]
+    assert report["random"]["n"] == 2 and report["random"]["seed"] == 3
+    for case in report["paper_cases"]:
+        assert case["error_m"] < 0.02, f"paper case I={case['intensity']}: {case['error_m']:.3f} m"
+        assert 0.0 < case["t_prim_s"] < 3.0
+    assert {"median_error_m", "p90_error_m", "max_error_m"} <= set(report["random"])
+    assert (tmp_path / "leg.png").stat().st_size > 10_000

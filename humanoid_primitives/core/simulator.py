@@ -55,6 +55,8 @@ class SimConfig:
     solver_iterations: int = 50
     solver_residual_threshold: float = 1e-4  # N·s; pybullet's default 1e-7 costs 25 % more per step
     cone_friction: bool = False  # pyramid (Bullet's classic) friction: 15 % faster than the cone
+    fixed_base: bool = False  # pelvis held in place (the learned primitives' data-generation setup)
+    base_lift: float = 0.0  # m above the standing height at which a fixed pelvis is held
     fall_pelvis_height: float = 0.6
     contact: ContactParams = field(default_factory=ContactParams)
 
@@ -144,7 +146,7 @@ class HumanoidSim:
         )
         pb.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.ground_id = pb.loadURDF("plane.urdf")
-        self.robot_id = load_robot(pb, self.model, fixed_base=False)
+        self.robot_id = load_robot(pb, self.model, fixed_base=self.config.fixed_base)
         link_index = {self.model.base_link: -1}
         joint_index = {}
         for i in range(pb.getNumJoints(self.robot_id)):
@@ -229,8 +231,9 @@ class HumanoidSim:
         pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
         for joint, angle in zip(self._joint_ids, q):
             pb.resetJointState(self.robot_id, joint, float(angle), 0.0)
-        # Lower the robot so that its lowest contact sphere just touches the ground.
-        base[2] -= self._lowest_contact_height()
+        # Lower the robot so that its lowest contact sphere just touches the ground (a fixed
+        # pelvis is held base_lift above that).
+        base[2] -= self._lowest_contact_height() - (self.config.base_lift if self.config.fixed_base else 0.0)
         pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
         pb.resetBaseVelocity(self.robot_id, [0, 0, 0], [0, 0, 0])
         self._tau = np.zeros(self._n)

@@ -1,0 +1,135 @@
+"""Closed-loop evaluation of the learned leg bending (the paper's Fig. 7 test).
+
+In the simulator, with the pelvis held as in the data generation, the three learned joints
+get only the SVR torques, computed every millisecond from the current state; all other
+joints hold their posture (PD within the explicit-stability bound plus gravity). Measured:
+the distance between the intensity's ankle target and where the ankle ends up, and the
+movement time t_prim (until the ankle speed stays below 2 cm/s).
+
+The paper gives its starting angles as hip about x, hip about y and knee: 0°, 40°, 10° and
+0°, 30°, 15°. It does not give its sign convention; here they are read as hip flexion (the
+thigh forward, our hip_y negative) and knee flexion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from humanoid_primitives import paths
+from humanoid_primitives.core.control import bounded_gains, gains_by_pattern
+from humanoid_primitives.core.dynamics import RigidBodyDynamics
+from humanoid_primitives.core.leg import SwingLeg, bending_target
+from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed
+from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+from humanoid_primitives.core.svr_model import SvrModel
+from humanoid_primitives.learning.dataset import Recipe
+
+SETTLED_SPEED_MPS = 0.02
+PELVIS_LIFT_M = 0.15  # the held pelvis is raised so that the swing foot never touches the ground
+PAPER_CASES = (
+    # intensity, speed S, start (hip x, hip y, knee) in rad, the paper's error (m) and t_prim (s)
+    {"intensity": 0.41, "speed": 0.45, "start": (0.0, -np.radians(40), np.radians(10)), "paper_error_m": 0.063,
+     "paper_t_prim_s": 0.69},
+    {"intensity": 0.92, "speed": 0.70, "start": (0.0, -np.radians(30), np.radians(15)), "paper_error_m": 0.027,
+     "paper_t_prim_s": 0.46},
+)  # fmt: skip
+
+
+@dataclass
+class Trial:
+    intensity: float
+    speed: float
+    start: list[float]
+    error_m: float
+    t_prim_s: float
+    outside_domain_share: float
+    path: np.ndarray  # (k, 3) m, ankle in the pelvis frame
+    target: np.ndarray  # (3,) m
+
+
+class LegBendingEvaluation:
+    """Runs closed-loop trials of a leg-bending model."""
+
+    def __init__(self, model: SvrModel, recipe: Recipe) -> None:
+        self.model = model
+        self.recipe = recipe
+        self.sim = HumanoidSim(dataclasses.replace(SimConfig.from_yaml(), fixed_base=True, base_lift=PELVIS_LIFT_M))
+        robot = self.sim.model
+        self.library = PrimitiveLibrary.load(model=robot)
+        self.leg = SwingLeg(robot, recipe.side)
+        self.fixed = RigidBodyDynamics(robot, fixed_base=True)
+        self.posture = robot.standing_posture()
+        kp, kd = gains_by_pattern(robot)
+        self.kp, self.kd = bounded_gains(kp, kd, self.fixed.effective_joint_inertia(self.posture), self.sim.time_step)
+
+    def trial(self, start, intensity: float, speed: float) -> Trial:
+        start = np.asarray(start, dtype=float)
+        q = self.posture.copy()
+        q[self.leg.indices] = start
+        state = self.sim.reset(q)
+        target = bending_target(self.leg, self.library, intensity, np.array(self.recipe.target_reference))
+        duration = duration_from_speed(speed)
+        steps = int(max(3.0 * duration, 1.5) / self.sim.time_step)
+        path, speeds, outside = np.empty((steps, 3)), np.empty(steps), 0
+        for k in range(steps):
+            q_leg, dq_leg = state.q[self.leg.indices], state.dq[self.leg.indices]
+            jacobian = self.leg.jacobian(q_leg)
+            velocity = jacobian @ dq_leg
+            prediction = self.model.evaluate(np.concatenate([[intensity, speed], velocity, q_leg, dq_leg]))
+            outside += not prediction.in_domain
+            tau = self.fixed.generalized_gravity(state.q)[6:] + self.kp * (self.posture - state.q) - self.kd * state.dq
+            tau[self.leg.indices] = prediction.outputs
+            self.sim.step(tau)
+            state = self.sim.read_state()
+            path[k] = self.leg.ankle_position(state.q[self.leg.indices])
+            speeds[k] = np.linalg.norm(self.leg.jacobian(state.q[self.leg.indices]) @ state.dq[self.leg.indices])
+        moving = np.flatnonzero(speeds >= SETTLED_SPEED_MPS)
+        t_prim = (moving[-1] + 1) * self.sim.time_step if len(moving) else 0.0
+        return Trial(
+            intensity, speed, start.tolist(), float(np.linalg.norm(path[-1] - target)), float(t_prim),
+            outside / steps, path, target,
+        )  # fmt: skip
+
+    def random_trials(self, n: int, seed: int) -> list[Trial]:
+        rng = np.random.default_rng(seed)
+        trials = []
+        for _ in range(n):
+            ranges = [self.recipe.start_ranges[j] for j in ("hip_x", "hip_y", "knee")]
+            start = [rng.uniform(*r) for r in ranges]
+            trials.append(
+                self.trial(start, rng.uniform(*self.recipe.intensity_range), rng.uniform(*self.recipe.speed_range))
+            )
+        return trials
+
+    def close(self) -> None:
+        self.sim.close()
+        self.fixed.close()
+        self.leg.close()
+
+
+def report(paper_trials: list[Trial], random_trials: list[Trial], seed: int) -> dict:
+    errors = np.array([t.error_m for t in random_trials])
+    return {
+        "paper_cases": [
+            {"intensity": t.intensity, "speed": t.speed, "start_rad": t.start, "error_m": t.error_m,
+             "t_prim_s": t.t_prim_s, "paper_error_m": case["paper_error_m"], "paper_t_prim_s": case["paper_t_prim_s"],
+             "outside_domain_share": t.outside_domain_share}
+            for t, case in zip(paper_trials, PAPER_CASES)
+        ],
+        "random": {
+            "n": len(random_trials), "seed": seed,
+            "median_error_m": float(np.median(errors)) if len(errors) else None,
+            "p90_error_m": float(np.percentile(errors, 90)) if len(errors) else None,
+            "max_error_m": float(errors.max()) if len(errors) else None,
+            "median_t_prim_s": float(np.median([t.t_prim_s for t in random_trials])) if len(errors) else None,
+            "trials": [{k: v for k, v in asdict(t).items() if k not in ("path", "target")} for t in random_trials],
+        },
+    }  # fmt: skip
+
+
+def write_json(path, document: dict) -> None:
+    paths.write_atomically(path, (json.dumps(document, indent=2) + "\n").encode())
