@@ -69,7 +69,7 @@ def _train(args: argparse.Namespace) -> int:
 
     recipe = dataset.Recipe.load(args.recipe, args.primitive)
     started = time.perf_counter()
-    data = dataset.generate(recipe, workers=args.workers)
+    data = dataset.generate(recipe, workers=args.workers, progress=True)
     generation_s = time.perf_counter() - started
     counts = data.meta["counts"]
     print(

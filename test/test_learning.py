@@ -12,6 +12,7 @@ from sklearn.svm import SVR
 
 from humanoid_primitives.core.leg import SwingLeg, bending_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary
+from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import ModelFileError, SvrModel
 from humanoid_primitives.learning import dataset, train
 
@@ -80,25 +81,30 @@ def test_a_movement_from_rest_follows_a_straight_ankle_line_to_its_target(quick,
         assert np.linalg.norm(rows[-1, 2:5]) < dataset.SETTLED_SPEED_MPS, "settled at the end"
 
 
-def test_inverse_dynamics_torques_reproduce_the_motion(quick, leg):
-    """The dataset's torques, applied forward on the fixed-base model, move the leg as
-    planned (forward dynamics from the mass matrix; nothing else acts)."""
+def test_inverse_dynamics_torques_reproduce_the_motion_in_the_simulator(quick, leg, robot_model):
+    """The dataset's torques (with the inverse-dynamics torques that keep every other joint
+    still), applied open loop in the simulator with the pelvis held, move the leg as
+    planned."""
     recipe, data = quick
     rows = data.X[data.movement == 0]
-    taus = data.Y[data.movement == 0]
     dt = recipe.sample_period
-    q, dq = rows[0, 5:8].copy(), rows[0, 8:11].copy()
-    n = leg.model.n_joints
-    for k in range(len(rows) - 1):
-        full_q = leg.full(q)
-        M = leg.dynamics.mass_matrix(full_q)[6:, 6:][np.ix_(leg.indices, leg.indices)]
-        dq_full = np.zeros(n)
-        dq_full[leg.indices] = dq
-        bias = leg.dynamics.inverse_dynamics(full_q, dq_full, np.zeros(n))[6 + leg.indices]
-        ddq = np.linalg.solve(M, taus[k] - bias)
-        dq = dq + ddq * dt
-        q = q + dq * dt
-    assert np.abs(q - rows[-1, 5:8]).max() < 0.02, "within about a degree after the whole movement"
+    planned_q, planned_dq = rows[:, 5:8], rows[:, 8:11]
+    planned_ddq = np.diff(planned_dq, axis=0) / dt  # the generator's own integration step
+    n = robot_model.n_joints
+    with HumanoidSim(dataclasses.replace(SimConfig.from_yaml(), fixed_base=True, base_lift=0.15), robot_model) as sim:
+        state = sim.reset(leg.full(planned_q[0]))
+        worst = 0.0
+        for k in range(len(planned_ddq)):
+            dq, ddq = np.zeros(n), np.zeros(n)
+            dq[leg.indices], ddq[leg.indices] = state.dq[leg.indices], planned_ddq[k]
+            tau = leg.dynamics.inverse_dynamics(state.q, dq, ddq)[6:]
+            np.testing.assert_allclose(
+                tau[leg.indices], data.Y[data.movement == 0][k], atol=0.5 + 0.05 * np.abs(tau[leg.indices]).max()
+            )
+            sim.step(tau)
+            state = sim.read_state()
+            worst = max(worst, float(np.abs(state.q[leg.indices] - planned_q[k + 1]).max()))
+    assert worst < np.radians(1.0), f"largest tracking error {np.degrees(worst):.2f} deg"
 
 
 def test_training_model_files_and_evaluator(quick, tmp_path):
@@ -113,6 +119,8 @@ def test_training_model_files_and_evaluator(quick, tmp_path):
     assert meta["versions"]["scikit-learn"] and meta["dataset_sha256"]["X"] and meta["scores"]
     with pytest.raises(ValueError, match="non-finite input: q_knee"):
         loaded.predict(np.where(np.arange(11) == 7, np.nan, x))
+    with pytest.raises(ValueError, match="non-finite input: speed"):
+        loaded.predict(np.where(np.arange(11) == 1, np.inf, x))
     with pytest.raises(ValueError, match="expected 11 inputs"):
         loaded.predict(x[:5])
     assert loaded.evaluate(x).in_domain

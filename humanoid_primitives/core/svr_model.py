@@ -77,10 +77,14 @@ class SvrModel:
             raise ModelFileError("model arrays have inconsistent shapes")
         self._inverse_scale = 1.0 / self.scale
         # Evaluation in one pass over the support vectors, standardization folded in:
-        # exp(-γ‖z - c‖²) = exp(-γ‖z‖²) · exp(a_i + x·B_i) with B = 2γ c / scale and
-        # a_i = -γ‖c_i‖² - B_i·mean; B stored (n_inputs, n_sv) so x·B streams through memory.
-        self._B = np.ascontiguousarray((2.0 * self.gamma * self.support_vectors * self._inverse_scale).T)
-        self._a = -self.gamma * self.support_sq_norms - self.mean @ self._B
+        # exp(-γ‖z - c_i‖²) = exp(-γ‖z‖²) · exp([x, 1]·B_i) with B_i = [2γ c_i / scale, a_i]
+        # and a_i = -γ‖c_i‖² - (2γ c_i / scale)·mean; B is stored (n_inputs + 1, n_sv) so that
+        # the product streams through memory.
+        linear = (2.0 * self.gamma * self.support_vectors * self._inverse_scale).T
+        offset = -self.gamma * self.support_sq_norms - self.mean @ linear
+        self._B = np.ascontiguousarray(np.vstack([linear, offset]))
+        self._x1 = np.ones(len(self.mean) + 1)  # scratch: [x, 1]
+        self._inverse_variance = self._inverse_scale**2
         self._weights_t = np.ascontiguousarray(self.coefficients.T)
         self._row = np.empty(len(self.support_vectors))  # scratch: the evaluator is not re-entrant
 
@@ -121,15 +125,17 @@ class SvrModel:
         return scale * self._row
 
     def _unnormalized_row(self, x: np.ndarray) -> float:
-        """Fill the scratch row with exp(a + x·B); return the factor exp(−γ‖z‖²)."""
-        z = (x - self.mean) * self._inverse_scale
-        exponent = self.gamma * float(z @ z)
-        if exponent > 600.0:  # so far out that exp(a + x·B) could overflow: the direct form
+        """Fill the scratch row with exp([x, 1]·B); return the factor exp(−γ‖z‖²)."""
+        deviation = x - self.mean
+        exponent = self.gamma * float(np.dot(deviation * deviation, self._inverse_variance))
+        if not exponent <= 600.0:  # so far out (or not finite) that exp could overflow: the direct form
+            self._checked(x)
+            z = deviation * self._inverse_scale
             distance = exponent / self.gamma + self.support_sq_norms - 2.0 * (self.support_vectors @ z)
             np.exp(-self.gamma * np.maximum(distance, 0.0), out=self._row)
             return 1.0
-        np.dot(x, self._B, out=self._row)
-        self._row += self._a
+        self._x1[:-1] = x
+        np.dot(self._x1, self._B, out=self._row)
         np.exp(self._row, out=self._row)
         return float(np.exp(-exponent))
 
@@ -145,9 +151,13 @@ class SvrModel:
     def predict(self, x: np.ndarray) -> np.ndarray:
         """(n_outputs,) for one input (n_inputs,); ValueError for a wrong shape or a
         non-finite value."""
-        x = self._checked(x)
-        scale = self._unnormalized_row(x)
-        return scale * (self._weights_t @ self._row) + self.intercepts
+        x = np.asarray(x, dtype=float)
+        if x.shape != self.mean.shape:
+            raise ValueError(f"expected {len(self.mean)} inputs, got shape {x.shape}")
+        outputs = self._unnormalized_row(x) * (self._weights_t @ self._row) + self.intercepts
+        if not np.isfinite(outputs).all():  # a non-finite input shows here; name it
+            self._checked(x)
+        return outputs
 
     def evaluate(self, x: np.ndarray) -> Prediction:
         """Outputs and the training-domain verdict for one input, from one kernel pass."""

@@ -31,7 +31,8 @@ import io
 import json
 import os
 import platform
-from concurrent.futures import ProcessPoolExecutor
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -195,23 +196,28 @@ def _generate_chunk(args) -> tuple[list, int]:
     return results, rejected
 
 
-def generate(recipe: Recipe, workers: int | None = None) -> Dataset:
+def generate(recipe: Recipe, workers: int | None = None, progress: bool = False) -> Dataset:
     """Generate the dataset of ``recipe``, spread over ``workers`` processes (default: the
     machine's cores). The result depends only on the recipe, not on the number of workers."""
     workers = workers or min(os.cpu_count() or 1, recipe.movements)
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(recipe.seed).spawn(recipe.movements)]
-    chunks = [seeds[i::workers] for i in range(workers)]
+    block = max(1, recipe.movements // 20)
+    blocks = [seeds[i : i + block] for i in range(0, len(seeds), block)]
     payload = {k: v for k, v in recipe.as_dict().items() if k != "name"} | {"name": recipe.name}
+    results: list = [None] * len(blocks)
+    done = 0
     if workers == 1:
-        outputs = [_generate_chunk((payload, chunks[0]))]
+        for index, seeds_of_block in enumerate(blocks):
+            results[index] = _generate_chunk((payload, seeds_of_block))
     else:
         with ProcessPoolExecutor(workers) as pool:
-            outputs = list(pool.map(_generate_chunk, [(payload, chunk) for chunk in chunks]))
-    # Undo the round-robin split so that movement i is the one of seed i.
-    movements: list = [None] * recipe.movements
-    for worker, (results, _) in enumerate(outputs):
-        for j, result in enumerate(results):
-            movements[worker + j * workers] = result
+            futures = {pool.submit(_generate_chunk, (payload, b)): i for i, b in enumerate(blocks)}
+            for future in as_completed(futures):
+                results[futures[future]] = future.result()
+                done += len(blocks[futures[future]])
+                if progress:
+                    print(f"[dataset] {done}/{recipe.movements} movements", file=sys.stderr, flush=True)
+    movements = [movement for chunk, _ in results for movement in chunk]
     X = np.vstack([m[0] for m in movements])
     Y = np.vstack([m[1] for m in movements])
     index = np.concatenate([np.full(len(m[0]), i) for i, m in enumerate(movements)])
@@ -226,7 +232,7 @@ def generate(recipe: Recipe, workers: int | None = None) -> Dataset:
         "counts": {
             "movements": recipe.movements,
             "samples": int(len(X)),
-            "rejected_movements": int(sum(r for _, r in outputs)),
+            "rejected_movements": int(sum(rejected for _, rejected in results)),
             "seconds_of_motion": float(len(X) * recipe.sample_period),
         },
         "versions": {"numpy": np.__version__, "python": platform.python_version()},
