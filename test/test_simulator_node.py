@@ -165,6 +165,16 @@ def test_invalid_clock_mode_is_refused(ros_context):
         make_sim(ros_context, clock_mode="warp")
 
 
+@pytest.mark.parametrize(
+    "parameter, value, message",
+    [("time_step", 0.0, "time_step must be positive"), ("command_timeout", -1.0, "command_timeout"),
+     ("safe_damping_gain", -2.0, "safe_damping_gain"), ("idle_republish_period", 0.0, "idle_republish_period")],
+)  # fmt: skip
+def test_bad_parameters_are_refused(ros_context, parameter, value, message):
+    with pytest.raises(ValueError, match=message):
+        make_sim(ros_context, **{parameter: value})
+
+
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_reset_service_stands_the_robot_up_again(ros_context, mode):
     from std_srvs.srv import Trigger

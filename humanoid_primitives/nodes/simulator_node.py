@@ -60,6 +60,10 @@ class SimulatorNode(Node):
         params = {
             "time_step": float(self.declare_parameter("time_step", config.time_step).value),
             "solver_iterations": int(self.declare_parameter("solver_iterations", config.solver_iterations).value),
+            "solver_residual_threshold": float(
+                self.declare_parameter("solver_residual_threshold", config.solver_residual_threshold).value
+            ),
+            "cone_friction": bool(self.declare_parameter("cone_friction", config.cone_friction).value),
             "fall_pelvis_height": float(self.declare_parameter("fall_pelvis_height", config.fall_pelvis_height).value),
         }
         for name, default in vars(contact).items():
@@ -67,13 +71,22 @@ class SimulatorNode(Node):
         knee = float(self.declare_parameter("standing_knee_flexion", STANDING_KNEE_FLEXION_RAD).value)
         safe_damping = float(self.declare_parameter("safe_damping_gain", 10.0).value)
         self._idle_period = float(self.declare_parameter("idle_republish_period", 0.1).value)
+        for name, value in (
+            ("time_step", params["time_step"]),
+            ("solver_iterations", params["solver_iterations"]),
+            ("idle_republish_period", self._idle_period),
+        ):
+            if not value > 0:
+                raise ValueError(f"parameter {name} must be positive, got {value}")
+        if not safe_damping >= 0:
+            raise ValueError(f"parameter safe_damping_gain must be >= 0, got {safe_damping}")
+        self.watchdog = CommandWatchdog(command_timeout)  # validates command_timeout
 
         model = RobotModel.load(urdf_path or None)
         self.sim = HumanoidSim(SimConfig.from_parameters(params), model, gui=gui)
         self.sim.reset(model.standing_posture(knee))
         self.parser = EffortCommandParser(model.joint_names, model.effort_limits)
         self._joint_name_list = list(model.joint_names)
-        self.watchdog = CommandWatchdog(command_timeout)
         dynamics = RigidBodyDynamics(model)
         inertia = dynamics.effective_joint_inertia(model.standing_posture(knee))
         dynamics.close()
