@@ -16,8 +16,8 @@ leg_bending:
     # The ankle target of intensity I: where leg_bending at I takes the ankle from this leg posture.
     target_reference: [0.0, -0.25, 0.5]
     hold: 0.05                 # s held at the target once settled (within 2 mm, under 1 cm/s)
-    start_speed_spread: 0.0    # rad/s, standard deviation of the joint speeds at the start (0: from rest)
-    ankle_motion: min_jerk     # min_jerk (the paper's straight line in time) or attractor (see learning/dataset.py)
+    start_speed_spread: 0.5    # rad/s, standard deviation of the joint speeds at the start (0: from rest)
+    ankle_motion: attractor    # attractor (one law for every state) or min_jerk (the paper's line in time)
     ik_gain: 40.0              # 1/s, the PD pull onto the min_jerk reference
     min_knee: 0.05             # rad; a straighter knee makes the leg Jacobian singular: movement rejected
     training:

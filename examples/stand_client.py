@@ -27,7 +27,8 @@ from std_msgs.msg import Float64MultiArray
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
 from humanoid_primitives.core.robot_model import RobotModel
-from humanoid_primitives.nodes.messages import StateSynchronizer
+from humanoid_primitives.core.simulator import SimConfig
+from humanoid_primitives.nodes.messages import LATEST_VALUE_QOS, StateSynchronizer
 
 
 class StandClient(Node):
@@ -37,13 +38,23 @@ class StandClient(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("stand_client", **node_kwargs)
         self.model = RobotModel.load()
-        self.controller = PostureController(RigidBodyDynamics(self.model), self.model.standing_posture(), 0.001)
+        self.dynamics = RigidBodyDynamics(self.model)
+        time_step = SimConfig.from_yaml().time_step  # the simulator's step (config/simulator.yaml)
+        self.controller = PostureController(self.dynamics, self.model.standing_posture(), time_step)
         self.sync = StateSynchronizer(self.model.joint_names)
         self.states = []
         self.commands = self.create_publisher(JointState, "/effort_commands", 10)
-        self.create_subscription(JointState, "/joint_states", lambda m: self.on_state(self.sync.add_joint_state(m)), 10)
-        self.create_subscription(Odometry, "/base_state", lambda m: self.on_state(self.sync.add_base_state(m)), 10)
-        self.create_subscription(Float64MultiArray, "/foot_contacts", self.sync.add_foot_contacts, 10)
+        joint_states = self.sync.add_joint_state
+        self.create_subscription(
+            JointState, "/joint_states", lambda m: self.on_state(joint_states(m)), LATEST_VALUE_QOS
+        )
+        base_states = self.sync.add_base_state
+        self.create_subscription(Odometry, "/base_state", lambda m: self.on_state(base_states(m)), LATEST_VALUE_QOS)
+        self.create_subscription(Float64MultiArray, "/foot_contacts", self.sync.add_foot_contacts, LATEST_VALUE_QOS)
+
+    def destroy_node(self) -> None:
+        self.dynamics.close()
+        super().destroy_node()
 
     def on_state(self, state) -> None:
         if state is None:

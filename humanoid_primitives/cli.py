@@ -7,11 +7,44 @@ import sys
 from pathlib import Path
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
     return value
+
+
+def _count(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
+    return value
+
+
+def _seconds(text: str) -> float:
+    value = float(text)
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text}")
+    return value
+
+
+def _intensity(text: str) -> float:
+    value = float(text)
+    if not 0 < value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1], got {text}")
+    return value
+
+
+def _generated_file(output, relative: str) -> Path:
+    """Where a generator writes by default: the checkout, never an installed share folder."""
+    from humanoid_primitives import paths
+
+    if output:
+        return Path(output)
+    source = paths.source_dir()
+    if source is None:
+        raise SystemExit(f"hp: not running from a checkout; pass --output (the default is <checkout>/{relative})")
+    return source / relative
 
 
 def _stand(args: argparse.Namespace) -> int:
@@ -30,7 +63,7 @@ def _urdf(args: argparse.Namespace) -> int:
     from humanoid_primitives import paths
     from humanoid_primitives.core.anthropometry import build_humanoid_urdf
 
-    target = Path(args.output) if args.output else paths.urdf_path()
+    target = _generated_file(args.output, "urdf/humanoid.urdf")
     paths.write_atomically(target, build_humanoid_urdf().encode())
     print(f"wrote {target}")
     return 0
@@ -64,7 +97,6 @@ def _plot(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     import time
 
-    from humanoid_primitives import paths
     from humanoid_primitives.learning import dataset, train
 
     recipe = dataset.Recipe.load(args.recipe, args.primitive)
@@ -82,7 +114,7 @@ def _train(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     model, report = train.train(data, recipe.training, seed=recipe.seed)
     training_s = time.perf_counter() - started
-    output = args.output or paths.share_dir() / "models" / args.primitive
+    output = _generated_file(args.output, f"models/{args.primitive}")
     model.meta["timings_s"] = {"dataset_generation": generation_s, "training": training_s}
     print(f"wrote {model.save(output)} (training {training_s:.1f} s)")
     print("held-out nMSE: " + ", ".join(f"{k} {v:.4f}" for k, v in report["held_out_nmse"].items()))
@@ -91,11 +123,18 @@ def _train(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
     from humanoid_primitives import paths, plots
+    from humanoid_primitives.core.robot_model import RobotModel
     from humanoid_primitives.core.svr_model import SvrModel
     from humanoid_primitives.learning import evaluate
     from humanoid_primitives.learning.dataset import Recipe
 
     model = SvrModel.load(args.model or paths.share_dir() / "models" / args.primitive)
+    if model.meta.get("robot_model_sha256") != RobotModel.load().sha256:
+        print(
+            "hp: the model was trained on another version of the robot's URDF; retrain it (make models)",
+            file=sys.stderr,
+        )
+        return 2
     recipe = Recipe(**model.meta["recipe"])
     evaluation = evaluate.LegBendingEvaluation(model, recipe)
     try:
@@ -131,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     stand = sub.add_parser("stand", help="stand in the simulator (headless), print a summary, write a picture")
-    stand.add_argument("--duration", type=float, default=5.0, help="seconds of sim time (default 5)")
+    stand.add_argument("--duration", type=_seconds, default=5.0, help="seconds of sim time (default 5)")
     stand.add_argument("--picture", type=Path, default=Path("stand.png"), help="PNG to write (default stand.png)")
     stand.set_defaults(run=_stand)
 
@@ -146,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--output", type=Path, help="model path without suffix (default: the package's models/<primitive>)"
     )
     train.add_argument("--dataset", type=Path, help="also write the dataset here (.npz + .json)")
-    train.add_argument("--workers", type=_positive_int, help="processes for the dataset (default: all cores)")
+    train.add_argument("--workers", type=positive_int, help="processes for the dataset (default: all cores)")
     train.set_defaults(run=_train)
 
     evaluation = sub.add_parser("evaluate", help="closed-loop evaluation of a learned primitive (paper Fig. 7)")
@@ -167,9 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
     composition = plot_sub.add_parser("composition", help="the paper's Fig. 4: primitives superposed at the left hip")
     composition.add_argument("--output", type=Path, help="PNG to write (default composition.png)")
     stick = plot_sub.add_parser("stick", help="stick diagrams of the kinematic walk replayed in the simulator (Fig. 3)")
-    stick.add_argument("--steps", type=_positive_int, default=4, help="half-steps (default 4)")
-    stick.add_argument("--step-intensity", type=float, default=1.0, help="step intensity in (0, 1] (default 1)")
-    stick.add_argument("--spacing", type=float, default=1.0, help="seconds between drawn frames (default 1)")
+    stick.add_argument("--steps", type=positive_int, default=4, help="half-steps (default 4)")
+    stick.add_argument("--step-intensity", type=_intensity, default=1.0, help="step intensity in (0, 1] (default 1)")
+    stick.add_argument("--spacing", type=_seconds, default=1.0, help="seconds between drawn frames (default 1)")
     stick.add_argument("--output", type=Path, help="PNG to write (default stick.png)")
     plot.set_defaults(run=_plot)
 

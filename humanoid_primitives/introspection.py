@@ -210,6 +210,8 @@ def topic_hz(node: Node, topic: str, window: int, duration: float | None, timeou
 
 
 def add_arguments(subparsers) -> None:
+    from humanoid_primitives.cli import positive_int
+
     topic = subparsers.add_parser("topic", help="list, echo or measure topics (like ros2 topic)")
     topic_sub = topic.add_subparsers(dest="topic_command", required=True)
     listing = topic_sub.add_parser("list", help="print the topics in the graph")
@@ -221,7 +223,7 @@ def add_arguments(subparsers) -> None:
     echo.add_argument("--timeout", type=float, default=DISCOVERY_TIMEOUT_S, help="seconds to wait for the topic")
     hz = topic_sub.add_parser("hz", help="print the rate of a topic")
     hz.add_argument("topic")
-    hz.add_argument("--window", "-w", type=int, default=10000, help="number of messages the statistics cover")
+    hz.add_argument("--window", "-w", type=positive_int, default=10000, help="number of messages the statistics cover")
     hz.add_argument(
         "--duration", type=float, default=None, help="stop after this many seconds (default: run until Ctrl-C)"
     )
@@ -229,6 +231,11 @@ def add_arguments(subparsers) -> None:
     node = subparsers.add_parser("node", help="list nodes (like ros2 node list)")
     node_sub = node.add_subparsers(dest="node_command", required=True)
     node_sub.add_parser("list", help="print the nodes in the graph")
+
+
+def _absolute(topic: str) -> str:
+    """Topic names are taken as absolute, as ros2cli does from the root namespace."""
+    return topic if topic.startswith("/") else "/" + topic
 
 
 def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
@@ -240,8 +247,8 @@ def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
         if args.topic_command == "list":
             return topic_list(node, args.show_types, out)
         if args.topic_command == "echo":
-            return topic_echo(node, args.topic, args.once, args.no_arr, args.timeout, out)
-        return topic_hz(node, args.topic, args.window, args.duration, args.timeout, out)
+            return topic_echo(node, _absolute(args.topic), args.once, args.no_arr, args.timeout, out)
+        return topic_hz(node, _absolute(args.topic), args.window, args.duration, args.timeout, out)
     except LookupError as error:
         sys.stderr.write(f"{error}\n")
         return 1

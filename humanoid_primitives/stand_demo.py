@@ -6,6 +6,7 @@ static-equilibrium torques); nothing else holds the robot up.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import time
 from dataclasses import dataclass
@@ -50,11 +51,10 @@ class StandSummary:
 
 def stand(duration_s: float = 5.0, picture: Path | None = None, config: SimConfig | None = None) -> StandSummary:
     """Hold the robot standing for ``duration_s`` of sim time; optionally write a PNG."""
-    if not np.isfinite(duration_s) or duration_s <= 0:
-        raise ValueError(f"duration must be a positive number of seconds, got {duration_s}")
     config = config or SimConfig.from_yaml()
-    with HumanoidSim(config) as sim:
-        dynamics = RigidBodyDynamics(sim.model)
+    if not np.isfinite(duration_s) or duration_s < config.time_step:
+        raise ValueError(f"duration must be a positive number of seconds (at least one step), got {duration_s}")
+    with HumanoidSim(config) as sim, contextlib.closing(RigidBodyDynamics(sim.model)) as dynamics:
         q_ref = sim.model.standing_posture()
         state = sim.reset(q_ref)
         controller = PostureController(dynamics, q_ref, sim.time_step)
@@ -86,7 +86,6 @@ def stand(duration_s: float = 5.0, picture: Path | None = None, config: SimConfi
         )
         if picture is not None:
             write_png(Path(picture), sim.render(800, 600))
-        dynamics.close()
     return summary
 
 

@@ -85,7 +85,8 @@ def test_inverse_dynamics_torques_reproduce_the_motion_in_the_simulator(quick, l
     """The dataset's torques (with the inverse-dynamics torques that keep every other joint
     still), applied open loop in the simulator with the pelvis held, move the leg as
     planned."""
-    recipe, data = quick
+    recipe = dataclasses.replace(quick[0], start_speed_spread=0.0, movements=2)  # starts at rest, as reset does
+    data = dataset.generate(recipe, workers=1)
     rows = data.X[data.movement == 0]
     dt = recipe.sample_period
     planned_q, planned_dq = rows[:, 5:8], rows[:, 8:11]
@@ -140,7 +141,7 @@ def test_tampered_or_corrupted_model_is_refused(quick, tmp_path):
     with pytest.raises(ModelFileError, match="coefficients does not match its sha256"):
         SvrModel.load(path)
     path.write_bytes(b"not a zip file")
-    with pytest.raises(ModelFileError, match="cannot read the model arrays"):
+    with pytest.raises(ModelFileError, match="cannot read the arrays"):
         SvrModel.load(path)
 
 

@@ -129,3 +129,12 @@ def test_reset_restores_time_and_posture(sim):
     assert state.time_s == 0.0 and np.allclose(state.q, 0.0) and np.allclose(state.dq, 0.0)
     with pytest.raises(ValueError):
         sim.reset(np.full(sim.model.n_joints, np.nan))
+
+
+def test_torque_control_resumes_after_the_position_servo(sim):
+    sim.reset()
+    for _ in range(5):
+        sim.step_position_servo(np.zeros(sim.model.n_joints), np.zeros(sim.model.n_joints))
+    for _ in range(300):  # zero torque: nothing holds the knees any more
+        sim.step(np.zeros(sim.model.n_joints))
+    assert np.abs(sim.read_state().q).max() > 0.1

@@ -199,3 +199,35 @@ def test_reset_service_stands_the_robot_up_again(ros_context, mode):
         np.testing.assert_allclose(state.q, sim.sim.model.standing_posture(), atol=0.05)
     finally:
         harness.close()
+
+
+def test_integer_values_are_accepted_for_float_parameters(ros_context):
+    sim = make_sim(ros_context, command_timeout=0, safe_damping_gain=5)
+    try:
+        assert sim.watchdog.timeout == 0.0 and not sim.watchdog.enabled
+    finally:
+        sim.destroy_node()
+
+
+def test_wrongly_typed_parameter_is_refused_by_name(ros_context):
+    with pytest.raises(ValueError, match="parameter time_step must be a float"):
+        make_sim(ros_context, time_step="fast")
+
+
+def test_state_synchronizer_starts_afresh_after_a_reset():
+    from nav_msgs.msg import Odometry
+
+    sync = messages.StateSynchronizer(("a",))
+
+    def pair(t):
+        joints = JointState(name=["a"], position=[0.0], velocity=[0.0], effort=[0.0])
+        joints.header.stamp = messages.stamp(t)
+        base = Odometry()
+        base.header.stamp = messages.stamp(t)
+        base.pose.pose.orientation.w = 1.0
+        sync.add_joint_state(joints)
+        return sync.add_base_state(base)
+
+    assert pair(5.0).time_s == 5.0
+    assert pair(4.999) is None, "a late part of an older step is dropped"
+    assert pair(0.001).time_s == 0.001, "after a reset the stamps start again"

@@ -1002,7 +1002,7 @@
     <child link="right_upper_arm" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-1.22173" upper="1.570796" effort="30" velocity="8" />
+    <limit lower="-1.570796" upper="1.22173" effort="30" velocity="8" />
   </joint>
   <link name="right_forearm">
     <inertial>

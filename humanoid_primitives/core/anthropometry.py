@@ -80,7 +80,6 @@ HEIGHT_FRACTION = {
 FOOT_LENGTH_FRACTION = 0.152
 FOOT_WIDTH_FRACTION = 0.055
 HAND_LENGTH_FRACTION = 0.108
-SHOULDER_WIDTH_FRACTION = 0.259
 HIP_WIDTH_FRACTION = 0.191
 
 # Trunk partition heights / body height. Winter gives the trunk from the greater trochanter
@@ -133,7 +132,7 @@ NECK_X = _deg(-30, 30, 30, 4)
 NECK_Y = _deg(-40, 50, 30, 4)
 SHOULDER_Y = _deg(-170, 50, 60, 8)  # -flexion (arm forward) .. +extension
 SHOULDER_ROLL_OUT = _deg(-20, 170, 60, 8)  # left: -adduction .. +abduction (mirrored)
-SHOULDER_Z = _deg(-70, 90, 30, 8)
+SHOULDER_Z = _deg(-70, 90, 30, 8)  # left: -external .. +internal rotation (mirrored)
 ELBOW = _deg(-145, 0, 50, 10)  # flexion negative (forearm forward)
 WRIST = _deg(-70, 80, 15, 10)
 
@@ -390,7 +389,7 @@ def build_humanoid_urdf(height: float = BODY_HEIGHT_M, mass: float = BODY_MASS_K
 
 
 def _mirror_roll(spec: JointSpec, sign: float) -> JointSpec:
-    """Roll limits are written for the left side; the right side mirrors them."""
+    """Roll and yaw limits are written for the left side; the right side mirrors them."""
     if sign > 0:
         return spec
     return JointSpec(-spec.upper, -spec.lower, spec.effort, spec.velocity)
@@ -541,7 +540,7 @@ def _add_arm(
                 [
                     ("y", (0, 1, 0), SHOULDER_Y),
                     ("x", (1, 0, 0), _mirror_roll(SHOULDER_ROLL_OUT, sign)),
-                    ("z", (0, 0, 1), SHOULDER_Z),
+                    ("z", (0, 0, 1), _mirror_roll(SHOULDER_Z, sign)),
                 ],
             )
         elif segment == "forearm":

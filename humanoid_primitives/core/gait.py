@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from humanoid_primitives.core.primitives import PrimitiveLibrary, Schedule, check_number
-from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
 
 # Walking needs bent knees: a leg turned from the vertical must still reach the ground, and a
 # nearly straight leg (0.2 rad, the quiet-standing posture) has almost no length to spare.
@@ -79,10 +79,6 @@ class WalkPlan:
     @property
     def duration(self) -> float:
         return max(self.schedule.end, self.phases[-1].end if self.phases else 0.0)
-
-
-def other_side(side: str) -> str:
-    return SIDES[1 - SIDES.index(side)]
 
 
 def kinematic_walk(

@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
 
 SLOWEST_DURATION_S = 1.104  # S = 0
 FASTEST_DURATION_S = 0.184  # S = 1
@@ -186,8 +186,7 @@ class PrimitiveDefinition:
 
 
 def _resolve(template: str, side: str) -> str:
-    other = SIDES[1 - SIDES.index(side)]
-    return template.format(side=side, other=other)
+    return template.format(side=side, other=other_side(side))
 
 
 def _default_mirror(joint_template: str) -> float:
@@ -213,10 +212,6 @@ class PrimitiveLibrary:
 
     def __contains__(self, name: str) -> bool:
         return name in self.definitions
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(self.definitions)
 
     @classmethod
     def load(cls, path: str | Path | None = None, model: RobotModel | None = None) -> PrimitiveLibrary:
@@ -275,7 +270,7 @@ def _parse_definition(name: str, body, model: RobotModel, source: str) -> Primit
             raise LibraryError(f"{where}: field '{field_name}' uses a side but the primitive is not sided")
         for side in SIDES:
             try:
-                resolved = template.format(side=side, other=SIDES[1 - SIDES.index(side)])
+                resolved = _resolve(template, side)
             except (KeyError, IndexError, ValueError):
                 raise LibraryError(f"{where}: field '{field_name}': use only {{side}} and {{other}}") from None
             if resolved not in model.joint_index:

@@ -27,6 +27,11 @@ STANDING_KNEE_FLEXION_RAD = 0.2
 STANDING_ELBOW_FLEXION_RAD = -0.3  # relaxed arms: the elbow's straight end is its joint limit
 
 
+def other_side(side: str) -> str:
+    """'left' <-> 'right'."""
+    return SIDES[1 - SIDES.index(side)]
+
+
 @dataclass(frozen=True)
 class Joint:
     """An actuated 1-DOF joint of the URDF (angles in rad, effort in N·m, speed in rad/s)."""
@@ -43,11 +48,10 @@ class Joint:
 
 @dataclass(frozen=True)
 class Link:
-    """A URDF link: mass in kg, centre of mass in the link frame (m)."""
+    """A URDF link: mass in kg."""
 
     name: str
     mass: float
-    com: tuple[float, float, float]
 
 
 class RobotModel:
@@ -61,10 +65,8 @@ class RobotModel:
         self.links: dict[str, Link] = {}
         for element in root.findall("link"):
             mass_el = element.find("inertial/mass")
-            origin_el = element.find("inertial/origin")
             mass = float(mass_el.get("value", 0.0)) if mass_el is not None else 0.0
-            com = _triple(origin_el.get("xyz") if origin_el is not None else None)
-            self.links[element.get("name")] = Link(element.get("name"), mass, com)
+            self.links[element.get("name")] = Link(element.get("name"), mass)
         joints = []
         self.parent_of: dict[str, str] = {}
         self.fixed_offset: dict[str, np.ndarray] = {}
@@ -141,12 +143,6 @@ class RobotModel:
     @cached_property
     def contact_point_names(self) -> tuple[str, ...]:
         return tuple(f"{side}_contact_{point}" for side in SIDES for point in CONTACT_POINTS_PER_FOOT)
-
-    @cached_property
-    def foot_links(self) -> dict[str, tuple[str, str]]:
-        """Per side, the links that may touch the ground without it being a fall (the foot
-        body and the toes, which carry the contact points)."""
-        return {side: (f"{side}_foot", f"{side}_toes") for side in SIDES}
 
     @cached_property
     def contact_points(self) -> tuple[tuple[str, str, np.ndarray], ...]:

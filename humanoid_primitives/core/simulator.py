@@ -236,6 +236,8 @@ class HumanoidSim:
         base[2] -= self._lowest_contact_height() - (self.config.base_lift if self.config.fixed_base else 0.0)
         pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
         pb.resetBaseVelocity(self.robot_id, [0, 0, 0], [0, 0, 0])
+        if self._servo_active:
+            self._disable_motors()
         self._tau = np.zeros(self._n)
         self._steps = 0
         self._kinematics_stale = True  # poses were set by hand: link frames need updating
@@ -261,6 +263,8 @@ class HumanoidSim:
         Returns the torques actually applied (clamped to the effort limits).
         """
         applied = self.clamp(tau)
+        if self._servo_active:  # back from the position servo: switch its motors off again
+            self._disable_motors()
         self._pb.setJointMotorControlArray(
             self.robot_id, self._joint_ids, pybullet.TORQUE_CONTROL, forces=applied.tolist()
         )

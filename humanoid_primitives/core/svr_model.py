@@ -19,9 +19,6 @@ loading so that a corrupted or edited file is refused).
 
 from __future__ import annotations
 
-import hashlib
-import io
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -182,36 +179,14 @@ class SvrModel:
         return {name: getattr(self, name) for name in ARRAYS}
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path).with_suffix("")
-        arrays = self.arrays()
-        buffer = io.BytesIO()
-        np.savez_compressed(buffer, **arrays)
-        meta = dict(self.meta, format=MODEL_FORMAT, sha256={n: array_sha256(a) for n, a in arrays.items()})
-        paths.write_atomically(path.with_suffix(".npz"), buffer.getvalue())
-        paths.write_atomically(path.with_suffix(".json"), (json.dumps(meta, indent=2) + "\n").encode())
-        return path.with_suffix(".npz")
+        return paths.write_arrays(path, self.arrays(), dict(self.meta, format=MODEL_FORMAT))
 
     @classmethod
     def load(cls, path: str | Path) -> SvrModel:
-        path = Path(path).with_suffix("")
         try:
-            meta = json.loads(path.with_suffix(".json").read_text())
-        except (OSError, json.JSONDecodeError) as error:
-            raise ModelFileError(f"{path}.json: cannot read the model metadata ({error})") from None
+            arrays, meta = paths.read_arrays(path, ARRAYS)
+        except ValueError as error:
+            raise ModelFileError(str(error)) from None
         if meta.get("format") != MODEL_FORMAT:
-            raise ModelFileError(f"{path}.json: model format {meta.get('format')!r}, expected {MODEL_FORMAT}")
-        try:
-            with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
-                arrays = {name: np.array(data[name]) for name in ARRAYS}
-        except (OSError, ValueError, KeyError) as error:
-            raise ModelFileError(f"{path}.npz: cannot read the model arrays ({error})") from None
-        for name, array in arrays.items():
-            if array_sha256(array) != meta.get("sha256", {}).get(name):
-                raise ModelFileError(
-                    f"{path}.npz: array {name} does not match its sha256 in {path}.json (corrupted or edited)"
-                )
+            raise ModelFileError(f"{path}: model format {meta.get('format')!r}, expected {MODEL_FORMAT}")
         return cls(arrays, meta)
-
-
-def array_sha256(array: np.ndarray) -> str:
-    return hashlib.sha256(np.ascontiguousarray(array).tobytes()).hexdigest()

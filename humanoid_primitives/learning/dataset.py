@@ -27,8 +27,6 @@ outputs the torques at hip x, hip y and knee (dimension 3).
 
 from __future__ import annotations
 
-import io
-import json
 import os
 import platform
 import sys
@@ -40,10 +38,9 @@ import numpy as np
 import yaml
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.leg import SwingLeg, bending_target
+from humanoid_primitives.core.leg import LEG_JOINTS, SwingLeg, bending_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed, s_profile
 from humanoid_primitives.core.robot_model import RobotModel
-from humanoid_primitives.core.svr_model import array_sha256
 
 INPUT_NAMES = ("intensity", "speed", "v_ankle_x", "v_ankle_y", "v_ankle_z", "q_hip_x", "q_hip_y", "q_knee",
                "dq_hip_x", "dq_hip_y", "dq_knee")  # fmt: skip
@@ -53,6 +50,7 @@ ATTRACTOR_SETTLING = 5.83  # ω·duration: a critically damped approach is withi
 MAX_DURATION_FACTOR = 4.0  # a movement that has not settled after 4 durations is rejected
 SETTLED_DISTANCE_M = 0.002
 SETTLED_SPEED_MPS = 0.01
+MAX_ATTEMPTS = 100  # rejected movements in a row before a recipe is declared unusable
 
 
 @dataclass
@@ -107,10 +105,14 @@ class Dataset:
     meta: dict
 
 
+def sample_start(recipe: Recipe, rng: np.random.Generator) -> np.ndarray:
+    """(3,) rad: a random starting posture of the learned joints within the recipe's ranges."""
+    return np.array([rng.uniform(*recipe.start_ranges[joint]) for joint in LEG_JOINTS])
+
+
 def _movement(leg: SwingLeg, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Generator):
     """One movement's samples (inputs, outputs), or None when it is rejected."""
-    ranges = [recipe.start_ranges[j] for j in ("hip_x", "hip_y", "knee")]
-    q = np.array([rng.uniform(*r) for r in ranges])
+    q = sample_start(recipe, rng)
     dq = rng.normal(0.0, recipe.start_speed_spread, 3)  # perturbed starts (0: at rest)
     intensity = rng.uniform(*recipe.intensity_range)
     speed = rng.uniform(*recipe.speed_range)
@@ -143,6 +145,8 @@ def _movement(leg: SwingLeg, library: PrimitiveLibrary, recipe: Recipe, rng: np.
             settled_for += dt
             if settled_for >= recipe.hold:
                 break
+        else:
+            settled_for = 0.0  # the hold counts time spent settled without a break
         dq = dq + ddq * dt
         q = q + dq * dt
     else:
@@ -186,12 +190,15 @@ def _generate_chunk(args) -> tuple[list, int]:
     results, rejected = [], 0
     for seed in seeds:
         rng = np.random.default_rng(seed)
-        while True:
+        for _ in range(MAX_ATTEMPTS):
             movement = _movement(leg, library, recipe, rng)
             if movement is not None:
                 results.append(movement)
                 break
             rejected += 1
+        else:
+            leg.close()
+            raise ValueError(f"recipe {recipe.name}: {MAX_ATTEMPTS} movements in a row were rejected; check its ranges")
     leg.close()
     return results, rejected
 
@@ -242,23 +249,10 @@ def generate(recipe: Recipe, workers: int | None = None, progress: bool = False)
 
 def save(dataset: Dataset, path: str | Path) -> Path:
     """Write ``<path>.npz`` and the JSON sidecar ``<path>.json`` atomically."""
-    path = Path(path).with_suffix("")
-    arrays = {"X": dataset.X, "Y": dataset.Y, "movement": dataset.movement}
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **arrays)
-    meta = dict(dataset.meta, sha256={name: array_sha256(a) for name, a in arrays.items()})
-    paths.write_atomically(path.with_suffix(".npz"), buffer.getvalue())
-    paths.write_atomically(path.with_suffix(".json"), (json.dumps(meta, indent=2) + "\n").encode())
-    return path.with_suffix(".npz")
+    return paths.write_arrays(path, {"X": dataset.X, "Y": dataset.Y, "movement": dataset.movement}, dataset.meta)
 
 
 def load(path: str | Path) -> Dataset:
     """Read a dataset written by :func:`save`, checking the arrays against the sidecar."""
-    path = Path(path).with_suffix("")
-    meta = json.loads(path.with_suffix(".json").read_text())
-    with np.load(path.with_suffix(".npz"), allow_pickle=False) as data:
-        arrays = {name: data[name] for name in ("X", "Y", "movement")}
-    for name, array in arrays.items():
-        if array_sha256(array) != meta["sha256"][name]:
-            raise ValueError(f"{path}.npz: array {name} does not match the sha256 in {path}.json")
+    arrays, meta = paths.read_arrays(path, ("X", "Y", "movement"))
     return Dataset(arrays["X"], arrays["Y"], arrays["movement"], meta)

@@ -26,7 +26,7 @@ from humanoid_primitives.core.leg import SwingLeg, bending_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import SvrModel
-from humanoid_primitives.learning.dataset import Recipe
+from humanoid_primitives.learning.dataset import Recipe, sample_start
 
 SETTLED_SPEED_MPS = 0.02
 PELVIS_LIFT_M = 0.15  # the held pelvis is raised so that the swing foot never touches the ground
@@ -98,8 +98,7 @@ class LegBendingEvaluation:
         rng = np.random.default_rng(seed)
         trials = []
         for _ in range(n):
-            ranges = [self.recipe.start_ranges[j] for j in ("hip_x", "hip_y", "knee")]
-            start = [rng.uniform(*r) for r in ranges]
+            start = sample_start(self.recipe, rng)
             trials.append(
                 self.trial(start, rng.uniform(*self.recipe.intensity_range), rng.uniform(*self.recipe.speed_range))
             )

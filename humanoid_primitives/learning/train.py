@@ -14,8 +14,9 @@ import numpy as np
 import sklearn
 from sklearn.svm import SVR
 
-from humanoid_primitives.core.svr_model import SvrModel, array_sha256
+from humanoid_primitives.core.svr_model import SvrModel
 from humanoid_primitives.learning.dataset import Dataset
+from humanoid_primitives.paths import array_sha256
 
 GAMMA_SEARCH_SAMPLES = 3000  # per candidate γ: fit on this many samples (fast), score on validation movements
 KERNEL_THRESHOLD_QUANTILE = 0.005  # of held-out samples' largest kernel value: below it an input is "far"

@@ -136,7 +136,8 @@ class StateSynchronizer:
     (matched by stamp), with the latest /foot_contacts table, for controllers that need the
     whole state. Feed every message in; :meth:`add_joint_state` and :meth:`add_base_state`
     return the state once, when both parts of the newest step are in, else None. Parts of
-    older steps are dropped."""
+    older steps are dropped; a stamp more than a second older than the newest starts afresh
+    (after a reset of the simulator)."""
 
     def __init__(self, joint_names: tuple[str, ...]) -> None:
         self.joint_names = tuple(joint_names)
@@ -148,7 +149,9 @@ class StateSynchronizer:
         self._contacts = np.zeros((2, len(FOOT_CONTACT_COLUMNS)))
 
     def _accept(self, time_s: float) -> bool:
-        if self._time is None or time_s > self._time:
+        """Start a new step for a newer stamp, or for an older one by more than a second
+        (the simulator was reset)."""
+        if self._time is None or time_s > self._time or time_s < self._time - 1.0:
             self._time, self._joints, self._base, self._emitted = time_s, None, None, False
         return time_s == self._time
 

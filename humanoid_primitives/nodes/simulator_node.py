@@ -26,6 +26,7 @@ import time
 import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -51,26 +52,26 @@ class SimulatorNode(Node):
         super().__init__("simulator", **node_kwargs)
         contact = ContactParams()
         config = SimConfig()
-        self.clock_mode = self.declare_parameter("clock_mode", "lockstep").value
+        self.clock_mode = self._parameter("clock_mode", "lockstep", str)
         if self.clock_mode not in CLOCK_MODES:
             raise ValueError(f"parameter clock_mode must be one of {CLOCK_MODES}, got {self.clock_mode!r}")
-        command_timeout = float(self.declare_parameter("command_timeout", 0.02).value)
-        gui = bool(self.declare_parameter("gui", False).value)
-        urdf_path = self.declare_parameter("urdf_path", "").value
+        command_timeout = self._parameter("command_timeout", 0.02, float)
+        gui = self._parameter("gui", False, bool)
+        urdf_path = self._parameter("urdf_path", "", str)
         params = {
-            "time_step": float(self.declare_parameter("time_step", config.time_step).value),
-            "solver_iterations": int(self.declare_parameter("solver_iterations", config.solver_iterations).value),
-            "solver_residual_threshold": float(
-                self.declare_parameter("solver_residual_threshold", config.solver_residual_threshold).value
+            "time_step": self._parameter("time_step", config.time_step, float),
+            "solver_iterations": self._parameter("solver_iterations", config.solver_iterations, int),
+            "solver_residual_threshold": self._parameter(
+                "solver_residual_threshold", config.solver_residual_threshold, float
             ),
-            "cone_friction": bool(self.declare_parameter("cone_friction", config.cone_friction).value),
-            "fall_pelvis_height": float(self.declare_parameter("fall_pelvis_height", config.fall_pelvis_height).value),
+            "cone_friction": self._parameter("cone_friction", config.cone_friction, bool),
+            "fall_pelvis_height": self._parameter("fall_pelvis_height", config.fall_pelvis_height, float),
         }
         for name, default in vars(contact).items():
-            params[f"contact_{name}"] = float(self.declare_parameter(f"contact_{name}", default).value)
-        knee = float(self.declare_parameter("standing_knee_flexion", STANDING_KNEE_FLEXION_RAD).value)
-        safe_damping = float(self.declare_parameter("safe_damping_gain", 10.0).value)
-        self._idle_period = float(self.declare_parameter("idle_republish_period", 0.1).value)
+            params[f"contact_{name}"] = self._parameter(f"contact_{name}", default, float)
+        knee = self._parameter("standing_knee_flexion", STANDING_KNEE_FLEXION_RAD, float)
+        safe_damping = self._parameter("safe_damping_gain", 10.0, float)
+        self._idle_period = self._parameter("idle_republish_period", 0.1, float)
         for name, value in (
             ("time_step", params["time_step"]),
             ("solver_iterations", params["solver_iterations"]),
@@ -110,6 +111,7 @@ class SimulatorNode(Node):
         self._latest_tau: np.ndarray | None = None
         self._last_publish_wall = time.monotonic()
         self._running = True
+        self.loop_error: Exception | None = None
         self._loop_thread: threading.Thread | None = None
         self._last_state = self.sim.read_state()
         self._publish(self._last_state)
@@ -122,6 +124,17 @@ class SimulatorNode(Node):
             f"{model.n_joints} joints, {self.clock_mode} mode, time step {self.sim.time_step * 1e3:g} ms, "
             f"command timeout {command_timeout * 1e3:g} ms"
         )
+
+    def _parameter(self, name: str, default, kind: type):
+        """Declare a parameter and read it as ``kind``; integers are accepted for floats
+        (``-p command_timeout:=0``), anything else of the wrong type is refused by name."""
+        descriptor = ParameterDescriptor(dynamic_typing=True)
+        value = self.declare_parameter(name, default, descriptor).value
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            return float(value)
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise ValueError(f"parameter {name} must be a {kind.__name__}, got {value!r}")
+        return value
 
     # ------------------------------------------------------------- commands
     def _on_command(self, msg: JointState) -> None:
@@ -154,6 +167,8 @@ class SimulatorNode(Node):
             with self._lock:
                 self._reset_requested = True
             if not self._reset_done.wait(timeout=2.0):
+                with self._lock:
+                    self._reset_requested = False
                 response.success, response.message = False, "the simulation loop did not answer within 2 s"
                 return response
         response.success, response.message = True, "reset to standing at t=0"
@@ -211,6 +226,11 @@ class SimulatorNode(Node):
                 if self.context.ok():
                     raise
                 return  # the context was shut down (Ctrl-C) between the check and the publish
+            except Exception as error:  # noqa: BLE001 - report, then stop the node rather than die silently
+                self.get_logger().fatal(f"simulation loop stopped: {error!r}")
+                self.loop_error = error
+                self.context.try_shutdown()
+                return
             next_deadline += period
             delay = next_deadline - time.monotonic()
             if delay > 0:
@@ -233,7 +253,9 @@ class SimulatorNode(Node):
     def destroy_node(self) -> None:
         self._running = False
         if self._loop_thread is not None:
-            self._loop_thread.join(timeout=1.0)
+            self._loop_thread.join(timeout=5.0)
+            if self._loop_thread.is_alive():  # never close pybullet under a running step
+                raise RuntimeError("the simulation loop did not stop within 5 s")
             summary = (
                 f"realtime loop: {self.stats['steps']} steps to t={self.sim.time_s:.3f} s, "
                 f"{self.stats['dropped_s']:.3f} s of backlog dropped"
@@ -249,15 +271,22 @@ class SimulatorNode(Node):
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = None
+    failed = False
     try:
         node = SimulatorNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as error:  # a bad parameter: say which, without a traceback
+        print(f"simulator: {error}", file=sys.stderr)
+        failed = True
     finally:
         if node is not None:
+            failed = failed or node.loop_error is not None
             node.destroy_node()
         rclpy.try_shutdown()
+    if failed:
+        sys.exit(1)
 
 
 if __name__ == "__main__":
