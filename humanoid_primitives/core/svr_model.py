@@ -19,6 +19,7 @@ loading so that a corrupted or edited file is refused).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,7 +82,9 @@ class SvrModel:
         offset = -self.gamma * self.support_sq_norms - self.mean @ linear
         self._B = np.ascontiguousarray(np.vstack([linear, offset]))
         self._x1 = np.ones(len(self.mean) + 1)  # scratch: [x, 1]
-        self._inverse_variance = self._inverse_scale**2
+        self._g = self.gamma * self._inverse_scale**2
+        self._two_mu_g = 2.0 * self.mean * self._g
+        self._mu_mu_g = float(self.mean @ (self.mean * self._g))
         self._weights_t = np.ascontiguousarray(self.coefficients.T)
         self._row = np.empty(len(self.support_vectors))  # scratch: the evaluator is not re-entrant
 
@@ -123,18 +126,18 @@ class SvrModel:
 
     def _unnormalized_row(self, x: np.ndarray) -> float:
         """Fill the scratch row with exp([x, 1]·B); return the factor exp(−γ‖z‖²)."""
-        deviation = x - self.mean
-        exponent = self.gamma * float(np.dot(deviation * deviation, self._inverse_variance))
+        # γ‖z‖² = x·(x∘g) − 2 x·(μ∘g) + μ·(μ∘g) with g = γ / scale²: two short dot products.
+        exponent = float(x @ (x * self._g)) - float(x @ self._two_mu_g) + self._mu_mu_g
         if not exponent <= 600.0:  # so far out (or not finite) that exp could overflow: the direct form
             self._checked(x)
-            z = deviation * self._inverse_scale
+            z = (x - self.mean) * self._inverse_scale
             distance = exponent / self.gamma + self.support_sq_norms - 2.0 * (self.support_vectors @ z)
             np.exp(-self.gamma * np.maximum(distance, 0.0), out=self._row)
             return 1.0
         self._x1[:-1] = x
         np.dot(self._x1, self._B, out=self._row)
         np.exp(self._row, out=self._row)
-        return float(np.exp(-exponent))
+        return math.exp(-exponent)
 
     def _checked(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -148,11 +151,15 @@ class SvrModel:
     def predict(self, x: np.ndarray) -> np.ndarray:
         """(n_outputs,) for one input (n_inputs,); ValueError for a wrong shape or a
         non-finite value."""
-        x = np.asarray(x, dtype=float)
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.asarray(x, dtype=float)
         if x.shape != self.mean.shape:
             raise ValueError(f"expected {len(self.mean)} inputs, got shape {x.shape}")
-        outputs = self._unnormalized_row(x) * (self._weights_t @ self._row) + self.intercepts
-        if not np.isfinite(outputs).all():  # a non-finite input shows here; name it
+        factor = self._unnormalized_row(x)
+        outputs = self._weights_t @ self._row
+        outputs *= factor
+        outputs += self.intercepts
+        if not math.isfinite(float(outputs.sum())):  # a non-finite input shows here; name it
             self._checked(x)
         return outputs
 
