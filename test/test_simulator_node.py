@@ -135,13 +135,15 @@ def test_watchdog_damps_within_one_step_and_recovers(ros_context, robot_model):
         for _ in range(200):
             pub.publish(command)
             executor.spin_once(timeout_sec=0.001)
+        # 2. commands stop: let any still in flight arrive, then wait well past the timeout
+        spin_until(executor, lambda: False, 0.1)
         last_feed = sim.watchdog.last_command_time
         assert last_feed is not None
-        # 2. commands stop: wait well past the timeout
         assert spin_until(executor, lambda: messages.seconds(received[-1].header.stamp) > last_feed + 5 * timeout, 10.0)
         by_time = {round(messages.seconds(m.header.stamp), 6): m for m in received}
         dt = sim.sim.time_step
-        commanded = [m for t, m in by_time.items() if last_feed < t <= last_feed + timeout + dt + 1e-9]
+        # The step that was running when the last command came in may not have used it yet.
+        commanded = [m for t, m in by_time.items() if last_feed + dt + 1e-9 < t <= last_feed + timeout + dt + 1e-9]
         damped = {t: m for t, m in by_time.items() if t >= last_feed + timeout + 2 * dt - 1e-9}
         assert commanded and all(m.effort[elbow] == 3.0 for m in commanded), "the command holds until the timeout"
         pairs = [(damped[t], by_time[round(t - dt, 6)]) for t in sorted(damped) if round(t - dt, 6) in by_time]
@@ -191,12 +193,16 @@ def test_reset_service_stands_the_robot_up_again(ros_context, mode):
             return sim.sim.time_s > 0.2
 
         assert spin_until(executor, collapsed, 20.0, step=0.001)
+        before = len(harness.received)
         future = client.call_async(Trigger.Request())
         assert spin_until(executor, future.done, 10.0)
         assert future.result().success, future.result().message
-        state = sim.sim.read_state()
-        assert state.time_s < 0.1 and not sim.fallen
-        np.testing.assert_allclose(state.q, sim.sim.model.standing_posture(), atol=0.05)
+
+        def fresh_state():  # a state published after the reset (stamps start again at 0)
+            return next((m for m in harness.received[before:] if messages.seconds(m.header.stamp) < 0.05), None)
+
+        assert spin_until(executor, lambda: fresh_state() is not None, 10.0)
+        np.testing.assert_allclose(fresh_state().position, sim.sim.model.standing_posture(), atol=0.05)
     finally:
         harness.close()
 
