@@ -181,7 +181,7 @@ def test_bad_parameters_are_refused(ros_context, parameter, value, message):
 def test_reset_service_stands_the_robot_up_again(ros_context, mode):
     from std_srvs.srv import Trigger
 
-    harness = SimulatorHarness(ros_context, clock_mode=mode)
+    harness = SimulatorHarness(ros_context, history=1000, clock_mode=mode)
     client = harness.tester.create_client(Trigger, "/simulator/reset")
     try:
         sim, pub, executor = harness.sim, harness.pub, harness.executor
@@ -198,8 +198,9 @@ def test_reset_service_stands_the_robot_up_again(ros_context, mode):
         assert spin_until(executor, future.done, 10.0)
         assert future.result().success, future.result().message
 
-        def fresh_state():  # a state published after the reset (stamps start again at 0)
-            return next((m for m in harness.received[before:] if messages.seconds(m.header.stamp) < 0.05), None)
+        def fresh_state():  # the earliest state published after the reset (stamps start again at 0)
+            fresh = [m for m in harness.received[before:] if messages.seconds(m.header.stamp) < 0.15]
+            return min(fresh, key=lambda m: messages.seconds(m.header.stamp)) if fresh else None
 
         assert spin_until(executor, lambda: fresh_state() is not None, 10.0)
         np.testing.assert_allclose(fresh_state().position, sim.sim.model.standing_posture(), atol=0.05)
