@@ -138,3 +138,15 @@ def test_torque_control_resumes_after_the_position_servo(sim):
     for _ in range(300):  # zero torque: nothing holds the knees any more
         sim.step(np.zeros(sim.model.n_joints))
     assert np.abs(sim.read_state().q).max() > 0.1
+
+
+@pytest.mark.parametrize(
+    "settings, message",
+    [({"time_step": 0.0}, "time_step"), ({"solver_iterations": 0}, "solver_iterations"),
+     ({"fall_pelvis_height": math.nan}, "fall_pelvis_height"),
+     ({"contact_stiffness": -1.0}, "stiffness"), ({"contact_damping": -1.0}, "damping"),
+     ({"base_lift": -0.1}, "base_lift")],
+)  # fmt: skip
+def test_bad_physics_settings_are_refused(settings, message):
+    with pytest.raises(ValueError, match=message):
+        SimConfig.from_parameters(settings)

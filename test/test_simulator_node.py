@@ -202,8 +202,11 @@ def test_reset_service_stands_the_robot_up_again(ros_context, mode):
             fresh = [m for m in harness.received[before:] if messages.seconds(m.header.stamp) < 0.15]
             return min(fresh, key=lambda m: messages.seconds(m.header.stamp)) if fresh else None
 
-        assert spin_until(executor, lambda: fresh_state() is not None, 10.0)
-        np.testing.assert_allclose(fresh_state().position, sim.sim.model.standing_posture(), atol=0.05)
+        assert spin_until(executor, lambda: fresh_state() is not None, 10.0), "sim time starts again at 0"
+        if mode == "lockstep":  # the reset state itself is published at once; in realtime the
+            # robot is already moving (safe damping) by the time this executor gets to it
+            assert messages.seconds(fresh_state().header.stamp) == 0.0
+            np.testing.assert_allclose(fresh_state().position, sim.sim.model.standing_posture(), atol=1e-9)
     finally:
         harness.close()
 

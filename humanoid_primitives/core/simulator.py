@@ -32,6 +32,12 @@ from humanoid_primitives.core.robot_model import RobotModel
 GRAVITY_MPS2 = 9.81
 
 
+def _require(condition: bool, message: str, value) -> None:
+    """Raise ValueError(message) unless ``condition`` holds (NaN fails every comparison)."""
+    if not condition:
+        raise ValueError(f"{message}, got {value!r}")
+
+
 @dataclass(frozen=True)
 class ContactParams:
     """Visco-elastic foot-ground contact of each contact sphere.
@@ -46,6 +52,11 @@ class ContactParams:
     spinning_friction: float = 0.005
     rolling_friction: float = 0.0
 
+    def __post_init__(self) -> None:
+        _require(self.stiffness > 0, "contact stiffness must be positive", self.stiffness)
+        for name in ("damping", "lateral_friction", "spinning_friction", "rolling_friction"):
+            _require(getattr(self, name) >= 0, f"contact {name.replace('_', ' ')} must be >= 0", getattr(self, name))
+
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -59,6 +70,21 @@ class SimConfig:
     base_lift: float = 0.0  # m above the standing height at which a fixed pelvis is held
     fall_pelvis_height: float = 0.6
     contact: ContactParams = field(default_factory=ContactParams)
+
+    def __post_init__(self) -> None:
+        _require(self.time_step > 0, "time_step must be positive", self.time_step)
+        _require(
+            isinstance(self.solver_iterations, int) and self.solver_iterations >= 1,
+            "solver_iterations must be a positive integer",
+            self.solver_iterations,
+        )
+        _require(
+            self.solver_residual_threshold > 0,
+            "solver_residual_threshold must be positive",
+            self.solver_residual_threshold,
+        )
+        _require(0 <= self.fall_pelvis_height < 2, "fall_pelvis_height must be in [0, 2) m", self.fall_pelvis_height)
+        _require(self.base_lift >= 0, "base_lift must be >= 0", self.base_lift)
 
     @classmethod
     def from_parameters(cls, params: dict) -> SimConfig:

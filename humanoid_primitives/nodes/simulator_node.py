@@ -72,19 +72,15 @@ class SimulatorNode(Node):
         knee = self._parameter("standing_knee_flexion", STANDING_KNEE_FLEXION_RAD, float)
         safe_damping = self._parameter("safe_damping_gain", 10.0, float)
         self._idle_period = self._parameter("idle_republish_period", 0.1, float)
-        for name, value in (
-            ("time_step", params["time_step"]),
-            ("solver_iterations", params["solver_iterations"]),
-            ("idle_republish_period", self._idle_period),
-        ):
-            if not value > 0:
-                raise ValueError(f"parameter {name} must be positive, got {value}")
+        if not self._idle_period > 0:
+            raise ValueError(f"parameter idle_republish_period must be positive, got {self._idle_period}")
+        config = SimConfig.from_parameters(params)  # validates the physics settings
         if not safe_damping >= 0:
             raise ValueError(f"parameter safe_damping_gain must be >= 0, got {safe_damping}")
         self.watchdog = CommandWatchdog(command_timeout)  # validates command_timeout
 
         model = RobotModel.load(urdf_path or None)
-        self.sim = HumanoidSim(SimConfig.from_parameters(params), model, gui=gui)
+        self.sim = HumanoidSim(config, model, gui=gui)
         self.sim.reset(model.standing_posture(knee))
         self.parser = EffortCommandParser(model.joint_names, model.effort_limits)
         self._joint_name_list = list(model.joint_names)
