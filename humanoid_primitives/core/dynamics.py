@@ -17,7 +17,7 @@ import numpy as np
 import pybullet
 
 from humanoid_primitives.core.robot_model import SIDES, RobotModel
-from humanoid_primitives.core.simulator import GRAVITY_MPS2, _ClientBound, load_robot
+from humanoid_primitives.core.simulator import GRAVITY_MPS2, _ClientBound, load_robot, robot_indices
 
 IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
 
@@ -37,14 +37,7 @@ class RigidBodyDynamics:
         self._pb = _ClientBound(self._client)
         self._pb.setGravity(0, 0, -GRAVITY_MPS2)
         self.robot_id = load_robot(self._pb, self.model, fixed_base)
-        index = {}
-        link_index = {self.model.base_link: -1}
-        for i in range(self._pb.getNumJoints(self.robot_id)):
-            info = self._pb.getJointInfo(self.robot_id, i)
-            index[info[1].decode()] = i
-            link_index[info[12].decode()] = i
-        self._joint_ids = [index[n] for n in self.model.joint_names]
-        self._link_index = link_index
+        self._joint_ids, self._link_index = robot_indices(self._pb, self.robot_id, self.model)
         self.n = self.model.n_joints
         self._pose_key: tuple | None = None
 

@@ -173,16 +173,7 @@ class HumanoidSim:
         pb.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.ground_id = pb.loadURDF("plane.urdf")
         self.robot_id = load_robot(pb, self.model, fixed_base=self.config.fixed_base)
-        link_index = {self.model.base_link: -1}
-        joint_index = {}
-        for i in range(pb.getNumJoints(self.robot_id)):
-            info = pb.getJointInfo(self.robot_id, i)
-            joint_index[info[1].decode()] = i
-            link_index[info[12].decode()] = i
-        missing = [n for n in self.model.joint_names if n not in joint_index]
-        if missing:
-            raise ValueError(f"URDF loaded by pybullet lacks joints {missing}")
-        self._joint_ids = [joint_index[n] for n in self.model.joint_names]
+        self._joint_ids, link_index = robot_indices(pb, self.robot_id, self.model)
         self._link_index = link_index
         self._link_name = {i: name for name, i in link_index.items()}
         # Contact points: parent link (pybullet index) and sphere centre in that link's frame.
@@ -442,6 +433,21 @@ def load_robot(pb: _ClientBound, model: RobotModel, fixed_base: bool) -> int:
             useFixedBase=fixed_base,
             flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_MERGE_FIXED_LINKS,
         )
+
+
+def robot_indices(pb: _ClientBound, body: int, model: RobotModel) -> tuple[list[int], dict[str, int]]:
+    """pybullet joint indices of the model's actuated joints (canonical order) and the
+    pybullet index of every link by name (the base is -1)."""
+    link_index = {model.base_link: -1}
+    joint_index = {}
+    for i in range(pb.getNumJoints(body)):
+        info = pb.getJointInfo(body, i)
+        joint_index[info[1].decode()] = i
+        link_index[info[12].decode()] = i
+    missing = [n for n in model.joint_names if n not in joint_index]
+    if missing:
+        raise ValueError(f"URDF loaded by pybullet lacks joints {missing}")
+    return [joint_index[n] for n in model.joint_names], link_index
 
 
 @contextlib.contextmanager
