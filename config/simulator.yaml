@@ -10,6 +10,8 @@ simulator:
     solver_iterations: 50
     solver_residual_threshold: 0.0001  # N·s; pybullet's default 1e-7 costs about 25 % more per step
     cone_friction: false          # false: Bullet's pyramid friction (faster than the cone)
+    fixed_base: false             # true: the pelvis is held (the learned primitives' data-generation setup)
+    base_lift: 0.0                # m above standing height at which a fixed pelvis is held
     fall_pelvis_height: 0.6       # m; below this (or a non-foot link on the ground) counts as a fall
     standing_knee_flexion: 0.2    # rad, knee flexion of the reset posture
     safe_damping_gain: 10.0       # N·m·s/rad of the watchdog's damping (bounded per joint for stability)

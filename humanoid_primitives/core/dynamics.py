@@ -38,6 +38,7 @@ class RigidBodyDynamics:
         self._pb.setGravity(0, 0, -GRAVITY_MPS2)
         self.robot_id = load_robot(self._pb, self.model, fixed_base)
         self._joint_ids, self._link_index = robot_indices(self._pb, self.robot_id, self.model)
+        self._joint_id_list = [int(j) for j in self._joint_ids]
         self.n = self.model.n_joints
         self._pose_key: tuple | None = None
 
@@ -49,8 +50,8 @@ class RigidBodyDynamics:
         pb = self._pb
         if not self.fixed_base:
             pb.resetBasePositionAndOrientation(self.robot_id, list(base_position), list(base_orientation))
-        for joint, angle in zip(self._joint_ids, q):
-            pb.resetJointState(self.robot_id, joint, float(angle))
+        # One call for all joints: a resetJointState per joint costs ten times as much.
+        pb.resetJointStatesMultiDof(self.robot_id, self._joint_id_list, [[angle] for angle in q.tolist()])
         self._pose_key = key
 
     def _check(self, q: np.ndarray, name: str = "q") -> np.ndarray:

@@ -26,7 +26,13 @@ class SwingLeg:
     Positions are in the pelvis frame (m).
     """
 
-    def __init__(self, model: RobotModel, side: str, posture: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        side: str,
+        posture: np.ndarray | None = None,
+        dynamics: RigidBodyDynamics | None = None,
+    ) -> None:
         self.model = model
         self.side = side
         self.joint_names = tuple(f"{side}_{j}" for j in LEG_JOINTS)
@@ -34,7 +40,10 @@ class SwingLeg:
         self.posture = model.standing_posture() if posture is None else np.asarray(posture, float).copy()
         self.lower = model.lower_limits[self.indices]
         self.upper = model.upper_limits[self.indices]
-        self.dynamics = RigidBodyDynamics(model, fixed_base=True)
+        if dynamics is not None and not dynamics.fixed_base:
+            raise ValueError("SwingLeg needs a fixed-base dynamics model (the pelvis held)")
+        self._owns_dynamics = dynamics is None
+        self.dynamics = RigidBodyDynamics(model, fixed_base=True) if dynamics is None else dynamics
         self.ankle_link = f"{side}_foot"
 
     def full(self, q_leg: np.ndarray) -> np.ndarray:
@@ -60,7 +69,8 @@ class SwingLeg:
         return self.dynamics.inverse_dynamics(self.full(q_leg), dq, ddq)[6 + self.indices]
 
     def close(self) -> None:
-        self.dynamics.close()
+        if self._owns_dynamics:
+            self.dynamics.close()
 
 
 def bending_target(leg: SwingLeg, library: PrimitiveLibrary, intensity: float, reference: np.ndarray) -> np.ndarray:

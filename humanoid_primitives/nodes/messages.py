@@ -83,6 +83,16 @@ def joint_state_message(names: list[str], state: SimState) -> JointState:
     return msg
 
 
+def effort_message(names: list[str], tau: np.ndarray, time_s: float) -> JointState:
+    """An /effort_commands message: ``tau`` (n,) N·m for ``names``, stamped with the time of
+    the state it was computed from (the simulator measures the round trip with it)."""
+    msg = JointState()
+    msg.header.stamp = stamp(time_s)
+    msg.name = names
+    msg.effort = float64_array(tau)
+    return msg
+
+
 def clock_message(time_s: float) -> Clock:
     return Clock(clock=stamp(time_s))
 

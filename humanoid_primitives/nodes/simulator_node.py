@@ -15,36 +15,43 @@ Clock modes (parameter ``clock_mode``):
   valid command. If no valid command arrived within ``command_timeout`` s of sim time
   (0 disables), the joints get the safe damping torque from the next step on and a warning
   is logged; a fresh command resumes control.
+
+Every ``diagnostics_period`` s of wall time (0 disables) ``/simulator_diagnostics``
+(std_msgs/String, JSON) gives the step count, the realtime loop's rate and timing
+(:class:`LoopTimer`), dropped backlog, rejected and clamped commands, and the round trip
+from publishing a state to receiving the effort command stamped with that state's time
+(``round_trip_p50_ms``/``p99``; commands stamped otherwise are not counted).
 """
 
 from __future__ import annotations
 
+import collections
+import json
 import sys
 import threading
 import time
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from humanoid_primitives.core.commands import CommandError, CommandWatchdog, EffortCommandParser, damping_torques
 from humanoid_primitives.core.control import bounded_gains
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
+from humanoid_primitives.core.loop import LoopTimer
 from humanoid_primitives.core.robot_model import STANDING_KNEE_FLEXION_RAD, RobotModel
 from humanoid_primitives.core.simulator import ContactParams, HumanoidSim, SimConfig
 from humanoid_primitives.nodes import messages
+from humanoid_primitives.nodes.common import LOG_THROTTLE_S, run_node, typed_parameter
 
 CLOCK_MODES = ("lockstep", "realtime")
-LOG_THROTTLE_S = 1.0
 MAX_BACKLOG_S = 0.25
+ROUND_TRIP_WINDOW = 10_000
 
 
 class SimulatorNode(Node):
@@ -66,12 +73,15 @@ class SimulatorNode(Node):
             ),
             "cone_friction": self._parameter("cone_friction", config.cone_friction, bool),
             "fall_pelvis_height": self._parameter("fall_pelvis_height", config.fall_pelvis_height, float),
+            "fixed_base": self._parameter("fixed_base", config.fixed_base, bool),
+            "base_lift": self._parameter("base_lift", config.base_lift, float),
         }
         for name, default in vars(contact).items():
             params[f"contact_{name}"] = self._parameter(f"contact_{name}", default, float)
         knee = self._parameter("standing_knee_flexion", STANDING_KNEE_FLEXION_RAD, float)
         safe_damping = self._parameter("safe_damping_gain", 10.0, float)
         self._idle_period = self._parameter("idle_republish_period", 0.1, float)
+        diagnostics_period = self._parameter("diagnostics_period", 1.0, float)
         if not self._idle_period > 0:
             raise ValueError(f"parameter idle_republish_period must be positive, got {self._idle_period}")
         config = SimConfig.from_parameters(params)  # validates the physics settings
@@ -99,6 +109,12 @@ class SimulatorNode(Node):
         self._contact_pub = self.create_publisher(Float64MultiArray, "/foot_contacts", messages.STATE_PUBLISH_QOS)
         self.create_subscription(JointState, "/effort_commands", self._on_command, messages.LATEST_VALUE_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self._diagnostics_pub = self.create_publisher(String, "/simulator_diagnostics", 10)
+        if diagnostics_period > 0:
+            self.create_timer(diagnostics_period, self._publish_diagnostics)
+        self.timer = LoopTimer(config.time_step, MAX_BACKLOG_S)
+        self._published_at: collections.OrderedDict[int, float] = collections.OrderedDict()
+        self.round_trips_s: collections.deque[float] = collections.deque(maxlen=ROUND_TRIP_WINDOW)
         self._standing_posture = model.standing_posture(knee)
         self._reset_done = threading.Event()
         self._reset_requested = False
@@ -122,18 +138,13 @@ class SimulatorNode(Node):
         )
 
     def _parameter(self, name: str, default, kind: type):
-        """Declare a parameter and read it as ``kind``; integers are accepted for floats
-        (``-p command_timeout:=0``), anything else of the wrong type is refused by name."""
-        descriptor = ParameterDescriptor(dynamic_typing=True)
-        value = self.declare_parameter(name, default, descriptor).value
-        if kind is float and isinstance(value, int) and not isinstance(value, bool):
-            return float(value)
-        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
-            raise ValueError(f"parameter {name} must be a {kind.__name__}, got {value!r}")
-        return value
+        return typed_parameter(self, name, default, kind)
 
     # ------------------------------------------------------------- commands
     def _on_command(self, msg: JointState) -> None:
+        published = self._published_at.get(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        if published is not None:
+            self.round_trips_s.append(time.perf_counter() - published)
         try:
             command = self.parser.parse(msg.name, msg.effort)
         except CommandError as error:
@@ -195,9 +206,8 @@ class SimulatorNode(Node):
         """Step at 1 / time_step Hz of wall time on absolute deadlines: a late step is
         caught up by not sleeping; a backlog over ``MAX_BACKLOG_S`` (the machine was busy)
         is dropped and counted in ``stats['dropped_s']`` instead of being raced through."""
-        period = self.sim.time_step
-        next_deadline = time.monotonic()
         while self._running and self.context.ok():
+            self.timer.tick_started()
             with self._lock:
                 if self._reset_requested:
                     self._reset_requested = False
@@ -227,19 +237,32 @@ class SimulatorNode(Node):
                 self.loop_error = error
                 self.context.try_shutdown()
                 return
-            next_deadline += period
-            delay = next_deadline - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            elif delay < -MAX_BACKLOG_S:
-                self.stats["dropped_s"] += -delay
-                next_deadline = time.monotonic()
+            self.timer.tick_done()
+            self.timer.sleep()
+            self.stats["dropped_s"] = self.timer.dropped_s
 
     def _republish_if_idle(self) -> None:
         if time.monotonic() - self._last_publish_wall >= self._idle_period:
             self._publish(self._last_state)
 
+    def _publish_diagnostics(self) -> None:
+        trips = np.fromiter(self.round_trips_s, float) * 1e3
+        document = {
+            "t": round(self.sim.time_s, 6),
+            "clock_mode": self.clock_mode,
+            **{k: (round(v, 4) if isinstance(v, float) else v) for k, v in self.stats.items()},
+            "loop": self.timer.summary() if self.clock_mode == "realtime" else None,
+            "round_trip_p50_ms": round(float(np.percentile(trips, 50)), 3) if len(trips) else None,
+            "round_trip_p99_ms": round(float(np.percentile(trips, 99)), 3) if len(trips) else None,
+            "fallen": self.fallen,
+        }
+        self._diagnostics_pub.publish(String(data=json.dumps(document)))
+
     def _publish(self, state) -> None:
+        stamp_ns = int(round(state.time_s * 1e9))
+        self._published_at[stamp_ns] = time.perf_counter()
+        if len(self._published_at) > 1000:
+            self._published_at.popitem(last=False)
         self._clock_pub.publish(messages.clock_message(state.time_s))
         self._joint_pub.publish(messages.joint_state_message(self._joint_name_list, state))
         self._base_pub.publish(messages.odometry_message(state))
@@ -265,24 +288,7 @@ class SimulatorNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    failed = False
-    try:
-        node = SimulatorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:  # a bad parameter: say which, without a traceback
-        print(f"simulator: {error}", file=sys.stderr)
-        failed = True
-    finally:
-        if node is not None:
-            failed = failed or node.loop_error is not None
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if failed:
-        sys.exit(1)
+    run_node(SimulatorNode, "simulator", args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,386 @@
+"""The primitive executor: active primitives + current state -> joint torques, every tick.
+
+No rclpy here; :mod:`humanoid_primitives.nodes.executor_node` feeds it commands (parsed by
+:mod:`humanoid_primitives.core.protocol`) and states, and publishes what it returns.
+
+Torque laws, summed per joint:
+
+* **Posture hold** (every joint): the static-equilibrium torque of the current posture
+  (gravity, and with a floating base the foot wrenches of the feet that carry load, see
+  :meth:`RigidBodyDynamics.standing_torques`) plus PD towards the reference posture, with
+  gains bounded for explicit stability (:class:`PostureController`). The equilibrium term
+  is refreshed every ``hold_refresh_ticks`` ticks (it changes with the posture, slowly,
+  and costs about 0.1-0.2 ms); the PD term every tick.
+* **Kinematic primitives** (those without a learned model): the computed-torque law — their
+  minimum-jerk contribution is added to the reference posture and its velocity to the
+  reference velocity of the hold law, so they superpose as in the paper's Fig. 4. A
+  finished one leaves its final contribution in the reference.
+* **Learned primitives** (leg bending): the SVR model gives the torques of its joints from
+  ``[I, S, v_ankle, q_leg, q̇_leg]`` (the model is trained on the left leg; the right leg
+  uses it mirrored); these replace the hold law on those joints. When an input is outside
+  the training domain, that tick uses the documented **fallback**: the hold law towards
+  the leg posture that defines the intensity's ankle target (status ``fallback`` once per
+  primitive, and the share of fallback ticks in ``finished``). A learned primitive finishes
+  once its duration has passed and the ankle is slower than 2 cm/s (or after three times
+  its duration); its joints then hold where they are.
+
+Statuses are JSON texts (:func:`protocol.status_message`) collected in :attr:`outbox`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from humanoid_primitives.core import protocol
+from humanoid_primitives.core.control import PostureController
+from humanoid_primitives.core.dynamics import RigidBodyDynamics
+from humanoid_primitives.core.leg import SwingLeg
+from humanoid_primitives.core.primitives import (
+    Activation,
+    PrimitiveInstance,
+    PrimitiveLibrary,
+    duration_from_speed,
+    speed_from_duration,
+)
+from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.simulator import SimState
+from humanoid_primitives.core.svr_model import SvrModel
+
+SETTLED_ANKLE_SPEED_MPS = 0.02
+LEARNED_TIMEOUT_FACTOR = 3.0
+SUPPORT_LOAD_N = 30.0  # a foot with more normal force than this carries the robot
+MAX_START_AHEAD_S = 600.0
+MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
+
+
+class LearnedLegBending:
+    """The learned leg-bending model of both legs (trained on ``meta['recipe']['side']``,
+    mirrored for the other), with the kinematics its inputs need."""
+
+    def __init__(self, model: SvrModel, robot: RobotModel, library: PrimitiveLibrary, fixed: RigidBodyDynamics):
+        self.model = model
+        recipe = model.meta["recipe"]
+        self.trained_side = recipe["side"]
+        self.intensity_range = tuple(recipe["intensity_range"])
+        self.speed_range = tuple(recipe["speed_range"])
+        self.legs = {side: SwingLeg(robot, side, dynamics=fixed) for side in SIDES}
+        amplitudes = library["leg_bending"].amplitudes(robot, self.trained_side)[self.legs[self.trained_side].indices]
+        self.target_posture = {}  # per side: (3,) rad at intensity 0 and the change per unit intensity
+        reference = np.asarray(recipe["target_reference"], float)
+        for side in SIDES:
+            sign = 1.0 if side == self.trained_side else MIRROR
+            self.target_posture[side] = (sign * reference, sign * amplitudes)
+        self._input = np.empty(len(model.input_names))
+
+    @property
+    def duration_range(self) -> tuple[float, float]:
+        return duration_from_speed(self.speed_range[1]), duration_from_speed(self.speed_range[0])
+
+    def target_leg_posture(self, side: str, intensity: float) -> np.ndarray:
+        """(3,) rad: the leg posture whose ankle is the target of ``intensity``."""
+        base, change = self.target_posture[side]
+        return base + intensity * change
+
+    def target(self, side: str, intensity: float) -> np.ndarray:
+        """(3,) m: the ankle target in the pelvis frame."""
+        return self.legs[side].ankle_position(self.target_leg_posture(side, intensity))
+
+    def evaluate(self, side: str, intensity: float, speed: float, q_leg: np.ndarray, dq_leg: np.ndarray):
+        """(torques (3,) N·m, in_domain, reason, ankle velocity (3,) m/s in the pelvis frame)."""
+        velocity = self.legs[side].jacobian(q_leg) @ dq_leg
+        sign = 1.0 if side == self.trained_side else MIRROR
+        x = self._input
+        x[0], x[1] = intensity, speed
+        x[2:5] = velocity * (1.0 if side == self.trained_side else np.array([1.0, -1.0, 1.0]))
+        x[5:8] = sign * q_leg
+        x[8:11] = sign * dq_leg
+        prediction = self.model.evaluate(x)
+        return sign * prediction.outputs, prediction.in_domain, prediction.reason, velocity
+
+
+@dataclass
+class _Run:
+    """A started or pending primitive."""
+
+    command: protocol.StartCommand
+    start: float
+    joints: np.ndarray  # indices of the joints it drives
+    learned: bool
+    instance: PrimitiveInstance | None = None  # kinematic primitives
+    intensity: float = 0.0  # learned primitives: current I, duration
+    duration: float = 0.0
+    started: bool = False
+    ticks: int = 0
+    fallback_ticks: int = 0
+    fallback_reported: bool = False
+
+    @property
+    def label(self) -> str:
+        return self.command.primitive + (f" ({self.command.side})" if self.command.side else "")
+
+
+class ExecutorCore:
+    """Turns primitive commands and states into torques (see the module text).
+
+    ``learned``: primitive name -> learned model (only ``leg_bending`` is known so far).
+    ``fixed_base``: the pelvis is held in the simulator (as in the data generation): the
+    hold law compensates gravity only.
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        library: PrimitiveLibrary,
+        learned_leg_bending: SvrModel | None,
+        time_step: float,
+        fixed_base: bool = False,
+        hold_refresh_ticks: int = 10,
+    ) -> None:
+        if not (isinstance(hold_refresh_ticks, int) and hold_refresh_ticks >= 1):
+            raise ValueError(f"hold_refresh_ticks must be a positive integer, got {hold_refresh_ticks!r}")
+        self.model = model
+        self.library = library
+        self.time_step = time_step
+        self.fixed_base = fixed_base
+        self.hold_refresh_ticks = hold_refresh_ticks
+        self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
+        self._fixed = self.dynamics if fixed_base else RigidBodyDynamics(model, fixed_base=True)
+        self.leg_bending = (
+            None if learned_leg_bending is None else LearnedLegBending(learned_leg_bending, model, library, self._fixed)
+        )
+        self.controller = PostureController(self.dynamics, model.standing_posture(), time_step)
+        self.hold_posture: np.ndarray | None = None
+        self.runs: dict[str, _Run] = {}
+        self.outbox: list[str] = []
+        self.now = 0.0
+        self.ticks = 0
+        self.torque_sums = {"learned": 0.0, "fallback": 0.0, "hold": 0.0}
+        self._hold_torque = np.zeros(model.n_joints)
+        self._hold_support: tuple[str, ...] = SIDES
+        self._last_q: np.ndarray | None = None
+
+    # ---------------------------------------------------------------- commands
+    def submit(self, command: protocol.PrimitiveCommand, now: float | None = None) -> None:
+        """Validate and apply one command at sim time ``now`` (default: the last state's).
+        Raises ProtocolError (naming the field) and changes nothing when it is rejected;
+        otherwise ``accepted`` statuses go to the outbox."""
+        now = self.now if now is None else now
+        if isinstance(command, protocol.StartCommand):
+            self.outbox.append(self._accept([self._prepare(command, now)], now)[0])
+        elif isinstance(command, protocol.ScheduleCommand):
+            runs = []
+            for k, entry in enumerate(command.commands):
+                try:
+                    runs.append(self._prepare(entry, now, others=runs))
+                except protocol.ProtocolError as error:
+                    raise protocol.ProtocolError(f"commands[{k}].{error.field}", error.reason, entry.id) from None
+            self.outbox.extend(self._accept(runs, now))
+        elif isinstance(command, protocol.UpdateCommand):
+            self._update(command, now)
+        elif isinstance(command, protocol.CancelCommand):
+            if command.id is None:
+                for run in list(self.runs.values()):
+                    self._end(run, "aborted", reason="cancelled (all)")
+            else:
+                self._end(self._running(command.id), "aborted", reason="cancelled")
+        else:
+            raise TypeError(f"not a primitive command: {command!r}")
+
+    def _running(self, identifier: str) -> _Run:
+        try:
+            return self.runs[identifier]
+        except KeyError:
+            raise protocol.ProtocolError("id", f"no running or pending primitive {identifier}", identifier) from None
+
+    def _prepare(self, command: protocol.StartCommand, now: float, others: list[_Run] = ()) -> _Run:
+        def error(name, reason):
+            return protocol.ProtocolError(name, reason, command.id)
+
+        if command.id in self.runs or any(r.command.id == command.id for r in others):
+            raise error("id", f"{command.id} is already in use by a running or pending primitive")
+        if command.primitive not in self.library:
+            known = ", ".join(self.library.definitions)
+            raise error("primitive", f"unknown primitive {command.primitive!r}; known: {known}")
+        definition = self.library[command.primitive]
+        if definition.sided and command.side is None:
+            raise error("side", f"missing: {command.primitive} needs left or right")
+        if not definition.sided and command.side is not None:
+            raise error("side", f"{command.primitive} has no side")
+        start = now if command.start is None else command.start
+        if start < now - protocol.PAST_TOLERANCE_S:
+            raise error("start", f"{start:g} s is in the past (now {now:.3f} s)")
+        if start > now + MAX_START_AHEAD_S:
+            raise error("start", f"more than {MAX_START_AHEAD_S:g} s ahead (now {now:.3f} s)")
+        duration = definition.default_duration if command.duration is None else command.duration
+        learned = command.primitive == "leg_bending" and self.leg_bending is not None
+        amplitudes = definition.amplitudes(self.model, command.side)
+        if learned:
+            self._check_learned_domain(command.intensity, duration, command.id)
+            joints = self.leg_bending.legs[command.side].indices
+            for run in [*self.runs.values(), *others]:
+                if run.learned and run.command.side == command.side:
+                    raise error("primitive", f"{run.label} ({run.command.id}) already drives these joints")
+            return _Run(command, start, joints, True, intensity=command.intensity, duration=duration)
+        activation = Activation(start, duration, command.intensity)
+        instance = PrimitiveInstance(definition, command.side, activation, amplitudes)
+        return _Run(command, start, np.flatnonzero(amplitudes), False, instance=instance, duration=duration)
+
+    def _check_learned_domain(self, intensity: float, duration: float, identifier: str) -> None:
+        """The learned model was trained on a range of intensities and speeds: refuse others."""
+        low, high = self.leg_bending.intensity_range
+        if not low <= intensity <= high:
+            raise protocol.ProtocolError(
+                "intensity", f"the learned leg_bending knows [{low:g}, {high:g}], got {intensity:g}", identifier
+            )
+        shortest, longest = self.leg_bending.duration_range
+        if not shortest - 1e-9 <= duration <= longest + 1e-9:
+            raise protocol.ProtocolError(
+                "duration",
+                f"the learned leg_bending knows [{shortest:.3f}, {longest:.3f}] s, got {duration:g}",
+                identifier,
+            )
+
+    def _accept(self, runs: list[_Run], now: float) -> list[str]:
+        for run in runs:
+            self.runs[run.command.id] = run
+        return [protocol.status_message("accepted", r.command.id, now, start=r.start) for r in runs]
+
+    def _update(self, command: protocol.UpdateCommand, now: float) -> None:
+        run = self._running(command.id)
+        if run.learned:
+            intensity = run.intensity if command.intensity is None else command.intensity
+            duration = run.duration if command.duration is None else command.duration
+            self._check_learned_domain(intensity, duration, command.id)
+            run.intensity, run.duration = intensity, duration
+        else:
+            run.instance.activation.retarget(max(now, 0.0), command.intensity, command.duration)
+            run.duration = run.instance.activation.duration
+        self.outbox.append(
+            protocol.status_message("accepted", command.id, now, op="update", intensity=run.intensity
+                                    if run.learned else run.instance.activation.intensity, duration=run.duration)
+        )  # fmt: skip
+
+    # -------------------------------------------------------------------- loop
+    def step(self, state: SimState) -> np.ndarray:
+        """(n_joints,) N·m for ``state``; statuses of what started or ended go to the outbox."""
+        self.now = t = state.time_s
+        q, dq = state.q, state.dq
+        self._last_q = q
+        if self.hold_posture is None:
+            self.hold_posture = q.copy()
+        for run in self.runs.values():
+            if not run.started and run.start <= t + 1e-9:
+                run.started = True
+                details = {"primitive": run.command.primitive, "side": run.command.side, "learned": run.learned}
+                if run.learned:
+                    target = self.leg_bending.target(run.command.side, run.intensity)
+                    details["ankle_target_m"] = target.round(4).tolist()
+                self.outbox.append(protocol.status_message("started", run.command.id, t, **details))
+        q_ref, dq_ref = self.hold_posture.copy(), np.zeros_like(q)
+        for run in self.runs.values():
+            if run.started and not run.learned:
+                delta, delta_velocity, _ = run.instance.contribution(t)
+                q_ref += delta
+                dq_ref += delta_velocity
+        support = self._support(state)
+        if self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support:
+            self._hold_torque = self._equilibrium(state, support)
+            self._hold_support = support
+        kp, kd = self.controller.gains(support if support else SIDES)
+        tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
+        learned_sum = fallback_sum = 0.0
+        for run in list(self.runs.values()):
+            if not run.started:
+                continue
+            if run.learned:
+                torques, fell_back = self._learned_torques(run, state, q_ref, dq_ref, tau)
+                tau[run.joints] = torques
+                if fell_back:
+                    fallback_sum += float(np.abs(torques).sum())
+                else:
+                    learned_sum += float(np.abs(torques).sum())
+            elif t >= run.instance.activation.end:
+                self.hold_posture += run.instance.contribution(t)[0]
+                error = float(np.abs(q_ref - q)[run.joints].max()) if len(run.joints) else 0.0
+                self._end(run, "finished", result={"joint_error_rad": round(error, 5)})
+        total = float(np.abs(tau).sum())
+        self.torque_sums["learned"] += learned_sum
+        self.torque_sums["fallback"] += fallback_sum
+        self.torque_sums["hold"] += total - learned_sum - fallback_sum
+        self.ticks += 1
+        return tau
+
+    def _support(self, state: SimState) -> tuple[str, ...]:
+        if self.fixed_base:
+            return ()
+        loads = state.foot_loads
+        return tuple(side for side, load in zip(SIDES, loads) if load > SUPPORT_LOAD_N)
+
+    def _equilibrium(self, state: SimState, support: tuple[str, ...]) -> np.ndarray:
+        if self.fixed_base:
+            return self.dynamics.generalized_gravity(state.q)[6:]
+        if not support:  # in the air (or fallen): nothing to push against
+            return np.zeros(self.model.n_joints)
+        tau, _ = self.dynamics.standing_torques(state.q, state.base_position, state.base_orientation, support)
+        return tau
+
+    def _learned_torques(self, run: _Run, state: SimState, q_ref, dq_ref, hold_tau) -> tuple[np.ndarray, bool]:
+        side, joints = run.command.side, run.joints
+        speed = speed_from_duration(run.duration)
+        q_leg, dq_leg = state.q[joints], state.dq[joints]
+        torques, in_domain, reason, velocity = self.leg_bending.evaluate(side, run.intensity, speed, q_leg, dq_leg)
+        run.ticks += 1
+        if not in_domain:
+            run.fallback_ticks += 1
+            if not run.fallback_reported:
+                run.fallback_reported = True
+                self.outbox.append(protocol.status_message("fallback", run.command.id, state.time_s, reason=reason))
+            kp, kd = self.controller.gains(self._hold_support if self._hold_support else SIDES)
+            target = self.leg_bending.target_leg_posture(side, run.intensity)
+            torques = self._hold_torque[joints] + kp[joints] * (target - q_leg) - kd[joints] * dq_leg
+        elapsed = state.time_s - run.start
+        settled = elapsed >= run.duration and float(np.linalg.norm(velocity)) < SETTLED_ANKLE_SPEED_MPS
+        if settled or elapsed >= LEARNED_TIMEOUT_FACTOR * run.duration:
+            leg = self.leg_bending.legs[side]
+            error = float(np.linalg.norm(leg.ankle_position(q_leg) - self.leg_bending.target(side, run.intensity)))
+            self.hold_posture[joints] = q_leg
+            result = {
+                "ankle_target_error_m": round(error, 5),
+                "t_prim_s": round(elapsed, 4),
+                "settled": bool(settled),
+                "fallback_share": round(run.fallback_ticks / max(run.ticks, 1), 4),
+            }
+            self._end(run, "finished", result=result)
+        return torques, not in_domain
+
+    def _end(self, run: _Run, status: str, **fields) -> None:
+        if status == "aborted" and run.started:
+            if run.learned:
+                self.hold_posture[run.joints] = self._last_q[run.joints]
+            else:
+                self.hold_posture += run.instance.contribution(self.now)[0]
+        del self.runs[run.command.id]
+        self.outbox.append(protocol.status_message(status, run.command.id, self.now, **fields))
+
+    def abort_learned(self, reason: str) -> None:
+        """End every started learned primitive (e.g. the state went stale)."""
+        for run in list(self.runs.values()):
+            if run.learned and run.started:
+                self._end(run, "aborted", reason=reason)
+
+    @property
+    def learned_torque_share(self) -> float:
+        """Share of the summed |τ| that came from learned models (not their fallback)."""
+        total = sum(self.torque_sums.values())
+        return self.torque_sums["learned"] / total if total > 0 else 0.0
+
+    def take_statuses(self) -> list[str]:
+        statuses, self.outbox = self.outbox, []
+        return statuses
+
+    def close(self) -> None:
+        if self._fixed is not self.dynamics:
+            self._fixed.close()
+        self.dynamics.close()

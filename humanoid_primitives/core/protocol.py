@@ -1,0 +1,378 @@
+"""The JSON protocol between a walk planner (or a user's script) and the primitive executor.
+
+One module owns the schema, its validation and the error messages. Every message is a JSON
+object with ``"v": 1`` on a ``std_msgs/String`` topic. JSON is untrusted input: a message
+over :data:`MAX_MESSAGE_BYTES`, invalid JSON, NaN or Infinity, nesting deeper than
+:data:`MAX_DEPTH`, numbers beyond :data:`MAX_ABS_NUMBER`, duplicate keys, unknown fields or
+out-of-range values raise :class:`ProtocolError`, whose ``field`` names the offending field
+(``""`` for the message as a whole); the nodes answer with a ``rejected`` status and change
+nothing.
+
+``/primitive_commands`` (to the executor), ``op`` defaults to ``"start"``::
+
+    {"v": 1, "id": "c1", "primitive": "leg_bending", "side": "left",
+     "intensity": 0.6, "duration": 0.5, "start": 12.35}
+    {"v": 1, "op": "schedule", "commands": [{"id": "c2", "primitive": ...}, ...]}
+    {"v": 1, "op": "update", "id": "c1", "intensity": 0.8, "duration": 0.6}
+    {"v": 1, "op": "cancel", "id": "c1"}          (or "all": true)
+
+``start`` is sim time (s; omitted: now; more than :data:`PAST_TOLERANCE_S` in the past is
+rejected); ``duration`` s (omitted: the library's default); ``side`` for sided primitives.
+
+``/primitive_status`` (from the executor), one message per event::
+
+    {"v": 1, "id": "c1", "status": "accepted", "t": 12.30}
+    {"v": 1, "id": "c1", "status": "rejected", "field": "intensity", "reason": "..."}
+    {"v": 1, "id": "c1", "status": "started", "t": 12.35, "primitive": "leg_bending", ...}
+    {"v": 1, "id": "c1", "status": "finished", "t": 13.01, "result": {"ankle_target_error_m": ...}}
+    {"v": 1, "id": "c1", "status": "aborted", "t": 12.70, "reason": "cancelled"}
+
+Executor events that belong to no command have ``"id": null`` (``stale_state``,
+``state_resumed``); ``fallback`` reports a learned primitive whose input left its training
+domain (the executor then drives those joints by the computed-torque law).
+
+``/walk_commands`` (to the planner)::
+
+    {"v": 1, "op": "walk", "id": "w1", "steps": 4, "intensity": 0.8, "duration": 3.4}
+    {"v": 1, "op": "set", "intensity": 0.6}       (applies from the next primitive on)
+    {"v": 1, "op": "stop"}                        (finish the half-step, stand in double support)
+    {"v": 1, "op": "stand"}                       (cancel everything now, back to standing)
+
+``steps`` is the number of half-steps (omitted or null: until stopped); ``intensity`` the
+step intensity (0, 1]; ``duration`` s per half-step (double support plus swing). The
+planner answers on ``/walk_status`` with the same statuses as the executor plus ``step``
+(a half-step completed) and ``stopped``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass
+
+PROTOCOL_VERSION = 1
+MAX_MESSAGE_BYTES = 16_384
+MAX_DEPTH = 4  # a schedule is {"commands": [{...}]}: depth 3
+MAX_ABS_NUMBER = 1e6
+MAX_SCHEDULE_LENGTH = 64
+MAX_DURATION_S = 60.0
+PAST_TOLERANCE_S = 0.01
+ID_PATTERN = re.compile(r"[A-Za-z0-9_.:\-]{1,64}")
+
+STATUSES = ("accepted", "rejected", "started", "finished", "aborted", "fallback", "stale_state", "state_resumed")
+WALK_STATUSES = ("accepted", "rejected", "started", "step", "finished", "stopped", "aborted")
+
+
+class ProtocolError(ValueError):
+    """A message that is rejected as a whole. ``field`` names the offending field ("" for
+    the message itself); ``id`` is the message's command id when it could be read."""
+
+    def __init__(self, field: str, reason: str, id: str | None = None) -> None:
+        super().__init__(f"{field}: {reason}" if field else reason)
+        self.field = field
+        self.reason = reason
+        self.id = id
+
+
+# ------------------------------------------------------------------- decoding
+def _reject_constant(name: str):
+    raise ProtocolError("", f"{name} is not allowed")
+
+
+def _object_without_duplicates(pairs):
+    document = {}
+    for key, value in pairs:
+        if key in document:
+            raise ProtocolError(key, "duplicate key")
+        document[key] = value
+    return document
+
+
+def _parse_int(text: str) -> int:
+    if len(text.lstrip("-")) > 15:
+        raise ProtocolError("", f"number too large: {text[:20]}...")
+    return int(text)
+
+
+def _parse_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value) or abs(value) > MAX_ABS_NUMBER:
+        raise ProtocolError("", f"number out of range: {text[:20]}")
+    return value
+
+
+def _nesting_depth(text: str) -> int:
+    """Bracket depth outside strings, counted before parsing (deep nesting would otherwise
+    cost a RecursionError deep in the parser)."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for char in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif char == "\\":
+                escaped = True
+            elif char == '"':
+                in_string = False
+        elif char == '"':
+            in_string = True
+        elif char in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+            if deepest > MAX_DEPTH:
+                return deepest
+        elif char in "]}":
+            depth -= 1
+    return deepest
+
+
+def decode(text: str | bytes) -> dict:
+    """The JSON object of one message, checked for size, depth, number range, duplicate
+    keys and version; ProtocolError otherwise."""
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ProtocolError("", "message is not UTF-8") from None
+    if len(text.encode("utf-8", errors="replace")) > MAX_MESSAGE_BYTES:
+        raise ProtocolError("", f"message longer than {MAX_MESSAGE_BYTES} bytes")
+    if _nesting_depth(text) > MAX_DEPTH:
+        raise ProtocolError("", f"nesting deeper than {MAX_DEPTH}")
+    try:
+        document = json.loads(
+            text,
+            object_pairs_hook=_object_without_duplicates,
+            parse_constant=_reject_constant,
+            parse_int=_parse_int,
+            parse_float=_parse_float,
+        )
+    except ProtocolError:
+        raise
+    except (ValueError, RecursionError) as error:
+        raise ProtocolError("", f"invalid JSON: {str(error)[:80]}") from None
+    if not isinstance(document, dict):
+        raise ProtocolError("", f"expected a JSON object, got {type(document).__name__}")
+    identifier = document.get("id")
+    identifier = identifier if isinstance(identifier, str) and ID_PATTERN.fullmatch(identifier) else None
+    if "v" not in document:
+        raise ProtocolError("v", f"missing (this is protocol version {PROTOCOL_VERSION})", identifier)
+    if document["v"] != PROTOCOL_VERSION or isinstance(document["v"], bool):
+        raise ProtocolError("v", f"unsupported version {document['v']!r}, expected {PROTOCOL_VERSION}", identifier)
+    return document
+
+
+# -------------------------------------------------------------------- fields
+class _Fields:
+    """Typed reads from one object, each error naming the field (with ``prefix``)."""
+
+    def __init__(self, document: dict, allowed: set[str], prefix: str = "", id: str | None = None) -> None:
+        self.document = document
+        self.prefix = prefix
+        self.id = id
+        unknown = sorted(set(document) - allowed)
+        if unknown:
+            raise ProtocolError(prefix + unknown[0], "unknown field", id)
+
+    def error(self, name: str, reason: str) -> ProtocolError:
+        return ProtocolError(self.prefix + name, reason, self.id)
+
+    def identifier(self, name: str = "id") -> str:
+        value = self.document.get(name)
+        if value is None:
+            raise self.error(name, "missing")
+        if not isinstance(value, str) or not ID_PATTERN.fullmatch(value):
+            raise self.error(name, "must be 1-64 characters of letters, digits and _ . : -")
+        return value
+
+    def number(self, name: str, low: float, high: float, default=None, low_open: bool = False) -> float | None:
+        value = self.document.get(name)
+        if value is None:
+            return default
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise self.error(name, f"must be a number, got {json.dumps(value)[:40]}")
+        below = value <= low if low_open else value < low
+        if below or value > high:
+            bracket = "(" if low_open else "["
+            raise self.error(name, f"must be in {bracket}{low:g}, {high:g}], got {value:g}")
+        return float(value)
+
+    def choice(self, name: str, choices: tuple, default=None):
+        value = self.document.get(name, default)
+        if value not in choices:
+            raise self.error(name, f"must be one of {', '.join(map(str, choices))}, got {json.dumps(value)[:40]}")
+        return value
+
+    def flag(self, name: str) -> bool:
+        value = self.document.get(name, False)
+        if not isinstance(value, bool):
+            raise self.error(name, "must be true or false")
+        return value
+
+
+# ------------------------------------------------------ primitive commands
+@dataclass(frozen=True)
+class StartCommand:
+    """Start primitive ``primitive`` on ``side`` (None for unsided ones) at sim time
+    ``start`` (s; None = now), reaching ``intensity`` ∈ [0, 1] in ``duration`` s (None =
+    the library's default)."""
+
+    id: str
+    primitive: str
+    side: str | None
+    intensity: float
+    duration: float | None
+    start: float | None
+
+
+@dataclass(frozen=True)
+class ScheduleCommand:
+    commands: tuple[StartCommand, ...]
+
+
+@dataclass(frozen=True)
+class UpdateCommand:
+    """New ``intensity`` and/or ``duration`` (s, counted from the primitive's start) for a
+    running or pending primitive."""
+
+    id: str
+    intensity: float | None
+    duration: float | None
+
+
+@dataclass(frozen=True)
+class CancelCommand:
+    """Cancel one primitive (``id``) or, with ``id`` None, all of them."""
+
+    id: str | None
+
+
+PrimitiveCommand = StartCommand | ScheduleCommand | UpdateCommand | CancelCommand
+_START_FIELDS = {"id", "primitive", "side", "intensity", "duration", "start"}
+
+
+def _start_command(document: dict, prefix: str = "", allowed_extra: frozenset = frozenset()) -> StartCommand:
+    identifier = document.get("id") if isinstance(document.get("id"), str) else None
+    fields = _Fields(document, _START_FIELDS | allowed_extra, prefix, identifier)
+    identifier = fields.identifier()
+    primitive = document.get("primitive")
+    if not isinstance(primitive, str) or not primitive:
+        raise fields.error("primitive", "missing or not a name")
+    side = document.get("side")
+    if side is not None and side not in ("left", "right"):
+        raise fields.error("side", f"must be left or right, got {json.dumps(side)[:40]}")
+    intensity = fields.number("intensity", 0.0, 1.0)
+    if intensity is None:
+        raise fields.error("intensity", "missing")
+    return StartCommand(
+        id=identifier,
+        primitive=primitive,
+        side=side,
+        intensity=intensity,
+        duration=fields.number("duration", 0.0, MAX_DURATION_S, low_open=True),
+        start=fields.number("start", 0.0, MAX_ABS_NUMBER),
+    )
+
+
+def parse_primitive_command(text: str | bytes) -> PrimitiveCommand:
+    """A /primitive_commands message (see the module text); ProtocolError naming the field."""
+    document = decode(text)
+    op = document.get("op", "start")
+    identifier = document.get("id") if isinstance(document.get("id"), str) else None
+    if op == "start":
+        return _start_command(document, allowed_extra=frozenset({"v", "op"}))
+    if op == "schedule":
+        fields = _Fields(document, {"v", "op", "commands"})
+        commands = document.get("commands")
+        if not isinstance(commands, list) or not commands:
+            raise fields.error("commands", "must be a non-empty list of start commands")
+        if len(commands) > MAX_SCHEDULE_LENGTH:
+            raise fields.error("commands", f"more than {MAX_SCHEDULE_LENGTH} entries")
+        parsed = []
+        for k, entry in enumerate(commands):
+            if not isinstance(entry, dict):
+                raise fields.error(f"commands[{k}]", "must be an object")
+            parsed.append(_start_command(entry, prefix=f"commands[{k}]."))
+        ids = [c.id for c in parsed]
+        repeated = sorted({i for i in ids if ids.count(i) > 1})
+        if repeated:
+            raise fields.error("commands", f"id {repeated[0]} used twice")
+        return ScheduleCommand(tuple(parsed))
+    if op == "update":
+        fields = _Fields(document, {"v", "op", "id", "intensity", "duration"}, id=identifier)
+        update = UpdateCommand(
+            fields.identifier(),
+            fields.number("intensity", 0.0, 1.0),
+            fields.number("duration", 0.0, MAX_DURATION_S, low_open=True),
+        )
+        if update.intensity is None and update.duration is None:
+            raise fields.error("intensity", "an update needs intensity or duration")
+        return update
+    if op == "cancel":
+        fields = _Fields(document, {"v", "op", "id", "all"}, id=identifier)
+        if fields.flag("all"):
+            if "id" in document:
+                raise fields.error("all", "give id or all, not both")
+            return CancelCommand(None)
+        return CancelCommand(fields.identifier())
+    raise ProtocolError("op", f"must be start, schedule, update or cancel, got {json.dumps(op)[:40]}", identifier)
+
+
+# ------------------------------------------------------------ walk commands
+DEFAULT_STEP_INTENSITY = 1.0
+DEFAULT_HALF_STEP_DURATION_S = 3.4
+MIN_HALF_STEP_DURATION_S = 1.0
+MAX_WALK_STEPS = 10_000
+
+
+@dataclass(frozen=True)
+class WalkCommand:
+    """``op`` walk, set, stop or stand. For walk: ``steps`` half-steps (None: until
+    stopped); for walk and set: step ``intensity`` (0, 1] and ``duration`` s per half-step
+    (None: unchanged or the default)."""
+
+    op: str
+    id: str | None = None
+    steps: int | None = None
+    intensity: float | None = None
+    duration: float | None = None
+
+
+def parse_walk_command(text: str | bytes) -> WalkCommand:
+    """A /walk_commands message (see the module text); ProtocolError naming the field."""
+    document = decode(text)
+    identifier = document.get("id") if isinstance(document.get("id"), str) else None
+    op = document.get("op")
+    if op not in ("walk", "set", "stop", "stand"):
+        raise ProtocolError("op", f"must be walk, set, stop or stand, got {json.dumps(op)[:40]}", identifier)
+    allowed = {"v", "op", "id"} | ({"steps", "intensity", "duration"} if op == "walk" else set())
+    allowed |= {"intensity", "duration"} if op == "set" else set()
+    fields = _Fields(document, allowed, id=identifier)
+    if "id" in document:
+        identifier = fields.identifier()
+    steps = document.get("steps")
+    integer = isinstance(steps, int) and not isinstance(steps, bool)
+    if steps is not None and not (integer and 1 <= steps <= MAX_WALK_STEPS):
+        raise fields.error(
+            "steps", f"must be an integer in [1, {MAX_WALK_STEPS}] or null, got {json.dumps(steps)[:40]}"
+        )
+    intensity = fields.number("intensity", 0.0, 1.0, low_open=True)
+    duration = fields.number("duration", MIN_HALF_STEP_DURATION_S, MAX_DURATION_S)
+    if op == "set" and intensity is None and duration is None:
+        raise fields.error("intensity", "a set needs intensity or duration")
+    return WalkCommand(op, identifier, steps, intensity, duration)
+
+
+# ------------------------------------------------------------------ statuses
+def status_message(status: str, id: str | None, t: float | None = None, **fields) -> str:
+    """The JSON text of one status (``status`` from :data:`STATUSES` or
+    :data:`WALK_STATUSES`); extra ``fields`` must be JSON-serializable and finite."""
+    document = {"v": PROTOCOL_VERSION, "id": id, "status": status}
+    if t is not None:
+        document["t"] = round(float(t), 6)
+    document.update(fields)
+    return json.dumps(document, allow_nan=False)
+
+
+def rejection(error: ProtocolError, t: float | None = None) -> str:
+    return status_message("rejected", error.id, t, field=error.field, reason=error.reason)

@@ -1,0 +1,73 @@
+"""What every node of the package shares: typed parameters, QoS of command streams, and
+the ``main`` that spins a node on the chosen executor and shuts it down the Jazzy way."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Commands and statuses must not be lost: reliable, with room for bursts.
+COMMAND_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+EXECUTORS = ("single_threaded", "events")
+LOG_THROTTLE_S = 1.0
+
+
+def typed_parameter(node: Node, name: str, default, kind: type):
+    """Declare a parameter and read it as ``kind``; integers are accepted for floats
+    (``-p command_timeout:=0``), anything else of the wrong type is refused by name."""
+    descriptor = ParameterDescriptor(dynamic_typing=True)
+    value = node.declare_parameter(name, default, descriptor).value
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise ValueError(f"parameter {name} must be a {kind.__name__}, got {value!r}")
+    return value
+
+
+def make_executor(kind: str, context=None):
+    """rclpy's SingleThreadedExecutor (``single_threaded``) or EventsExecutor (``events``)."""
+    if kind == "single_threaded":
+        return SingleThreadedExecutor(context=context)
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    raise ValueError(f"parameter spin_executor must be one of {EXECUTORS}, got {kind!r}")
+
+
+def run_node(factory: Callable[[], Node], name: str, args=None) -> None:
+    """Init rclpy, build the node, spin it on the executor its ``spin_executor`` parameter
+    names (default single_threaded) until Ctrl-C or shutdown, then clean up. A bad
+    parameter (ValueError) or a failed loop (``node.loop_error``) exits with status 1."""
+    rclpy.init(args=args)
+    node = None
+    failed = False
+    try:
+        node = factory()
+        kind = typed_parameter(node, "spin_executor", "single_threaded", str)
+        executor = make_executor(kind)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as error:  # a bad parameter: say which, without a traceback
+        print(f"{name}: {error}", file=sys.stderr)
+        failed = True
+    finally:
+        if node is not None:
+            failed = failed or getattr(node, "loop_error", None) is not None
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if failed:
+        sys.exit(1)

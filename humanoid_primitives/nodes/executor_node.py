@@ -1,0 +1,193 @@
+"""The primitive-executor node: a thin rclpy shell over :class:`ExecutorCore`.
+
+Subscribes ``/joint_states``, ``/base_state`` and ``/foot_contacts`` (assembled into one
+state per simulator step by :class:`StateSynchronizer`) and ``/primitive_commands``
+(std_msgs/String, JSON, see :mod:`humanoid_primitives.core.protocol`); publishes
+``/effort_commands`` (stamped with the time of the state they were computed from),
+``/primitive_status`` and, every ``diagnostics_period`` s, ``/executor_diagnostics`` (JSON:
+loop rate, share of periods over 2 ms, per-tick compute p50/p99/max, learned torque share).
+
+Callbacks only validate and store. A dedicated thread runs the fixed-rate loop
+(``rate_hz``, default 1000): each tick it takes the newest complete state and, if it is
+new, computes the torques and publishes them (a tick without a new state publishes
+nothing, so a lockstep simulator advances one step per computed command). When no state
+arrived for ``state_timeout`` s of wall time, running learned primitives are aborted, no
+torques are sent (the simulator's watchdog then damps the joints) and ``stale_state`` is
+published; ``state_resumed`` when states come back.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+from nav_msgs.msg import Odometry
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+
+from humanoid_primitives import paths
+from humanoid_primitives.core import protocol
+from humanoid_primitives.core.executor import ExecutorCore
+from humanoid_primitives.core.loop import LoopTimer
+from humanoid_primitives.core.primitives import PrimitiveLibrary
+from humanoid_primitives.core.robot_model import RobotModel
+from humanoid_primitives.core.svr_model import SvrModel
+from humanoid_primitives.nodes import messages
+from humanoid_primitives.nodes.common import COMMAND_QOS, LOG_THROTTLE_S, run_node, typed_parameter
+
+
+class ExecutorNode(Node):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("primitive_executor", **node_kwargs)
+        rate_hz = typed_parameter(self, "rate_hz", 1000.0, float)
+        if not 1.0 <= rate_hz <= 10_000.0:
+            raise ValueError(f"parameter rate_hz must be in [1, 10000], got {rate_hz}")
+        self.state_timeout = typed_parameter(self, "state_timeout", 0.05, float)
+        if not self.state_timeout > 0:
+            raise ValueError(f"parameter state_timeout must be positive, got {self.state_timeout}")
+        model_path = typed_parameter(self, "leg_bending_model", "", str)
+        use_learned = typed_parameter(self, "use_learned", True, bool)
+        fixed_base = typed_parameter(self, "fixed_base", False, bool)
+        time_step = typed_parameter(self, "time_step", 0.001, float)
+        refresh = typed_parameter(self, "hold_refresh_ticks", 10, int)
+        diagnostics_period = typed_parameter(self, "diagnostics_period", 1.0, float)
+        urdf_path = typed_parameter(self, "urdf_path", "", str)
+
+        model = RobotModel.load(urdf_path or None)
+        learned = SvrModel.load(model_path or paths.share_dir() / "models" / "leg_bending") if use_learned else None
+        self.core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, time_step, fixed_base, refresh)
+        self.sync = messages.StateSynchronizer(model.joint_names)
+        self._joint_names = list(model.joint_names)
+
+        self._lock = threading.Lock()
+        self._latest_state = None
+        self._latest_state_wall = None
+        self._stale = False
+        self.stats = {"states": 0, "commands": 0, "rejected": 0, "ticks_without_state": 0}
+        self._effort_pub = self.create_publisher(JointState, "/effort_commands", messages.LATEST_VALUE_QOS)
+        self._status_pub = self.create_publisher(String, "/primitive_status", COMMAND_QOS)
+        self._diagnostics_pub = self.create_publisher(String, "/executor_diagnostics", 10)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, messages.LATEST_VALUE_QOS)
+        self.create_subscription(Odometry, "/base_state", self._on_base_state, messages.LATEST_VALUE_QOS)
+        self.create_subscription(Float64MultiArray, "/foot_contacts", self._on_contacts, messages.LATEST_VALUE_QOS)
+        self.create_subscription(String, "/primitive_commands", self._on_command, COMMAND_QOS)
+        if diagnostics_period > 0:
+            self.create_timer(diagnostics_period, self._publish_diagnostics)
+
+        self.timer = LoopTimer(1.0 / rate_hz)
+        self.loop_error: Exception | None = None
+        self._running = True
+        self._thread = threading.Thread(target=self._loop, name="executor_loop", daemon=True)
+        self._thread.start()
+        self.get_logger().info(
+            f"{rate_hz:g} Hz loop, learned: {'leg_bending' if learned else 'none'}, "
+            f"{'fixed' if fixed_base else 'floating'} base, state timeout {self.state_timeout * 1e3:g} ms"
+        )
+
+    # --------------------------------------------------------------- callbacks
+    def _store(self, state) -> None:
+        if state is not None:
+            with self._lock:
+                self._latest_state, self._latest_state_wall = state, time.monotonic()
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            self._store(self.sync.add_joint_state(msg))
+        except ValueError as error:
+            self.get_logger().warning(f"ignored /joint_states: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+
+    def _on_base_state(self, msg: Odometry) -> None:
+        self._store(self.sync.add_base_state(msg))
+
+    def _on_contacts(self, msg: Float64MultiArray) -> None:
+        try:
+            self.sync.add_foot_contacts(msg)
+        except ValueError as error:
+            self.get_logger().warning(f"ignored /foot_contacts: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+
+    def _on_command(self, msg: String) -> None:
+        self.stats["commands"] += 1
+        try:
+            command = protocol.parse_primitive_command(msg.data)
+            with self._lock:
+                self.core.submit(command)
+                statuses = self.core.take_statuses()
+        except protocol.ProtocolError as error:
+            self.stats["rejected"] += 1
+            statuses = [protocol.rejection(error, self.core.now)]
+        for status in statuses:
+            self._status_pub.publish(String(data=status))
+
+    # -------------------------------------------------------------------- loop
+    def _loop(self) -> None:
+        last_state = None
+        while self._running and self.context.ok():
+            self.timer.tick_started()
+            try:
+                last_state = self._tick(last_state)
+            except RCLError:
+                if self.context.ok():
+                    raise
+                return  # the context was shut down (Ctrl-C) between the check and the publish
+            except Exception as error:  # noqa: BLE001 - report, then stop the node rather than die silently
+                self.get_logger().fatal(f"executor loop stopped: {error!r}")
+                self.loop_error = error
+                self.context.try_shutdown()
+                return
+            self.timer.tick_done()
+            self.timer.sleep()
+
+    def _tick(self, last_state):
+        """One tick: torques for a new state, or the stale-state check; returns the state used."""
+        tau = None
+        with self._lock:
+            state, received = self._latest_state, self._latest_state_wall
+            if state is not None and state is not last_state:
+                tau = self.core.step(state)
+                if self._stale:
+                    self._stale = False
+                    self.core.outbox.append(protocol.status_message("state_resumed", None, state.time_s))
+            elif received is not None and not self._stale and time.monotonic() - received > self.state_timeout:
+                self._stale = True
+                self.core.abort_learned("joint state stale")
+                self.core.outbox.append(
+                    protocol.status_message("stale_state", None, self.core.now, timeout_s=self.state_timeout)
+                )
+                self.get_logger().warning(f"no state for {self.state_timeout * 1e3:g} ms: no torques sent")
+            statuses = self.core.take_statuses()
+        if tau is not None:
+            self._effort_pub.publish(messages.effort_message(self._joint_names, tau, state.time_s))
+        else:
+            self.stats["ticks_without_state"] += 1
+        for status in statuses:
+            self._status_pub.publish(String(data=status))
+        return state
+
+    def _publish_diagnostics(self) -> None:
+        document = {
+            "t": round(self.core.now, 6),
+            "loop": self.timer.summary(),
+            "active_primitives": sorted(self.core.runs),
+            "learned_torque_share": round(self.core.learned_torque_share, 4),
+            **self.stats,
+        }
+        self._diagnostics_pub.publish(String(data=json.dumps(document)))
+
+    def destroy_node(self) -> None:
+        self._running = False
+        self._thread.join(timeout=5.0)
+        if self._thread.is_alive():  # never close pybullet under a running tick
+            raise RuntimeError("the executor loop did not stop within 5 s")
+        self.core.close()
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    run_node(ExecutorNode, "primitive_executor", args)
+
+
+if __name__ == "__main__":
+    main()

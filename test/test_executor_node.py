@@ -1,0 +1,169 @@
+"""The primitive executor in-process with the simulator: a learned leg bending sent on
+/primitive_commands moves the ankle to its target and ends with ``finished``; an update
+changes the outcome; cancel stops it; every class of bad input is rejected with a reason
+naming the field, and the nodes keep running.
+
+The simulator holds the pelvis (as in the data generation), so the leg bends in the air."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosutil import spin_until
+from std_msgs.msg import String
+
+from humanoid_primitives.nodes.common import COMMAND_QOS
+from humanoid_primitives.nodes.executor_node import ExecutorNode
+from humanoid_primitives.nodes.simulator_node import SimulatorNode
+
+
+def overrides(**parameters) -> list[Parameter]:
+    return [Parameter(name, value=value) for name, value in parameters.items()]
+
+
+class Graph:
+    """Simulator (lockstep, pelvis held 15 cm up) + executor + a client node on one executor."""
+
+    def __init__(self, context, fixed_base: bool = True) -> None:
+        sim_parameters = {"clock_mode": "lockstep", "fixed_base": fixed_base}
+        if fixed_base:
+            sim_parameters["base_lift"] = 0.15
+        self.sim = SimulatorNode(context=context, parameter_overrides=overrides(**sim_parameters))
+        self.executor_node = ExecutorNode(context=context, parameter_overrides=overrides(fixed_base=fixed_base))
+        self.client = Node("executor_test_client", context=context)
+        self.publisher = self.client.create_publisher(String, "/primitive_commands", COMMAND_QOS)
+        self.statuses: list[dict] = []
+        self.client.create_subscription(
+            String, "/primitive_status", lambda msg: self.statuses.append(json.loads(msg.data)), COMMAND_QOS
+        )
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in (self.sim, self.executor_node, self.client):
+            self.executor.add_node(node)
+        assert spin_until(self.executor, lambda: self.sim.sim.time_s > 0.05, timeout=30.0), "the loop does not run"
+        spin_until(self.executor, lambda: self.publisher.get_subscription_count() > 0, timeout=10.0)
+
+    def send(self, document) -> None:
+        text = document if isinstance(document, str) else json.dumps(document)
+        self.publisher.publish(String(data=text))
+
+    def status_of(self, identifier, status):
+        return next((s for s in self.statuses if s["id"] == identifier and s["status"] == status), None)
+
+    def wait_for(self, identifier, status, timeout=30.0) -> dict:
+        assert spin_until(self.executor, lambda: self.status_of(identifier, status) is not None, timeout), (
+            f"no {status} for {identifier}; statuses: {self.statuses[-5:]}"
+        )
+        return self.status_of(identifier, status)
+
+    def ankle(self, side="left") -> np.ndarray:
+        leg = self.executor_node.core.leg_bending.legs[side]
+        return leg.ankle_position(self.sim.sim.read_state().q[leg.indices])
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        for node in (self.client, self.executor_node, self.sim):
+            node.destroy_node()
+
+
+@pytest.fixture
+def graph(ros_context):
+    graph = Graph(ros_context)
+    yield graph
+    graph.close()
+
+
+def bending(identifier="c1", **fields):
+    return {"v": 1, "id": identifier, "primitive": "leg_bending", "side": "left", "intensity": 0.6,
+            "duration": 0.6, **fields}  # fmt: skip
+
+
+def test_leg_bending_reaches_its_target_and_finishes(graph):
+    start = graph.ankle()
+    graph.send(bending())
+    assert graph.wait_for("c1", "accepted")["start"] >= 0
+    started = graph.wait_for("c1", "started")
+    target = np.array(started["ankle_target_m"])
+    finished = graph.wait_for("c1", "finished")
+    reached = graph.ankle()
+    assert np.linalg.norm(reached - target) < 0.01
+    assert np.linalg.norm(reached - start) > 0.05, "the ankle moved"
+    assert finished["result"]["ankle_target_error_m"] < 0.01
+    assert finished["result"]["settled"]
+    assert graph.executor_node.core.learned_torque_share > 0.0
+
+
+def test_update_mid_movement_changes_the_outcome(graph):
+    graph.send(bending(intensity=0.3))
+    low_target = np.array(graph.wait_for("c1", "started")["ankle_target_m"])
+    t0 = graph.sim.sim.time_s
+    spin_until(graph.executor, lambda: graph.sim.sim.time_s > t0 + 0.2, timeout=20.0)
+    graph.send({"v": 1, "op": "update", "id": "c1", "intensity": 0.9})
+    assert graph.wait_for("c1", "accepted")
+    graph.wait_for("c1", "finished")
+    high_target = graph.executor_node.core.leg_bending.target("left", 0.9)
+    reached = graph.ankle()
+    assert np.linalg.norm(reached - high_target) < 0.015
+    assert np.linalg.norm(reached - low_target) > 0.03, "the update changed where the ankle went"
+
+
+def test_cancel_stops_the_movement_and_holds(graph):
+    graph.send(bending(duration=0.9, intensity=0.9))
+    target = np.array(graph.wait_for("c1", "started")["ankle_target_m"])
+    t0 = graph.sim.sim.time_s
+    spin_until(graph.executor, lambda: graph.sim.sim.time_s > t0 + 0.2, timeout=20.0)
+    graph.send({"v": 1, "op": "cancel", "id": "c1"})
+    assert graph.wait_for("c1", "aborted")["reason"] == "cancelled"
+    at_cancel = graph.ankle()
+    t1 = graph.sim.sim.time_s
+    spin_until(graph.executor, lambda: graph.sim.sim.time_s > t1 + 0.5, timeout=20.0)
+    held = graph.ankle()
+    assert np.linalg.norm(held - at_cancel) < 0.03, "the leg holds near where it was cancelled"
+    assert np.linalg.norm(held - target) > 0.03, "it did not go on to the target"
+    assert not graph.executor_node.core.runs
+
+
+BAD_INPUT = [
+    ("x" * 20_000, "", "longer than"),
+    ("{not json", "", "invalid JSON"),
+    ('{"v": 1, "id": "b1", "primitive": "leg_bending", "side": "left", "intensity": NaN}', "", "NaN"),
+    ('{"v": 1, "id": "b2", "primitive": "leg_bending", "side": "left", "intensity": Infinity}', "", "Infinity"),
+    ("[" * 50 + "]" * 50, "", "nesting"),
+    ('{"v": 1, "id": "b3", "primitive": "arm_swing", "side": "left", "intensity": 1e999}', "", "out of range"),
+    ('{"v": 1, "id": "b4", "primitive": "arm_swing", "side": "left", "intensity": 1' + "0" * 30 + "}", "", "too large"),
+    ('{"v": 1, "id": "b5", "id": "b6", "primitive": "arm_swing", "intensity": 0.5}', "id", "duplicate"),
+    ('{"v": 1, "id": "b7", "primitive": "moonwalk", "side": "left", "intensity": 0.5}', "primitive", "unknown"),
+    ('{"v": 1, "id": "b8", "primitive": "arm_swing", "side": "left", "intensity": 1.5}', "intensity", "[0, 1]"),
+    ('{"v": 1, "id": "b9", "primitive": "leg_bending", "side": "left", "intensity": 0.1}', "intensity", "knows"),
+    ('{"v": 1, "id": "b10", "primitive": "leg_bending", "side": "left", "intensity": 0.5, "duration": 3}',
+     "duration", "knows"),
+    ('{"v": 1, "id": "b11", "primitive": "arm_swing", "side": "left", "intensity": 0.5, "start": 0.0001}',
+     "start", "past"),
+    ('{"v": 1, "id": "b12", "primitive": "arm_swing", "intensity": 0.5}', "side", "missing"),
+    ('{"v": 2, "id": "b13", "primitive": "arm_swing", "side": "left", "intensity": 0.5}', "v", "version"),
+    ('{"v": 1, "id": "b14", "primitive": "arm_swing", "side": "left", "intensity": 0.5, "speed": 1}',
+     "speed", "unknown field"),
+    ('{"v": 1, "op": "update", "id": "nothing", "intensity": 0.5}', "id", "no running"),
+    ('{"v": 1, "op": "dance"}', "op", "must be"),
+]  # fmt: skip
+
+
+def test_each_bad_input_is_rejected_with_a_reason_and_changes_nothing(graph):
+    for text, field, words in BAD_INPUT:
+        before = len(graph.statuses)
+        graph.send(text)
+        assert spin_until(graph.executor, lambda: len(graph.statuses) > before, timeout=10.0), text[:60]
+        status = graph.statuses[-1]
+        assert status["status"] == "rejected", text[:60]
+        assert status["field"] == field, (text[:60], status)
+        assert words in status["reason"], (text[:60], status)
+    assert not graph.executor_node.core.runs
+    assert graph.executor_node.stats["rejected"] == len(BAD_INPUT)
+    t0 = graph.sim.sim.time_s
+    assert spin_until(graph.executor, lambda: graph.sim.sim.time_s > t0 + 0.1, timeout=10.0), "the nodes run on"
+    graph.send(bending("after"))
+    graph.wait_for("after", "started")
