@@ -26,6 +26,9 @@ setup(
     entry_points={
         "console_scripts": [
             "simulator_node = humanoid_primitives.nodes.simulator_node:main",
+            "executor_node = humanoid_primitives.nodes.executor_node:main",
+            "planner_node = humanoid_primitives.nodes.planner_node:main",
+            "launch = humanoid_primitives.launch:main",
             "hp = humanoid_primitives.cli:main",
         ],
     },

@@ -16,6 +16,10 @@ simulator:
     standing_knee_flexion: 0.2    # rad, knee flexion of the reset posture
     safe_damping_gain: 10.0       # N·m·s/rad of the watchdog's damping (bounded per joint for stability)
     idle_republish_period: 0.1    # s of wall time between republished states while lockstep waits
+    clock_period: 0.01            # s of sim time between /clock messages (0: every step); nodes with use_sim_time
+                                  # subscribe to /clock, and 1 kHz of it costs each Python node a fifth of a core
+    diagnostics_period: 1.0       # s between /simulator_diagnostics messages; 0 disables
+    spin_executor: single_threaded  # or events (rclpy.experimental.EventsExecutor)
     # Visco-elastic contact of each of the 12 foot contact points (see benchmarks/contact_sweep.py)
     contact_stiffness: 1000000.0  # N/m
     contact_damping: 3000.0       # N·s/m

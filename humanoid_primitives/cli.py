@@ -212,7 +212,11 @@ def build_parser() -> argparse.ArgumentParser:
     stick.add_argument("--output", type=Path, help="PNG to write (default stick.png)")
     plot.set_defaults(run=_plot)
 
-    from humanoid_primitives import introspection
+    from humanoid_primitives import introspection, launch
+
+    launcher = sub.add_parser("launch", help="start the simulator, executor and planner nodes (a --walk scenario)")
+    launch.add_arguments(launcher)
+    launcher.set_defaults(run=launch.run)
 
     introspection.add_arguments(sub)
     for name in ("topic", "node"):

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-EXECUTABLES = ("simulator_node", "hp")
+EXECUTABLES = ("simulator_node", "executor_node", "planner_node", "launch", "hp")
 
 
 def test_package_xml_is_format_3_ament_python():

@@ -24,6 +24,10 @@ Torque laws, summed per joint:
   once its duration has passed and the ankle is slower than 2 cm/s (or after three times
   its duration); its joints then hold where they are.
 
+Whenever the set of feet carrying load changes (a foot with more than
+:data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
+planner times touchdown by it without subscribing to the 1 kHz contact stream.
+
 Statuses are JSON texts (:func:`protocol.status_message`) collected in :attr:`outbox`.
 """
 
@@ -137,6 +141,7 @@ class ExecutorCore:
         time_step: float,
         fixed_base: bool = False,
         hold_refresh_ticks: int = 10,
+        feedback_delay: float = 0.0,
     ) -> None:
         if not (isinstance(hold_refresh_ticks, int) and hold_refresh_ticks >= 1):
             raise ValueError(f"hold_refresh_ticks must be a positive integer, got {hold_refresh_ticks!r}")
@@ -150,7 +155,9 @@ class ExecutorCore:
         self.leg_bending = (
             None if learned_leg_bending is None else LearnedLegBending(learned_leg_bending, model, library, self._fixed)
         )
-        self.controller = PostureController(self.dynamics, model.standing_posture(), time_step)
+        # Gains are bounded for the step plus the state-to-command delay of the loop (a
+        # torque computed from an old state acts like a longer explicit step).
+        self.controller = PostureController(self.dynamics, model.standing_posture(), time_step + feedback_delay)
         self.hold_posture: np.ndarray | None = None
         self.runs: dict[str, _Run] = {}
         self.outbox: list[str] = []
@@ -285,6 +292,8 @@ class ExecutorCore:
                 q_ref += delta
                 dq_ref += delta_velocity
         support = self._support(state)
+        if support != self._hold_support or self.ticks == 0:
+            self.outbox.append(protocol.status_message("contact", None, t, feet=list(support)))
         if self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support:
             self._hold_torque = self._equilibrium(state, support)
             self._hold_support = support

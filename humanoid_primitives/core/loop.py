@@ -3,18 +3,29 @@
 Both the simulator's realtime loop and the primitive executor's 1 kHz loop run on absolute
 deadlines (``next += period``): a late tick is caught up by not sleeping, and a backlog over
 ``max_backlog_s`` (the machine was busy) is dropped and counted rather than raced through.
-:class:`LoopTimer` also records, over a sliding window, every period between tick starts
-and the compute time of every tick, for diagnostics.
+:class:`LoopTimer` also counts, since the start, the ticks, the periods between tick starts
+that were late (over :data:`LATE_PERIOD_S`) and the longest period, and keeps the compute
+time of the last ``window`` ticks for percentiles.
+
+A loop thread beside rclpy's executor thread in one Python process competes for the GIL,
+which by default changes hands only every 5 ms: :func:`prefer_loop_threads` shortens that.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from collections import deque
 
 import numpy as np
 
 LATE_PERIOD_S = 0.002  # a period above this counts as late (twice the 1 kHz period)
+GIL_SWITCH_INTERVAL_S = 0.0002
+
+
+def prefer_loop_threads() -> None:
+    """Let a waiting thread take the GIL after 0.2 ms instead of 5 ms (process-wide)."""
+    sys.setswitchinterval(min(sys.getswitchinterval(), GIL_SWITCH_INTERVAL_S))
 
 
 class LoopTimer:
@@ -22,22 +33,29 @@ class LoopTimer:
     :meth:`tick_started` at the start of each tick, :meth:`tick_done` when its work is done
     and :meth:`sleep` to wait for the next deadline."""
 
-    def __init__(self, period_s: float, max_backlog_s: float = 0.25, window: int = 60_000) -> None:
+    def __init__(self, period_s: float, max_backlog_s: float = 0.25, window: int = 10_000) -> None:
         if not period_s > 0:
             raise ValueError(f"period must be positive, got {period_s!r}")
         self.period_s = period_s
         self.max_backlog_s = max_backlog_s
-        self.periods_s: deque[float] = deque(maxlen=window)
         self.compute_s: deque[float] = deque(maxlen=window)
         self.dropped_s = 0.0
         self.ticks = 0
+        self.periods = 0
+        self.late_periods = 0
+        self.period_max_s = 0.0
+        self.period_sum_s = 0.0
         self._deadline: float | None = None
         self._tick_start: float | None = None
 
     def tick_started(self) -> None:
         now = time.perf_counter()
         if self._tick_start is not None:
-            self.periods_s.append(now - self._tick_start)
+            period = now - self._tick_start
+            self.periods += 1
+            self.period_sum_s += period
+            self.late_periods += period > LATE_PERIOD_S
+            self.period_max_s = max(self.period_max_s, period)
         self._tick_start = now
         self.ticks += 1
 
@@ -56,21 +74,18 @@ class LoopTimer:
             self.dropped_s += -delay
             self._deadline = now
 
-    def reset_statistics(self) -> None:
-        self.periods_s.clear()
-        self.compute_s.clear()
-
     def summary(self) -> dict:
-        """Rate, share of late periods and compute time percentiles over the window
-        (JSON-ready; None where nothing was measured yet)."""
-        periods = np.fromiter(self.periods_s, float)
-        compute = np.fromiter(self.compute_s, float) * 1e6
-        measured = len(periods) > 0
+        """Since the start: ticks, mean rate, share of late periods, longest period; over
+        the window: compute-time percentiles (JSON-ready; None where nothing was measured)."""
+        compute = np.array(self.compute_s) * 1e6
+        measured = self.periods > 0
         return {
             "ticks": self.ticks,
-            "rate_hz": round(1.0 / float(periods.mean()), 2) if measured else None,
-            "late_period_share": round(float((periods > LATE_PERIOD_S).mean()), 6) if measured else None,
-            "period_max_ms": round(float(periods.max()) * 1e3, 3) if measured else None,
+            "periods": self.periods,
+            "late_periods": self.late_periods,
+            "rate_hz": round(self.periods / self.period_sum_s, 2) if measured else None,
+            "late_period_share": round(self.late_periods / self.periods, 6) if measured else None,
+            "period_max_ms": round(self.period_max_s * 1e3, 3) if measured else None,
             "compute_p50_us": round(float(np.percentile(compute, 50)), 1) if len(compute) else None,
             "compute_p99_us": round(float(np.percentile(compute, 99)), 1) if len(compute) else None,
             "compute_max_us": round(float(compute.max()), 1) if len(compute) else None,

@@ -28,7 +28,8 @@ rejected); ``duration`` s (omitted: the library's default); ``side`` for sided p
     {"v": 1, "id": "c1", "status": "aborted", "t": 12.70, "reason": "cancelled"}
 
 Executor events that belong to no command have ``"id": null`` (``stale_state``,
-``state_resumed``); ``fallback`` reports a learned primitive whose input left its training
+``state_resumed``); ``contact`` (with ``feet``, the feet now carrying load) whenever that set changes;
+``fallback`` reports a learned primitive whose input left its training
 domain (the executor then drives those joints by the computed-torque law).
 
 ``/walk_commands`` (to the planner)::
@@ -60,7 +61,9 @@ MAX_DURATION_S = 60.0
 PAST_TOLERANCE_S = 0.01
 ID_PATTERN = re.compile(r"[A-Za-z0-9_.:\-]{1,64}")
 
-STATUSES = ("accepted", "rejected", "started", "finished", "aborted", "fallback", "stale_state", "state_resumed")
+STATUSES = (
+    "accepted", "rejected", "started", "finished", "aborted", "fallback", "contact", "stale_state", "state_resumed",
+)  # fmt: skip
 WALK_STATUSES = ("accepted", "rejected", "started", "step", "finished", "stopped", "aborted")
 
 

@@ -31,7 +31,7 @@ from std_msgs.msg import Float64MultiArray, String
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.executor import ExecutorCore
-from humanoid_primitives.core.loop import LoopTimer
+from humanoid_primitives.core.loop import LoopTimer, prefer_loop_threads
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
 from humanoid_primitives.core.svr_model import SvrModel
@@ -53,12 +53,16 @@ class ExecutorNode(Node):
         fixed_base = typed_parameter(self, "fixed_base", False, bool)
         time_step = typed_parameter(self, "time_step", 0.001, float)
         refresh = typed_parameter(self, "hold_refresh_ticks", 10, int)
+        delay = typed_parameter(self, "feedback_delay", 0.003, float)
+        if not 0 <= delay <= 0.05:
+            raise ValueError(f"parameter feedback_delay must be in [0, 0.05] s, got {delay}")
         diagnostics_period = typed_parameter(self, "diagnostics_period", 1.0, float)
         urdf_path = typed_parameter(self, "urdf_path", "", str)
 
         model = RobotModel.load(urdf_path or None)
         learned = SvrModel.load(model_path or paths.share_dir() / "models" / "leg_bending") if use_learned else None
-        self.core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, time_step, fixed_base, refresh)
+        library = PrimitiveLibrary.load(model=model)
+        self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay)
         self.sync = messages.StateSynchronizer(model.joint_names)
         self._joint_names = list(model.joint_names)
 
@@ -81,6 +85,7 @@ class ExecutorNode(Node):
         self.loop_error: Exception | None = None
         self._running = True
         self._thread = threading.Thread(target=self._loop, name="executor_loop", daemon=True)
+        prefer_loop_threads()
         self._thread.start()
         self.get_logger().info(
             f"{rate_hz:g} Hz loop, learned: {'leg_bending' if learned else 'none'}, "

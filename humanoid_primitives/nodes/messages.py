@@ -7,7 +7,7 @@ topic          type                         content
 ============== ============================ ===================================================
 /joint_states  sensor_msgs/JointState       name, position (rad), velocity (rad/s), effort (N·m
                                             actually applied) of every actuated joint
-/clock         rosgraph_msgs/Clock          sim time, one message per step
+/clock         rosgraph_msgs/Clock          sim time, every ``clock_period`` s (default 10 ms)
 /base_state    nav_msgs/Odometry            pelvis pose in ``world``; twist of the pelvis in the
                                             ``pelvis`` frame (REP 105 convention)
 /foot_contacts std_msgs/Float64MultiArray   2 × 9 table, rows left and right foot; columns the

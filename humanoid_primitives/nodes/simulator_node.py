@@ -43,7 +43,7 @@ from std_srvs.srv import Trigger
 from humanoid_primitives.core.commands import CommandError, CommandWatchdog, EffortCommandParser, damping_torques
 from humanoid_primitives.core.control import bounded_gains
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
-from humanoid_primitives.core.loop import LoopTimer
+from humanoid_primitives.core.loop import LoopTimer, prefer_loop_threads
 from humanoid_primitives.core.robot_model import STANDING_KNEE_FLEXION_RAD, RobotModel
 from humanoid_primitives.core.simulator import ContactParams, HumanoidSim, SimConfig
 from humanoid_primitives.nodes import messages
@@ -82,6 +82,10 @@ class SimulatorNode(Node):
         safe_damping = self._parameter("safe_damping_gain", 10.0, float)
         self._idle_period = self._parameter("idle_republish_period", 0.1, float)
         diagnostics_period = self._parameter("diagnostics_period", 1.0, float)
+        self._clock_period = self._parameter("clock_period", 0.01, float)
+        if not self._clock_period >= 0:
+            raise ValueError(f"parameter clock_period must be >= 0, got {self._clock_period}")
+        self._next_clock_s = 0.0
         if not self._idle_period > 0:
             raise ValueError(f"parameter idle_republish_period must be positive, got {self._idle_period}")
         config = SimConfig.from_parameters(params)  # validates the physics settings
@@ -131,6 +135,7 @@ class SimulatorNode(Node):
             self.create_timer(self._idle_period, self._republish_if_idle)
         else:
             self._loop_thread = threading.Thread(target=self._realtime_loop, name="sim_loop", daemon=True)
+            prefer_loop_threads()
             self._loop_thread.start()
         self.get_logger().info(
             f"{model.n_joints} joints, {self.clock_mode} mode, time step {self.sim.time_step * 1e3:g} ms, "
@@ -255,6 +260,7 @@ class SimulatorNode(Node):
             "round_trip_p50_ms": round(float(np.percentile(trips, 50)), 3) if len(trips) else None,
             "round_trip_p99_ms": round(float(np.percentile(trips, 99)), 3) if len(trips) else None,
             "fallen": self.fallen,
+            "pelvis_m": [round(float(v), 4) for v in self._last_state.base_position],
         }
         self._diagnostics_pub.publish(String(data=json.dumps(document)))
 
@@ -263,7 +269,9 @@ class SimulatorNode(Node):
         self._published_at[stamp_ns] = time.perf_counter()
         if len(self._published_at) > 1000:
             self._published_at.popitem(last=False)
-        self._clock_pub.publish(messages.clock_message(state.time_s))
+        if state.time_s >= self._next_clock_s - 1e-9 or state.time_s < self._next_clock_s - 1.0:
+            self._clock_pub.publish(messages.clock_message(state.time_s))
+            self._next_clock_s = state.time_s + self._clock_period
         self._joint_pub.publish(messages.joint_state_message(self._joint_name_list, state))
         self._base_pub.publish(messages.odometry_message(state))
         self._contact_pub.publish(messages.foot_contacts_message(state))

@@ -1,0 +1,5 @@
+# Parameters of the planner node (humanoid_primitives.nodes.planner_node).
+planner:
+  ros__parameters:
+    first_swing: left             # the leg that swings first
+    spin_executor: single_threaded  # or events (rclpy.experimental.EventsExecutor)

@@ -1,0 +1,14 @@
+# Parameters of the primitive-executor node (humanoid_primitives.nodes.executor_node).
+primitive_executor:
+  ros__parameters:
+    rate_hz: 1000.0               # fixed-rate loop; a tick computes torques for the newest new state
+    state_timeout: 0.05           # s of wall time without a state before learned primitives abort and no torques go out
+    leg_bending_model: ""         # empty: the package's models/leg_bending (.npz + .json)
+    use_learned: true             # false: leg bending by the computed-torque law like the other primitives
+    fixed_base: false             # true when the simulator holds the pelvis (hold law = gravity only)
+    time_step: 0.001              # s, the simulator's step (bounds the PD gains)
+    feedback_delay: 0.003         # s from a state to its command acting; the PD gains are bounded for time_step + this
+    hold_refresh_ticks: 10        # ticks between refreshes of the static-equilibrium torque
+    diagnostics_period: 1.0       # s between /executor_diagnostics messages; 0 disables
+    urdf_path: ""                 # empty: the package's urdf/humanoid.urdf
+    spin_executor: single_threaded  # or events (rclpy.experimental.EventsExecutor)

@@ -1,0 +1,199 @@
+"""The walk planner: walk commands -> primitive commands, on-line (no rclpy here).
+
+A walk is the kinematic walk of :mod:`humanoid_primitives.core.gait` issued phase by phase
+instead of as one schedule, each phase started by an event of the previous one:
+
+1. **double support** — ``weight_transfer`` onto the coming support leg (from the middle
+   at the first half-step), and after a touchdown ``weight_acceptance`` of the front leg
+   and ``support_stretching`` of the rear one; ``inclination`` in the second half-step.
+   Ends when ``weight_transfer`` is ``finished``.
+2. **swing** — ``leg_bending`` of the swing leg (the learned primitive) with ``arm_swing``;
+   when leg bending is ``finished``, ``leg_stretching``. The half-step ends at
+   **touchdown** (a ``contact`` status of the executor naming the swing foot once
+   stretching runs) or when stretching is ``finished``, whichever comes first.
+3. After the last half-step (or ``stop``) a closing double support centres the pelvis
+   between the feet; then the walk is ``finished`` (or ``stopped``).
+
+Parameters are read when a primitive is issued, so a ``set`` applies from the next
+primitive on without stopping. A half-step of ``duration`` D spends
+:data:`DOUBLE_SUPPORT_SHARE` of D in double support and the rest in the swing (half
+bending, half stretching). Leg bending is learned on a range of intensities and durations;
+its intensity is the step intensity raised to at least :data:`MIN_BENDING_INTENSITY` and
+its duration kept within :data:`BENDING_DURATION_RANGE_S`.
+
+:meth:`WalkPlanner.command` and :meth:`on_status` return the
+messages to send: ``("primitive", json)`` for ``/primitive_commands`` and ``("walk",
+json)`` for ``/walk_status``.
+"""
+
+from __future__ import annotations
+
+import json
+
+from humanoid_primitives.core import protocol
+from humanoid_primitives.core.robot_model import SIDES, other_side
+
+DOUBLE_SUPPORT_SHARE = 0.6
+INCLINATION_INTENSITY = 0.35
+MIN_BENDING_INTENSITY = 0.2
+BENDING_DURATION_RANGE_S = (0.4, 0.9)
+
+
+class WalkPlanner:
+    """One walk at a time (see the module text)."""
+
+    def __init__(self, first_swing: str = "left") -> None:
+        if first_swing not in SIDES:
+            raise ValueError(f"first_swing must be one of {SIDES}, got {first_swing!r}")
+        self.first_swing = first_swing
+        self.walk_id: str | None = None
+        self.phase = "idle"  # idle, double_support, swing, closing
+        self.steps_planned: int | None = None
+        self.steps_completed = 0
+        self.intensity = protocol.DEFAULT_STEP_INTENSITY
+        self.duration = protocol.DEFAULT_HALF_STEP_DURATION_S
+        self.swing_side = first_swing
+        self.stop_requested = False
+        self._walks = 0
+        self._pending: dict[str, str] = {}  # primitive command id -> its role in the phase
+        self._stretching = False
+
+    @property
+    def walking(self) -> bool:
+        return self.phase != "idle"
+
+    # ---------------------------------------------------------------- commands
+    def command(self, text: str, now: float) -> list[tuple[str, str]]:
+        """Handle one /walk_commands message (JSON text)."""
+        try:
+            command = protocol.parse_walk_command(text)
+            return self._command(command, now)
+        except protocol.ProtocolError as error:
+            return [("walk", protocol.rejection(error, now))]
+
+    def _command(self, command: protocol.WalkCommand, now: float) -> list[tuple[str, str]]:
+        if command.op == "walk":
+            if self.walking:
+                raise protocol.ProtocolError(
+                    "op", f"walk {self.walk_id} is in progress: set, stop or stand", command.id
+                )
+            self._walks += 1
+            self.walk_id = command.id or f"walk{self._walks}"
+            self.steps_planned = command.steps
+            self.steps_completed = 0
+            self.intensity = command.intensity or protocol.DEFAULT_STEP_INTENSITY
+            self.duration = command.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
+            self.swing_side = self.first_swing
+            self.stop_requested = False
+            out = [("walk", self._status("accepted", now, steps=self.steps_planned))]
+            out += [("walk", self._status("started", now, intensity=self.intensity, duration=self.duration))]
+            return out + self._double_support(now)
+        if not self.walking:
+            raise protocol.ProtocolError("op", f"no walk in progress to {command.op}", command.id)
+        if command.op == "set":
+            self.intensity = command.intensity if command.intensity is not None else self.intensity
+            self.duration = command.duration if command.duration is not None else self.duration
+            return [("walk", self._status("accepted", now, op="set", intensity=self.intensity, duration=self.duration))]
+        if command.op == "stop":
+            self.stop_requested = True
+            return [("walk", self._status("accepted", now, op="stop"))]
+        # stand: everything ends now; the executor holds the posture it is in
+        out = [("walk", self._status("accepted", now, op="stand"))]
+        out.append(("primitive", json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})))
+        return out + self._end("stopped", now)
+
+    def _status(self, status: str, now: float, **fields) -> str:
+        return protocol.status_message(status, self.walk_id, now, steps_completed=self.steps_completed, **fields)
+
+    def _end(self, status: str, now: float, **fields) -> list[tuple[str, str]]:
+        out = [("walk", self._status(status, now, steps_planned=self.steps_planned, **fields))]
+        self.phase = "idle"
+        self._pending.clear()
+        return out
+
+    # ------------------------------------------------------------------ phases
+    def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float):
+        identifier = f"{self.walk_id[:40]}-{self.steps_completed}-{role}"
+        self._pending[identifier] = role
+        document = {"v": protocol.PROTOCOL_VERSION, "id": identifier, "primitive": primitive, "intensity": intensity,
+                    "duration": round(duration, 4)}  # fmt: skip
+        if side is not None:
+            document["side"] = side
+        return ("primitive", json.dumps(document))
+
+    def _double_support(self, now: float) -> list[tuple[str, str]]:
+        self.phase = "double_support"
+        swing, support = self.swing_side, other_side(self.swing_side)
+        first = self.steps_completed == 0
+        span = DOUBLE_SUPPORT_SHARE * self.duration
+        out = [self._issue("transfer", "weight_transfer", support, 0.5 if first else 1.0, span)]
+        if not first:
+            out.append(self._issue("acceptance", "weight_acceptance", support, self.intensity, span))
+            out.append(self._issue("support", "support_stretching", swing, self.intensity, span))
+        if self.steps_completed == 1:
+            out.append(self._issue("inclination", "inclination", None, INCLINATION_INTENSITY, span))
+        return out
+
+    def _swing(self) -> list[tuple[str, str]]:
+        self.phase = "swing"
+        self._stretching = False
+        half = (1.0 - DOUBLE_SUPPORT_SHARE) * self.duration / 2
+        low, high = BENDING_DURATION_RANGE_S
+        bending = min(max(half, low), high)
+        intensity = max(self.intensity, MIN_BENDING_INTENSITY)
+        return [
+            self._issue("bending", "leg_bending", self.swing_side, round(intensity, 4), bending),
+            self._issue("arms", "arm_swing", other_side(self.swing_side), self.intensity, 2 * half),
+        ]
+
+    def _closing(self) -> list[tuple[str, str]]:
+        self.phase = "closing"
+        front, rear = other_side(self.swing_side), self.swing_side
+        span = DOUBLE_SUPPORT_SHARE * self.duration
+        return [
+            self._issue("transfer", "weight_transfer", front, 0.5, span),
+            self._issue("acceptance", "weight_acceptance", front, 0.5 * self.intensity, span),
+            self._issue("support", "support_stretching", rear, 0.5 * self.intensity, span),
+        ]
+
+    def _half_step_done(self, now: float) -> list[tuple[str, str]]:
+        self.steps_completed += 1
+        out = [("walk", self._status("step", now, side=self.swing_side))]
+        self.swing_side = other_side(self.swing_side)
+        done = self.steps_planned is not None and self.steps_completed >= self.steps_planned
+        return out + (self._closing() if done or self.stop_requested else self._double_support(now))
+
+    # ------------------------------------------------------------------ events
+    def on_status(self, status: dict, now: float) -> list[tuple[str, str]]:
+        """Handle one /primitive_status document (already decoded)."""
+        identifier = status.get("id")
+        if identifier is None and status.get("status") == "contact":
+            return self._on_contact(status.get("feet", []), now)
+        if not self.walking or identifier not in self._pending:
+            return []
+        kind = status.get("status")
+        if kind in ("rejected", "aborted"):
+            reason = f"{identifier} {kind}: {status.get('field', '')} {status.get('reason', '')}".strip()
+            cancel = ("primitive", json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True}))
+            return [cancel, *self._end("aborted", now, reason=reason)]
+        if kind != "finished":
+            return []
+        role = self._pending.pop(identifier)
+        if self.phase == "double_support" and role == "transfer":
+            return self._swing()
+        if self.phase == "swing" and role == "bending":
+            self._stretching = True
+            half = (1.0 - DOUBLE_SUPPORT_SHARE) * self.duration / 2
+            return [self._issue("stretching", "leg_stretching", self.swing_side, self.intensity, half)]
+        if self.phase == "swing" and role == "stretching":
+            return self._half_step_done(now)
+        if self.phase == "closing" and role == "transfer":
+            return self._end("stopped" if self.stop_requested else "finished", now)
+        return []
+
+    def _on_contact(self, feet: list[str], now: float) -> list[tuple[str, str]]:
+        """Touchdown of the swing foot while it stretches ends the swing."""
+        if self.phase == "swing" and self._stretching and self.swing_side in feet:
+            self._stretching = False
+            return self._half_step_done(now)
+        return []

@@ -1,0 +1,229 @@
+"""The launcher: the simulator, the primitive executor and the planner as three processes.
+
+``hp launch`` or ``python -m humanoid_primitives.launch``. Each node runs as
+``python -m humanoid_primitives.nodes.<node> --ros-args --params-file config/<node>.yaml``
+(plus ``use_sim_time`` for the executor and the planner, and the launcher's own
+overrides), with ``ROS_DOMAIN_ID`` (``--domain-id``, default: the environment's or 0) and
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the environment sets it. Every line a
+node prints is prefixed with its name. Ctrl-C (or SIGTERM) stops all nodes with SIGINT,
+then SIGTERM, then SIGKILL after a grace period; if one node dies, the others are stopped
+and the launcher exits non-zero, naming it.
+
+Without a scenario it runs until stopped, for other processes (a user's rclpy script,
+``hp topic``) to drive over the topics. ``--walk N`` is a scenario: wait for the graph,
+send ``{"op": "walk", "steps": N}`` on /walk_commands, follow /walk_status and the pelvis
+until the walk ends, print a summary (``--report FILE`` writes it as JSON), stop the nodes,
+and exit 0 only if the walk finished without a fall.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+from humanoid_primitives import paths
+
+NODES = (
+    # name (node and config file), module, uses sim time
+    ("simulator", "humanoid_primitives.nodes.simulator_node", False),
+    ("primitive_executor", "humanoid_primitives.nodes.executor_node", True),
+    ("planner", "humanoid_primitives.nodes.planner_node", True),
+)
+STOP_GRACE_S = 10.0
+
+
+@dataclass
+class NodeProcess:
+    name: str
+    command: list[str]
+    process: subprocess.Popen | None = None
+    reader: threading.Thread | None = None
+
+
+@dataclass
+class LaunchOptions:
+    domain_id: int | None = None
+    clock_mode: str = "lockstep"
+    spin_executor: str = "single_threaded"
+    gui: bool = False
+    overrides: dict[str, list[str]] = field(default_factory=dict)  # node name -> ["name:=value", ...]
+
+
+def node_command(name: str, module: str, sim_time: bool, options: LaunchOptions) -> list[str]:
+    command = [sys.executable, "-u", "-m", module, "--ros-args", "-r", f"__node:={name}"]
+    command += ["--params-file", str(paths.config_path(f"{name}.yaml"))]
+    parameters = [f"spin_executor:={options.spin_executor}"]
+    if sim_time:
+        parameters.append("use_sim_time:=true")
+    if name == "simulator":
+        parameters += [f"clock_mode:={options.clock_mode}", f"gui:={'true' if options.gui else 'false'}"]
+    parameters += options.overrides.get(name, [])
+    for parameter in parameters:
+        command += ["-p", parameter]
+    return command
+
+
+def launch_environment(domain_id: int | None) -> dict[str, str]:
+    env = dict(os.environ)
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class Launcher:
+    """Starts, watches and stops the node processes (see the module text)."""
+
+    def __init__(self, options: LaunchOptions, out=None) -> None:
+        self.options = options
+        self.out = out or sys.stdout
+        self.env = launch_environment(options.domain_id)
+        self.nodes = [NodeProcess(name, node_command(name, module, t, options)) for name, module, t in NODES]
+        self._print_lock = threading.Lock()
+        self.failed: tuple[str, int] | None = None
+
+    def say(self, prefix: str, line: str) -> None:
+        with self._print_lock:
+            print(f"[{prefix}] {line}", file=self.out, flush=True)
+
+    def start(self) -> None:
+        for node in self.nodes:
+            node.process = subprocess.Popen(
+                node.command,
+                env=self.env,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+                bufsize=1,
+                start_new_session=True,  # Ctrl-C reaches the launcher only; it stops the nodes in order
+            )
+            node.reader = threading.Thread(target=self._forward, args=(node,), daemon=True)
+            node.reader.start()
+            self.say("launch", f"started {node.name} (pid {node.process.pid})")
+
+    def _forward(self, node: NodeProcess) -> None:
+        for line in node.process.stdout:
+            self.say(node.name, line.rstrip("\n"))
+
+    def dead_node(self) -> tuple[str, int] | None:
+        """(name, exit code) of the first node that has exited, if any."""
+        for node in self.nodes:
+            if node.process is not None and node.process.poll() is not None:
+                return node.name, node.process.returncode
+        return None
+
+    def watch(self, stop: threading.Event) -> None:
+        """Block until ``stop`` is set or a node dies (then remember which)."""
+        while not stop.wait(0.1):
+            dead = self.dead_node()
+            if dead is not None:
+                self.failed = dead
+                self.say("launch", f"{dead[0]} exited with code {dead[1]}; stopping the others")
+                return
+
+    def stop(self) -> None:
+        """SIGINT to every running node, then SIGTERM and SIGKILL for those that linger."""
+        running = [n for n in self.nodes if n.process is not None and n.process.poll() is None]
+        for sig, grace in ((signal.SIGINT, STOP_GRACE_S), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            for node in running:
+                if node.process.poll() is None:
+                    try:
+                        node.process.send_signal(sig)
+                    except ProcessLookupError:
+                        pass
+            deadline = time.monotonic() + grace
+            for node in running:
+                try:
+                    node.process.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+            running = [n for n in running if n.process.poll() is None]
+            if not running:
+                break
+            self.say("launch", f"{', '.join(n.name for n in running)} still running after {sig.name}")
+        for node in self.nodes:
+            if node.reader is not None:
+                node.reader.join(timeout=2.0)
+
+
+def parse_overrides(values: list[str]) -> dict[str, list[str]]:
+    """``NODE:NAME:=VALUE`` options into {node: ["NAME:=VALUE"]}."""
+    overrides: dict[str, list[str]] = {}
+    names = {name for name, _, _ in NODES}
+    for value in values:
+        node, _, parameter = value.partition(":")
+        if node not in names or ":=" not in parameter:
+            raise argparse.ArgumentTypeError(f"--param wants NODE:NAME:=VALUE with NODE one of {sorted(names)}")
+        overrides.setdefault(node, []).append(parameter)
+    return overrides
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--walk", type=int, metavar="N", help="scenario: walk N half-steps, print a summary, exit")
+    parser.add_argument("--intensity", type=float, help="step intensity of the --walk scenario (0, 1]")
+    parser.add_argument("--duration", type=float, help="s per half-step of the --walk scenario")
+    parser.add_argument("--report", metavar="FILE", help="write the --walk summary as JSON")
+    parser.add_argument("--timeout", type=float, default=None, help="s of wall time before the scenario gives up")
+    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
+    parser.add_argument(
+        "--clock-mode", choices=("lockstep", "realtime"), default="lockstep", help="simulator clock (default lockstep)"
+    )
+    parser.add_argument("--spin-executor", choices=("single_threaded", "events"), default="single_threaded")
+    parser.add_argument("--gui", action="store_true", help="open pybullet's window (needs a display)")
+    parser.add_argument(
+        "--param", action="append", default=[], metavar="NODE:NAME:=VALUE", help="override a node parameter"
+    )
+
+
+def run(args: argparse.Namespace, out=None) -> int:
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        print(f"hp launch: --domain-id must be in [0, 232], got {args.domain_id}", file=sys.stderr)
+        return 2
+    try:
+        overrides = parse_overrides(args.param)
+    except argparse.ArgumentTypeError as error:
+        print(f"hp launch: {error}", file=sys.stderr)
+        return 2
+    options = LaunchOptions(args.domain_id, args.clock_mode, args.spin_executor, args.gui, overrides)
+    launcher = Launcher(options, out)
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    code = 0
+    try:
+        launcher.start()
+        if args.walk is None:
+            launcher.say("launch", "running; Ctrl-C stops")
+            launcher.watch(stop)
+        else:
+            from humanoid_primitives.scenario import walk_scenario
+
+            code = walk_scenario(launcher, args, stop)
+    finally:
+        launcher.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if launcher.failed is not None:
+        name, returncode = launcher.failed
+        launcher.say("launch", f"failed: {name} exited with code {returncode}")
+        return 1
+    return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="hp launch", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""The planner node: a thin rclpy shell over :class:`WalkPlanner`.
+
+Subscribes ``/walk_commands`` (std_msgs/String, JSON, see
+:mod:`humanoid_primitives.core.protocol`) and ``/primitive_status`` (whose ``contact``
+events time touchdown);
+publishes ``/primitive_commands`` and ``/walk_status``. Times are the node clock's (sim
+time with ``use_sim_time``, which the launcher sets).
+"""
+
+from __future__ import annotations
+
+import json
+
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from humanoid_primitives.core import protocol
+from humanoid_primitives.core.planner import WalkPlanner
+from humanoid_primitives.nodes.common import COMMAND_QOS, LOG_THROTTLE_S, run_node, typed_parameter
+
+
+class PlannerNode(Node):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("planner", **node_kwargs)
+        first_swing = typed_parameter(self, "first_swing", "left", str)
+        self.planner = WalkPlanner(first_swing)
+        self._primitive_pub = self.create_publisher(String, "/primitive_commands", COMMAND_QOS)
+        self._walk_pub = self.create_publisher(String, "/walk_status", COMMAND_QOS)
+        self.create_subscription(String, "/walk_commands", self._on_walk_command, COMMAND_QOS)
+        self.create_subscription(String, "/primitive_status", self._on_status, COMMAND_QOS)
+        self.stats = {"walk_commands": 0, "rejected": 0}
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _send(self, outgoing: list[tuple[str, str]]) -> None:
+        for topic, text in outgoing:
+            (self._primitive_pub if topic == "primitive" else self._walk_pub).publish(String(data=text))
+            if topic == "walk":
+                document = json.loads(text)
+                self.stats["rejected"] += document["status"] == "rejected"
+                if document["status"] in ("step", "finished", "stopped", "aborted"):
+                    self.get_logger().info(f"walk {document['id']}: {document['status']} {text}")
+
+    def _on_walk_command(self, msg: String) -> None:
+        self.stats["walk_commands"] += 1
+        self._send(self.planner.command(msg.data, self._now()))
+
+    def _on_status(self, msg: String) -> None:
+        try:
+            status = protocol.decode(msg.data)
+        except protocol.ProtocolError as error:
+            self.get_logger().warning(f"ignored /primitive_status: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+            return
+        self._send(self.planner.on_status(status, self._now()))
+
+
+def main(args=None) -> None:
+    run_node(PlannerNode, "planner", args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,170 @@
+"""The ``--walk N`` scenario of the launcher: a client node that sends one walk command,
+follows the walk, and summarizes it.
+
+The client is an ordinary ROS 2 participant in the launcher's process (its own rclpy
+context): it waits until the simulator publishes and the planner listens, sends
+``{"op": "walk", "steps": N}`` on /walk_commands, and records /walk_status,
+/primitive_status and the nodes' diagnostics (with the pelvis position, once a second;
+the 1 kHz streams would cost this process a good part of a core) until the walk
+finishes, stops, aborts, the robot falls, a node dies, or the timeout passes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from humanoid_primitives import paths
+from humanoid_primitives.core import protocol
+from humanoid_primitives.nodes.common import COMMAND_QOS
+
+STARTUP_TIMEOUT_S = 60.0
+END_STATUSES = ("finished", "stopped", "aborted", "rejected")
+
+
+class WalkObserver(Node):
+    """Sends walk commands and records what the graph reports."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("walk_scenario", **node_kwargs)
+        self.walk_pub = self.create_publisher(String, "/walk_commands", COMMAND_QOS)
+        self.walk_statuses: list[dict] = []
+        self.primitive_statuses: list[dict] = []
+        self.pelvis: list[tuple[float, float, float, float]] = []  # t, x, y, z
+        self.diagnostics: dict[str, dict] = {}
+        self.fallen = False
+        self.create_subscription(String, "/walk_status", self._on(self.walk_statuses), COMMAND_QOS)
+        self.create_subscription(String, "/primitive_status", self._on(self.primitive_statuses), COMMAND_QOS)
+        for topic in ("/simulator_diagnostics", "/executor_diagnostics"):
+            self.create_subscription(String, topic, self._on_diagnostics(topic), 10)
+
+    @staticmethod
+    def _on(store: list):
+        return lambda msg: store.append(json.loads(msg.data))
+
+    def _on_diagnostics(self, topic: str):
+        def store(msg: String) -> None:
+            document = json.loads(msg.data)
+            self.diagnostics[topic] = document
+            if "pelvis_m" in document:
+                self.fallen = self.fallen or bool(document.get("fallen"))
+                self.pelvis.append((document["t"], *document["pelvis_m"]))
+
+        return store
+
+    def send(self, document: dict) -> None:
+        self.walk_pub.publish(String(data=json.dumps(document)))
+
+    def walk_end(self) -> dict | None:
+        return next((s for s in self.walk_statuses if s["status"] in END_STATUSES), None)
+
+
+def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float = 0.6) -> dict:
+    """The walk's figures (JSON-ready): distance and drift of the pelvis from the walk's
+    start to its end, falls, timing of the executor, primitive counts."""
+    started = next((s for s in observer.walk_statuses if s["status"] == "started"), None)
+    end = observer.walk_end()
+    t0 = started["t"] if started else (observer.pelvis[0][0] if observer.pelvis else 0.0)
+    pelvis = np.array([p for p in observer.pelvis if p[0] >= t0]) if observer.pelvis else np.zeros((0, 4))
+    t1 = end["t"] if end and end.get("t") is not None else (pelvis[-1, 0] if len(pelvis) else t0)
+    simulator = observer.diagnostics.get("/simulator_diagnostics", {})
+    executor = observer.diagnostics.get("/executor_diagnostics", {})
+    fell = observer.fallen or (len(pelvis) > 0 and float(pelvis[:, 3].min()) < fall_height_m)
+    distance = float(pelvis[-1, 1] - pelvis[0, 1]) if len(pelvis) else 0.0
+    duration = max(float(t1 - t0), 0.0)
+    kinds = [s["status"] for s in observer.primitive_statuses]
+    return {
+        "steps_planned": steps_planned,
+        "steps_completed": int(end.get("steps_completed", 0)) if end else 0,
+        "outcome": end["status"] if end else "timeout",
+        "reason": end.get("reason") if end else None,
+        "fell": fell,
+        "distance_m": round(distance, 4),
+        "speed_mps": round(distance / duration, 4) if duration > 0 else 0.0,
+        "lateral_drift_m": round(float(pelvis[-1, 2] - pelvis[0, 2]), 4) if len(pelvis) else 0.0,
+        "duration_s": round(duration, 3),
+        "learned_torque_share": executor.get("learned_torque_share"),
+        "primitives_started": kinds.count("started"),
+        "primitives_finished": kinds.count("finished"),
+        "primitives_aborted": kinds.count("aborted"),
+        "learned_fallbacks": kinds.count("fallback"),
+        "executor_loop": executor.get("loop"),
+        "simulator_round_trip_p50_ms": simulator.get("round_trip_p50_ms"),
+    }
+
+
+def _wait(executor, predicate, timeout_s: float, give_up) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline or give_up():
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def walk_scenario(launcher, args, stop: threading.Event) -> int:
+    """Run the walk of ``args.walk`` half-steps on the launched graph; 0 if it finished
+    without a fall."""
+    for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        if name in launcher.env:
+            os.environ[name] = launcher.env[name]
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    observer = WalkObserver(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(observer)
+
+    def give_up() -> bool:
+        dead = launcher.dead_node()
+        if dead is not None:
+            launcher.failed = dead
+        return stop.is_set() or dead is not None
+
+    try:
+        ready = _wait(
+            executor,
+            lambda: observer.pelvis
+            and observer.walk_pub.get_subscription_count() > 0
+            and observer.count_publishers("/primitive_status") > 0,
+            STARTUP_TIMEOUT_S,
+            give_up,
+        )  # fmt: skip
+        if not ready:
+            launcher.say("scenario", "the nodes did not come up" if not stop.is_set() else "stopped")
+            return 1
+        command = {"v": protocol.PROTOCOL_VERSION, "op": "walk", "id": "scenario", "steps": args.walk}
+        if args.intensity is not None:
+            command["intensity"] = args.intensity
+        if args.duration is not None:
+            command["duration"] = args.duration
+        observer.send(command)
+        launcher.say("scenario", f"sent {json.dumps(command)}")
+        half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
+        timeout = args.timeout or 60.0 + 3.0 * half_step * (args.walk + 1)
+        fall_height = 0.6
+        _wait(
+            executor,
+            lambda: observer.walk_end() is not None or observer.fallen,
+            timeout,
+            give_up,
+        )
+        _wait(executor, lambda: False, 1.2, give_up)  # one more round of diagnostics
+        summary = summarize(observer, args.walk, fall_height)
+        for key, value in summary.items():
+            launcher.say("summary", f"{key}: {json.dumps(value)}")
+        if args.report:
+            paths.write_atomically(args.report, (json.dumps(summary, indent=2) + "\n").encode())
+            launcher.say("summary", f"wrote {args.report}")
+        return 0 if summary["outcome"] == "finished" and not summary["fell"] else 1
+    finally:
+        executor.shutdown()
+        observer.destroy_node()
+        context.try_shutdown()
