@@ -156,7 +156,7 @@ def test_each_bad_input_is_rejected_with_a_reason_and_changes_nothing(graph):
     for text, field, words in BAD_INPUT:
         before = len(graph.statuses)
         graph.send(text)
-        assert spin_until(graph.executor, lambda: len(graph.statuses) > before, timeout=10.0), text[:60]
+        assert spin_until(graph.executor, lambda n=before: len(graph.statuses) > n, timeout=10.0), text[:60]
         status = graph.statuses[-1]
         assert status["status"] == "rejected", text[:60]
         assert status["field"] == field, (text[:60], status)
@@ -167,3 +167,59 @@ def test_each_bad_input_is_rejected_with_a_reason_and_changes_nothing(graph):
     assert spin_until(graph.executor, lambda: graph.sim.sim.time_s > t0 + 0.1, timeout=10.0), "the nodes run on"
     graph.send(bending("after"))
     graph.wait_for("after", "started")
+
+
+def test_fuzzed_commands_are_all_rejected_and_the_nodes_keep_running(ros_context):
+    """2,000 generated malformed messages: 1,200 on /primitive_commands, 800 on /walk_commands."""
+    from hypothesis import HealthCheck, given, settings
+    from test_protocol import MALFORMED_PRIMITIVE, MALFORMED_WALK
+
+    from humanoid_primitives.nodes.planner_node import PlannerNode
+
+    graph = Graph(ros_context)
+    planner = PlannerNode(context=ros_context)
+    graph.executor.add_node(planner)
+    walk_publisher = graph.client.create_publisher(String, "/walk_commands", COMMAND_QOS)
+    walk_statuses: list[dict] = []
+    graph.client.create_subscription(
+        String, "/walk_status", lambda msg: walk_statuses.append(json.loads(msg.data)), COMMAND_QOS
+    )
+    spin_until(graph.executor, lambda: walk_publisher.get_subscription_count() > 0, timeout=10.0)
+    fuzz = settings(max_examples=1, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+
+    def exchange(publisher, text, received) -> dict:
+        """The answer (accepted or rejected) to one message; other events are skipped."""
+
+        def answers():
+            return [s for s in received[before:] if s["status"] in ("accepted", "rejected")]
+
+        before = len(received)
+        publisher.publish(String(data=text))
+        assert spin_until(graph.executor, lambda: answers(), timeout=10.0), f"no answer to {text[:80]!r}"
+        return answers()[0]
+
+    @settings(fuzz, max_examples=1200)
+    @given(MALFORMED_PRIMITIVE)
+    def primitive_command(text):
+        status = exchange(graph.publisher, text, graph.statuses)
+        assert status["status"] == "rejected", (text[:80], status)
+
+    @settings(fuzz, max_examples=800)
+    @given(MALFORMED_WALK)
+    def walk_command(text):
+        status = exchange(walk_publisher, text, walk_statuses)
+        assert status["status"] == "rejected", (text[:80], status)
+
+    try:
+        primitive_command()
+        walk_command()
+        assert graph.executor_node.stats["rejected"] == graph.executor_node.stats["commands"] >= 1200
+        assert planner.stats["rejected"] == planner.stats["walk_commands"] >= 800
+        assert not graph.executor_node.core.runs and not planner.planner.walking
+        assert graph.executor_node.loop_error is None and graph.sim.loop_error is None
+        graph.send(bending("alive"))
+        graph.wait_for("alive", "finished")
+    finally:
+        graph.executor.remove_node(planner)
+        planner.destroy_node()
+        graph.close()

@@ -189,9 +189,9 @@ class _Fields:
         return value
 
     def number(self, name: str, low: float, high: float, default=None, low_open: bool = False) -> float | None:
-        value = self.document.get(name)
-        if value is None:
+        if name not in self.document:
             return default
+        value = self.document[name]
         if not isinstance(value, int | float) or isinstance(value, bool):
             raise self.error(name, f"must be a number, got {json.dumps(value)[:40]}")
         below = value <= low if low_open else value < low
@@ -262,7 +262,7 @@ def _start_command(document: dict, prefix: str = "", allowed_extra: frozenset = 
     if not isinstance(primitive, str) or not primitive:
         raise fields.error("primitive", "missing or not a name")
     side = document.get("side")
-    if side is not None and side not in ("left", "right"):
+    if "side" in document and side not in ("left", "right"):
         raise fields.error("side", f"must be left or right, got {json.dumps(side)[:40]}")
     intensity = fields.number("intensity", 0.0, 1.0)
     if intensity is None:

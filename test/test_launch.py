@@ -1,0 +1,106 @@
+"""The launcher end to end: three node processes, driven from this (separate) process.
+
+The walk here is a graph test, not a balance test: the simulator holds the pelvis so that
+the swing legs move in the air, and the test checks that states flow, that a walk command
+from another process turns into primitives that start and finish, and that the launcher
+shuts down cleanly. (Walking on the ground is the walk issue's end-to-end test.)"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosutil import spin_until
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from humanoid_primitives.nodes import messages
+from humanoid_primitives.nodes.common import COMMAND_QOS
+
+LAUNCH = [sys.executable, "-m", "humanoid_primitives.launch"]
+HELD_PELVIS = ["--param", "simulator:fixed_base:=true", "--param", "simulator:base_lift:=0.15",
+               "--param", "primitive_executor:fixed_base:=true"]  # fmt: skip
+
+
+def start_launcher(*args: str) -> subprocess.Popen:
+    domain = os.environ["ROS_DOMAIN_ID"]
+    return subprocess.Popen(
+        [*LAUNCH, "--domain-id", domain, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+
+
+def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros_context):
+    launcher = start_launcher(*HELD_PELVIS)
+    client = Node("launch_test_client", context=ros_context)
+    states: list[JointState] = []
+    primitive_statuses: list[dict] = []
+    walk_statuses: list[dict] = []
+    client.create_subscription(JointState, "/joint_states", states.append, messages.LATEST_VALUE_QOS)
+    client.create_subscription(String, "/primitive_status", lambda m: primitive_statuses.append(json.loads(m.data)),
+                               COMMAND_QOS)  # fmt: skip
+    client.create_subscription(String, "/walk_status", lambda m: walk_statuses.append(json.loads(m.data)), COMMAND_QOS)
+    walk = client.create_publisher(String, "/walk_commands", COMMAND_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(client)
+    output = ""
+    try:
+        assert spin_until(executor, lambda: len(states) > 100 and walk.get_subscription_count() > 0, timeout=90.0), (
+            "the launched graph did not come up"
+        )
+        walk.publish(String(data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0})))
+        done = spin_until(executor, lambda: any(s["status"] == "finished" for s in walk_statuses), timeout=120.0)
+        assert done, f"walk statuses: {walk_statuses}"
+        started = {s["id"] for s in primitive_statuses if s["status"] == "started"}
+        finished = {s["id"] for s in primitive_statuses if s["status"] == "finished"}
+        assert any("bending" in i for i in finished), "the learned leg bending ran through"
+        assert started and started == finished, "every primitive that started finished"
+        stamps = [messages.seconds(s.header.stamp) for s in states]
+        assert stamps[-1] > stamps[0] + 2.0, "the joint states flowed all along"
+    finally:
+        executor.shutdown()
+        client.destroy_node()
+        launcher.send_signal(signal.SIGINT)
+        try:
+            output, _ = launcher.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            launcher.kill()
+            output, _ = launcher.communicate()
+    assert launcher.returncode == 0, output[-3000:]
+    for name in ("simulator", "primitive_executor", "planner"):
+        assert f"[launch] started {name}" in output
+        assert f"[{name}]" in output
+
+
+def test_the_launcher_stops_everything_and_fails_when_a_node_dies():
+    launcher = start_launcher("--param", "simulator:time_step:=-1.0")
+    output, _ = launcher.communicate(timeout=90)
+    assert launcher.returncode == 1
+    assert "simulator exited with code 1" in output
+    assert "time_step" in output, "the node's reason reaches the user"
+
+
+def test_bad_launcher_options_are_refused():
+    result = subprocess.run([*LAUNCH, "--param", "nonode:x:=1"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "NODE:NAME:=VALUE" in result.stderr
+
+
+@pytest.mark.slow
+def test_the_walk_scenario_prints_a_summary_and_writes_a_report(tmp_path):
+    report = tmp_path / "walk.json"
+    started = time.monotonic()
+    launcher = start_launcher("--walk", "1", "--duration", "2.0", "--report", str(report), *HELD_PELVIS)
+    output, _ = launcher.communicate(timeout=240)
+    assert launcher.returncode == 0, output[-3000:]
+    summary = json.loads(report.read_text())
+    assert summary["outcome"] == "finished" and summary["steps_completed"] == 1 and not summary["fell"]
+    assert summary["primitives_finished"] == summary["primitives_started"] >= 5
+    assert summary["executor_loop"]["ticks"] > 1000
+    assert "[summary] steps_completed: 1" in output
+    assert time.monotonic() - started < 240

@@ -1,0 +1,195 @@
+"""The JSON protocol and the walk planner, without ROS: every rejection names its field,
+valid documents parse to what they say, and the planner issues the walk's phases in order."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from humanoid_primitives.core import protocol
+from humanoid_primitives.core.planner import WalkPlanner
+
+
+def test_a_start_command_parses_with_defaults():
+    command = protocol.parse_primitive_command('{"v": 1, "id": "c1", "primitive": "arm_swing", "intensity": 0.5}')
+    assert command == protocol.StartCommand("c1", "arm_swing", None, 0.5, None, None)
+
+
+def test_schedule_update_and_cancel_parse():
+    schedule = protocol.parse_primitive_command(json.dumps({"v": 1, "op": "schedule", "commands": [
+        {"id": "a", "primitive": "leg_bending", "side": "left", "intensity": 0.5, "start": 1.0},
+        {"id": "b", "primitive": "inclination", "intensity": 0.3, "duration": 0.8}]}))  # fmt: skip
+    assert [c.id for c in schedule.commands] == ["a", "b"]
+    assert schedule.commands[0].start == 1.0
+    update = protocol.parse_primitive_command('{"v": 1, "op": "update", "id": "a", "duration": 0.7}')
+    assert update == protocol.UpdateCommand("a", None, 0.7)
+    assert protocol.parse_primitive_command('{"v": 1, "op": "cancel", "all": true}') == protocol.CancelCommand(None)
+
+
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ('{"v": 1, "op": "schedule", "commands": [{"id": "a", "primitive": "x", "intensity": 2}]}',
+         "commands[0].intensity"),
+        ('{"v": 1, "op": "schedule", "commands": [{"id": "a", "primitive": "x", "intensity": 0.1},'
+         ' {"id": "a", "primitive": "x", "intensity": 0.1}]}', "commands"),
+        ('{"v": 1, "op": "update", "id": "a"}', "intensity"),
+        ('{"v": 1, "op": "cancel", "id": "a", "all": true}', "all"),
+        ('{"v": 1, "id": "bad id!", "primitive": "x", "intensity": 0.1}', "id"),
+        ('{"v": 1, "id": "a", "primitive": "x", "intensity": true}', "intensity"),
+        ('{"v": 1, "id": "a", "primitive": "x", "intensity": 0.5, "duration": 0}', "duration"),
+        ('{"v": 1, "id": "a", "primitive": "x", "intensity": 0.5, "side": "middle"}', "side"),
+        ('{"v": true, "id": "a", "primitive": "x", "intensity": 0.5}', "v"),
+        ("[1, 2]", ""),
+        ('"text"', ""),
+        (b"\xff\xfe", ""),
+    ],
+)  # fmt: skip
+def test_rejections_name_the_field(text, field):
+    with pytest.raises(protocol.ProtocolError) as caught:
+        protocol.parse_primitive_command(text)
+    assert caught.value.field == field
+
+
+def test_the_rejection_status_carries_the_id_when_it_could_be_read():
+    with pytest.raises(protocol.ProtocolError) as caught:
+        protocol.parse_primitive_command('{"v": 1, "id": "c7", "primitive": "x", "intensity": 3}')
+    status = json.loads(protocol.rejection(caught.value, 1.5))
+    assert status == {"v": 1, "id": "c7", "status": "rejected", "t": 1.5, "field": "intensity",
+                      "reason": "must be in [0, 1], got 3"}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ('{"v": 1, "op": "walk", "steps": 0}', "steps"),
+        ('{"v": 1, "op": "walk", "steps": 2.5}', "steps"),
+        ('{"v": 1, "op": "walk", "intensity": 0}', "intensity"),
+        ('{"v": 1, "op": "walk", "duration": 0.2}', "duration"),
+        ('{"v": 1, "op": "set"}', "intensity"),
+        ('{"v": 1, "op": "stop", "steps": 3}', "steps"),
+        ('{"v": 1, "op": "run"}', "op"),
+    ],
+)
+def test_walk_command_rejections_name_the_field(text, field):
+    with pytest.raises(protocol.ProtocolError) as caught:
+        protocol.parse_walk_command(text)
+    assert caught.value.field == field
+
+
+# Generated malformed documents: valid JSON objects with at least one wrong field, and raw text.
+# Values no field accepts: negative or huge numbers, non-id text, containers, null, booleans.
+_bad_values = st.one_of(
+    st.none(), st.booleans(), st.lists(st.integers(), max_size=3), st.dictionaries(st.text(max_size=3), st.none()),
+    st.text(max_size=8).filter(lambda s: not protocol.ID_PATTERN.fullmatch(s)),
+    st.floats(allow_nan=False, allow_infinity=False).filter(lambda x: x < 0 or x > 1e7),
+    st.integers(min_value=-(10**12), max_value=10**12).filter(lambda x: x < 0 or x > 10**7),
+)  # fmt: skip
+_field_names = st.sampled_from(["intensity", "duration", "start", "id", "primitive", "side", "op", "v", "extra"])
+
+
+@st.composite
+def malformed_primitive_command(draw):
+    document = {"v": 1, "id": "f1", "primitive": "arm_swing", "side": "left", "intensity": 0.5}
+    name = draw(_field_names)
+    value = draw(_bad_values)
+    if name == "side" and isinstance(value, str):
+        value = value + "\u00e9"  # never a side
+    if name == "primitive" and isinstance(value, str):
+        value = [value]  # unknown names are the executor's to refuse (it knows the library)
+    document[name] = value
+    return json.dumps(document)
+
+
+def raw_text():
+    return st.one_of(
+        st.text(max_size=200),
+        st.binary(max_size=100).map(lambda b: b.decode("latin-1")),
+        st.integers(5, 40).map(lambda n: "[" * n + "]" * n),
+        st.sampled_from(["NaN", '{"v": 1, "x": -Infinity}', '{"v": 1, "v": 1}', "1" * 50, "{}", "null"]),
+    )
+
+
+MALFORMED_PRIMITIVE = st.one_of(malformed_primitive_command(), raw_text())
+
+
+@st.composite
+def malformed_walk_command(draw):
+    document = {"v": 1, "op": "walk", "steps": 2}
+    name = draw(st.sampled_from(["steps", "intensity", "duration", "op", "v", "extra"]))
+    value = draw(_bad_values)
+    document[name] = -1 if name == "steps" and value is None else value  # steps null: walk until stopped
+    return json.dumps(document)
+
+
+MALFORMED_WALK = st.one_of(malformed_walk_command(), raw_text())
+
+
+@settings(max_examples=500, deadline=None)
+@given(MALFORMED_PRIMITIVE)
+def test_generated_malformed_primitive_commands_are_rejected(text):
+    with pytest.raises(protocol.ProtocolError):
+        protocol.parse_primitive_command(text)
+
+
+@settings(max_examples=300, deadline=None)
+@given(MALFORMED_WALK)
+def test_generated_malformed_walk_commands_are_rejected(text):
+    with pytest.raises(protocol.ProtocolError):
+        protocol.parse_walk_command(text)
+
+
+def statuses(outgoing, topic):
+    return [json.loads(text) for kind, text in outgoing if kind == topic]
+
+
+def finish(planner, outgoing, role, t):
+    """Report the primitive of ``role`` among ``outgoing`` finished."""
+    identifier = next(c["id"] for c in statuses(outgoing, "primitive") if c["id"].endswith(role))
+    return planner.on_status({"id": identifier, "status": "finished"}, t)
+
+
+def test_the_planner_issues_the_phases_of_a_walk_in_order():
+    planner = WalkPlanner("left")
+    out = planner.command('{"v": 1, "op": "walk", "id": "w", "steps": 2, "duration": 2.0}', 0.0)
+    assert [s["status"] for s in statuses(out, "walk")] == ["accepted", "started"]
+    first = statuses(out, "primitive")
+    assert [(c["primitive"], c["side"], c["intensity"]) for c in first] == [("weight_transfer", "right", 0.5)]
+    out = finish(planner, out, "transfer", 1.2)
+    assert {c["primitive"] for c in statuses(out, "primitive")} == {"leg_bending", "arm_swing"}
+    bending = next(c for c in statuses(out, "primitive") if c["primitive"] == "leg_bending")
+    assert bending["side"] == "left" and 0.4 <= bending["duration"] <= 0.9
+    out = finish(planner, out, "bending", 1.6)
+    assert [c["primitive"] for c in statuses(out, "primitive")] == ["leg_stretching"]
+    # touchdown of the swing foot ends the half-step before stretching finishes
+    out = planner.on_status({"id": None, "status": "contact", "feet": ["left", "right"]}, 1.9)
+    assert [s["status"] for s in statuses(out, "walk")] == ["step"]
+    second = {c["primitive"]: c for c in statuses(out, "primitive")}
+    assert second["weight_transfer"]["side"] == "left" and second["weight_transfer"]["intensity"] == 1.0
+    assert {"weight_acceptance", "support_stretching", "inclination"} <= set(second)
+    planner.command('{"v": 1, "op": "set", "intensity": 0.5}', 2.0)
+    out = finish(planner, out, "transfer", 3.0)
+    assert next(c for c in statuses(out, "primitive") if c["primitive"] == "arm_swing")["intensity"] == 0.5
+    out = finish(planner, out, "bending", 3.4)
+    out = finish(planner, out, "stretching", 3.8)  # no touchdown: stretching's end ends the swing
+    assert [s["status"] for s in statuses(out, "walk")] == ["step"]
+    assert {c["primitive"] for c in statuses(out, "primitive")} == {"weight_transfer", "weight_acceptance",
+                                                                    "support_stretching"}  # fmt: skip
+    out = finish(planner, out, "transfer", 5.0)
+    end = statuses(out, "walk")[-1]
+    assert end["status"] == "finished" and end["steps_completed"] == 2 and not planner.walking
+
+
+def test_the_planner_aborts_on_a_rejected_primitive_and_refuses_a_second_walk():
+    planner = WalkPlanner()
+    out = planner.command('{"v": 1, "op": "walk"}', 0.0)
+    second = statuses(planner.command('{"v": 1, "op": "walk"}', 0.1), "walk")
+    assert second[0]["status"] == "rejected" and second[0]["field"] == "op"
+    identifier = statuses(out, "primitive")[0]["id"]
+    out = planner.on_status({"id": identifier, "status": "rejected", "field": "x", "reason": "y"}, 0.2)
+    assert statuses(out, "walk")[-1]["status"] == "aborted"
+    assert statuses(out, "primitive") == [{"v": 1, "op": "cancel", "all": True}]
+    assert statuses(planner.command('{"v": 1, "op": "stop"}', 0.3), "walk")[0]["status"] == "rejected"
