@@ -178,7 +178,10 @@ def test_the_planner_issues_the_phases_of_a_walk_in_order():
     assert [s["status"] for s in statuses(out, "walk")] == ["step"]
     assert {c["primitive"] for c in statuses(out, "primitive")} == {"weight_transfer", "weight_acceptance",
                                                                     "support_stretching"}  # fmt: skip
-    out = finish(planner, out, "transfer", 5.0)
+    closing = statuses(out, "primitive")
+    assert finish(planner, out, "transfer", 5.0) == [] and finish(planner, out, "acceptance", 5.0) == []
+    out = planner.on_status({"id": next(c["id"] for c in closing if c["id"].endswith("support")),
+                             "status": "finished"}, 5.0)  # fmt: skip
     end = statuses(out, "walk")[-1]
     assert end["status"] == "finished" and end["steps_completed"] == 2 and not planner.walking
 

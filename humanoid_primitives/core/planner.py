@@ -12,7 +12,8 @@ instead of as one schedule, each phase started by an event of the previous one:
    **touchdown** (a ``contact`` status of the executor naming the swing foot once
    stretching runs) or when stretching is ``finished``, whichever comes first.
 3. After the last half-step (or ``stop``) a closing double support centres the pelvis
-   between the feet; then the walk is ``finished`` (or ``stopped``).
+   between the feet; when all its primitives are ``finished`` the walk is ``finished`` (or
+   ``stopped``).
 
 Parameters are read when a primitive is issued, so a ``set`` applies from the next
 primitive on without stopping. A half-step of ``duration`` D spends
@@ -55,7 +56,8 @@ class WalkPlanner:
         self.swing_side = first_swing
         self.stop_requested = False
         self._walks = 0
-        self._pending: dict[str, str] = {}  # primitive command id -> its role in the phase
+        self._pending: dict[str, str] = {}  # primitive command id -> its role, until it ends
+        self._phase_ids: set[str] = set()  # the ids issued in the current phase, until they finish
         self._stretching = False
 
     @property
@@ -115,14 +117,19 @@ class WalkPlanner:
     def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float):
         identifier = f"{self.walk_id[:40]}-{self.steps_completed}-{role}"
         self._pending[identifier] = role
+        self._phase_ids.add(identifier)
         document = {"v": protocol.PROTOCOL_VERSION, "id": identifier, "primitive": primitive, "intensity": intensity,
                     "duration": round(duration, 4)}  # fmt: skip
         if side is not None:
             document["side"] = side
         return ("primitive", json.dumps(document))
 
+    def _enter(self, phase: str) -> None:
+        self.phase = phase
+        self._phase_ids = set()
+
     def _double_support(self, now: float) -> list[tuple[str, str]]:
-        self.phase = "double_support"
+        self._enter("double_support")
         swing, support = self.swing_side, other_side(self.swing_side)
         first = self.steps_completed == 0
         span = DOUBLE_SUPPORT_SHARE * self.duration
@@ -135,7 +142,7 @@ class WalkPlanner:
         return out
 
     def _swing(self) -> list[tuple[str, str]]:
-        self.phase = "swing"
+        self._enter("swing")
         self._stretching = False
         half = (1.0 - DOUBLE_SUPPORT_SHARE) * self.duration / 2
         low, high = BENDING_DURATION_RANGE_S
@@ -147,7 +154,7 @@ class WalkPlanner:
         ]
 
     def _closing(self) -> list[tuple[str, str]]:
-        self.phase = "closing"
+        self._enter("closing")
         front, rear = other_side(self.swing_side), self.swing_side
         span = DOUBLE_SUPPORT_SHARE * self.duration
         return [
@@ -179,6 +186,7 @@ class WalkPlanner:
         if kind != "finished":
             return []
         role = self._pending.pop(identifier)
+        self._phase_ids.discard(identifier)
         if self.phase == "double_support" and role == "transfer":
             return self._swing()
         if self.phase == "swing" and role == "bending":
@@ -187,7 +195,7 @@ class WalkPlanner:
             return [self._issue("stretching", "leg_stretching", self.swing_side, self.intensity, half)]
         if self.phase == "swing" and role == "stretching":
             return self._half_step_done(now)
-        if self.phase == "closing" and role == "transfer":
+        if self.phase == "closing" and not self._phase_ids:
             return self._end("stopped" if self.stop_requested else "finished", now)
         return []
 
