@@ -7,7 +7,8 @@ primitive_executor:
     use_learned: true             # false: leg bending by the computed-torque law like the other primitives
     fixed_base: false             # true when the simulator holds the pelvis (hold law = gravity only)
     time_step: 0.001              # s, the simulator's step (bounds the PD gains)
-    feedback_delay: 0.003         # s from a state to its command acting; the PD gains are bounded for time_step + this
+    feedback_delay: 0.008         # s: the PD gains are bounded for time_step + this (state-to-command delay;
+                                  # measured round trips are 2-5 ms; standing holds with up to 5 ms of constant delay)
     hold_refresh_ticks: 10        # ticks between refreshes of the static-equilibrium torque
     diagnostics_period: 1.0       # s between /executor_diagnostics messages; 0 disables
     urdf_path: ""                 # empty: the package's urdf/humanoid.urdf

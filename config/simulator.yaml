@@ -18,6 +18,8 @@ simulator:
     idle_republish_period: 0.1    # s of wall time between republished states while lockstep waits
     clock_period: 0.01            # s of sim time between /clock messages (0: every step); nodes with use_sim_time
                                   # subscribe to /clock, and 1 kHz of it costs each Python node a fifth of a core
+    wait_for_first_command: false # realtime: start the clock at the first valid command (the launcher sets true)
+    base_state_period: 0.0        # s of sim time between /base_state and /foot_contacts messages (0: every step)
     diagnostics_period: 1.0       # s between /simulator_diagnostics messages; 0 disables
     spin_executor: single_threaded  # or events (rclpy.experimental.EventsExecutor)
     # Visco-elastic contact of each of the 12 foot contact points (see benchmarks/contact_sweep.py)

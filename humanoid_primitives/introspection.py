@@ -16,6 +16,7 @@ from collections.abc import Callable
 from typing import TextIO
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -252,7 +253,7 @@ def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
     except LookupError as error:
         sys.stderr.write(f"{error}\n")
         return 1
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or SIGTERM (rclpy shuts the context down)
         return 0
     finally:
         node.destroy_node()

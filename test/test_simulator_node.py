@@ -241,3 +241,4 @@ def test_state_synchronizer_starts_afresh_after_a_reset():
     assert pair(5.0).time_s == 5.0
     assert pair(4.999) is None, "a late part of an older step is dropped"
     assert pair(0.001).time_s == 0.001, "after a reset the stamps start again"
+    assert pair(0.001).time_s == 0.001, "a republished state (lockstep waiting for a lost command) is emitted again"

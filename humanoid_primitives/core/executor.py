@@ -297,7 +297,7 @@ class ExecutorCore:
         if self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support:
             self._hold_torque = self._equilibrium(state, support)
             self._hold_support = support
-        kp, kd = self.controller.gains(support if support else SIDES)
+        kp, kd = self.controller.gains(support)  # no support (in the air, or a held pelvis): free-limb bounds
         tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
         learned_sum = fallback_sum = 0.0
         for run in list(self.runs.values()):
@@ -346,7 +346,7 @@ class ExecutorCore:
             if not run.fallback_reported:
                 run.fallback_reported = True
                 self.outbox.append(protocol.status_message("fallback", run.command.id, state.time_s, reason=reason))
-            kp, kd = self.controller.gains(self._hold_support if self._hold_support else SIDES)
+            kp, kd = self.controller.gains(self._hold_support)
             target = self.leg_bending.target_leg_posture(side, run.intensity)
             torques = self._hold_torque[joints] + kp[joints] * (target - q_leg) - kd[joints] * dq_leg
         elapsed = state.time_s - run.start

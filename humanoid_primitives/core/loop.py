@@ -74,6 +74,12 @@ class LoopTimer:
             self.dropped_s += -delay
             self._deadline = now
 
+    def pause(self) -> None:
+        """The loop stops ticking for a while (e.g. waiting for input): the next tick starts
+        a fresh deadline and its period is not counted."""
+        self._deadline = None
+        self._tick_start = None
+
     def summary(self) -> dict:
         """Since the start: ticks, mean rate, share of late periods, longest period; over
         the window: compute-time percentiles (JSON-ready; None where nothing was measured)."""

@@ -3,7 +3,9 @@ the ``main`` that spins a node on the chosen executor and shuts it down the Jazz
 
 from __future__ import annotations
 
+import math
 import sys
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -21,6 +23,26 @@ COMMAND_QOS = QoSProfile(
 )
 EXECUTORS = ("single_threaded", "events")
 LOG_THROTTLE_S = 1.0
+
+
+_last_logged: dict[tuple[int, str], float] = {}
+
+
+def log_throttled(node: Node, level: str, text: str, key: str) -> None:
+    """Log ``text`` at ``level`` at most once per LOG_THROTTLE_S per node and ``key``.
+    (rclpy's own ``throttle_duration_sec`` inspects the caller's frame on every call, some
+    50 µs, which a 1 kHz callback cannot afford.)"""
+    now = time.monotonic()
+    if now - _last_logged.get((id(node), key), -math.inf) < LOG_THROTTLE_S:
+        return
+    _last_logged[(id(node), key)] = now
+    # One call site per severity: rclpy refuses a call site whose severity changes.
+    if level == "info":
+        node.get_logger().info(text)
+    elif level == "warning":
+        node.get_logger().warning(text)
+    else:
+        raise ValueError(f"level must be info or warning, got {level!r}")
 
 
 def typed_parameter(node: Node, name: str, default, kind: type):
@@ -58,7 +80,10 @@ def run_node(factory: Callable[[], Node], name: str, args=None) -> None:
         kind = typed_parameter(node, "spin_executor", "single_threaded", str)
         executor = make_executor(kind)
         executor.add_node(node)
-        executor.spin()
+        # spin_once in a loop: the EventsExecutor's own spin() never returns here (it
+        # ignores the shutdown that SIGINT/SIGTERM cause).
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as error:  # a bad parameter: say which, without a traceback

@@ -1,7 +1,9 @@
 """The primitive-executor node: a thin rclpy shell over :class:`ExecutorCore`.
 
-Subscribes ``/joint_states``, ``/base_state`` and ``/foot_contacts`` (assembled into one
-state per simulator step by :class:`StateSynchronizer`) and ``/primitive_commands``
+Subscribes ``/joint_states``, ``/base_state`` and ``/foot_contacts``: one state per
+/joint_states message, with the newest base state and foot contacts (which the launcher
+has the simulator publish every 5 ms, see :class:`LatestBaseSynchronizer`; the hold law
+uses them only for the static-equilibrium term and the support feet) and ``/primitive_commands``
 (std_msgs/String, JSON, see :mod:`humanoid_primitives.core.protocol`); publishes
 ``/effort_commands`` (stamped with the time of the state they were computed from),
 ``/primitive_status`` and, every ``diagnostics_period`` s, ``/executor_diagnostics`` (JSON:
@@ -36,7 +38,7 @@ from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
 from humanoid_primitives.core.svr_model import SvrModel
 from humanoid_primitives.nodes import messages
-from humanoid_primitives.nodes.common import COMMAND_QOS, LOG_THROTTLE_S, run_node, typed_parameter
+from humanoid_primitives.nodes.common import COMMAND_QOS, log_throttled, run_node, typed_parameter
 
 
 class ExecutorNode(Node):
@@ -53,7 +55,7 @@ class ExecutorNode(Node):
         fixed_base = typed_parameter(self, "fixed_base", False, bool)
         time_step = typed_parameter(self, "time_step", 0.001, float)
         refresh = typed_parameter(self, "hold_refresh_ticks", 10, int)
-        delay = typed_parameter(self, "feedback_delay", 0.003, float)
+        delay = typed_parameter(self, "feedback_delay", 0.008, float)
         if not 0 <= delay <= 0.05:
             raise ValueError(f"parameter feedback_delay must be in [0, 0.05] s, got {delay}")
         diagnostics_period = typed_parameter(self, "diagnostics_period", 1.0, float)
@@ -63,7 +65,7 @@ class ExecutorNode(Node):
         learned = SvrModel.load(model_path or paths.share_dir() / "models" / "leg_bending") if use_learned else None
         library = PrimitiveLibrary.load(model=model)
         self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay)
-        self.sync = messages.StateSynchronizer(model.joint_names)
+        self.sync = messages.LatestBaseSynchronizer(model.joint_names)
         self._joint_names = list(model.joint_names)
 
         self._lock = threading.Lock()
@@ -102,16 +104,16 @@ class ExecutorNode(Node):
         try:
             self._store(self.sync.add_joint_state(msg))
         except ValueError as error:
-            self.get_logger().warning(f"ignored /joint_states: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+            log_throttled(self, "warning", f"ignored /joint_states: {error}", "bad_joint_states")
 
     def _on_base_state(self, msg: Odometry) -> None:
-        self._store(self.sync.add_base_state(msg))
+        self.sync.add_base_state(msg)
 
     def _on_contacts(self, msg: Float64MultiArray) -> None:
         try:
             self.sync.add_foot_contacts(msg)
         except ValueError as error:
-            self.get_logger().warning(f"ignored /foot_contacts: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+            log_throttled(self, "warning", f"ignored /foot_contacts: {error}", "bad_foot_contacts")
 
     def _on_command(self, msg: String) -> None:
         self.stats["commands"] += 1

@@ -147,7 +147,8 @@ class StateSynchronizer:
     whole state. Feed every message in; :meth:`add_joint_state` and :meth:`add_base_state`
     return the state once, when both parts of the newest step are in, else None. Parts of
     older steps are dropped; a stamp more than a second older than the newest starts afresh
-    (after a reset of the simulator)."""
+    (after a reset of the simulator), and so does the newest stamp sent again (a lockstep
+    simulator republishes its state while it waits for a command that was lost)."""
 
     def __init__(self, joint_names: tuple[str, ...]) -> None:
         self.joint_names = tuple(joint_names)
@@ -161,7 +162,8 @@ class StateSynchronizer:
     def _accept(self, time_s: float) -> bool:
         """Start a new step for a newer stamp, or for an older one by more than a second
         (the simulator was reset)."""
-        if self._time is None or time_s > self._time or time_s < self._time - 1.0:
+        again = time_s == self._time and self._emitted
+        if self._time is None or time_s > self._time or time_s < self._time - 1.0 or again:
             self._time, self._joints, self._base, self._emitted = time_s, None, None, False
         return time_s == self._time
 
@@ -182,18 +184,19 @@ class StateSynchronizer:
         if self._joints is None or self._base is None or self._emitted:
             return None
         self._emitted = True
-        joints, base = self._joints, self._base
+        return self._assemble(self._time, self._joints, self._base, self._contacts)
+
+    def _assemble(self, time_s: float, joints: JointState, base: Odometry, contacts: np.ndarray) -> SimState:
         pose, twist = base.pose.pose, base.twist.twist
         orientation = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
         rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation.tolist()), (3, 3))
-        contacts = self._contacts
         cop = np.full((2, 3), np.nan)
         loaded = contacts[:, -1] > 0
         cop[loaded, :2] = contacts[loaded, 6:8]
         cop[loaded, 2] = 0.0
         order = self._reorder(list(joints.name))
         return SimState(
-            time_s=self._time,
+            time_s=time_s,
             q=np.asarray(joints.position, float)[order],
             dq=np.asarray(joints.velocity, float)[order],
             tau=np.asarray(joints.effort, float)[order],
@@ -214,3 +217,17 @@ class StateSynchronizer:
                 raise ValueError(f"/joint_states lacks joints {missing[:5]}")
             self._order = (names, np.array([position[n] for n in self.joint_names]))
         return self._order[1]
+
+
+class LatestBaseSynchronizer(StateSynchronizer):
+    """One :class:`SimState` per /joint_states message, with the latest /base_state and
+    /foot_contacts however old (for a simulator that publishes those two at a lower rate,
+    see its ``base_state_period``); None until a base state has arrived."""
+
+    def add_joint_state(self, msg: JointState) -> SimState | None:
+        if self._base is None:
+            return None
+        return self._assemble(seconds(msg.header.stamp), msg, self._base, self._contacts)
+
+    def add_base_state(self, msg: Odometry) -> None:
+        self._base = msg

@@ -16,7 +16,7 @@ from std_msgs.msg import String
 
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.planner import WalkPlanner
-from humanoid_primitives.nodes.common import COMMAND_QOS, LOG_THROTTLE_S, run_node, typed_parameter
+from humanoid_primitives.nodes.common import COMMAND_QOS, log_throttled, run_node, typed_parameter
 
 
 class PlannerNode(Node):
@@ -50,7 +50,7 @@ class PlannerNode(Node):
         try:
             status = protocol.decode(msg.data)
         except protocol.ProtocolError as error:
-            self.get_logger().warning(f"ignored /primitive_status: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+            log_throttled(self, "warning", f"ignored /primitive_status: {error}", "bad_status")
             return
         self._send(self.planner.on_status(status, self._now()))
 

@@ -12,9 +12,12 @@ Clock modes (parameter ``clock_mode``):
   every ``idle_republish_period`` s of wall time, so a controller that starts late (or lost a
   best-effort message) can join.
 * ``realtime``: a dedicated thread steps at 1 / time_step Hz of wall time, holding the latest
-  valid command. If no valid command arrived within ``command_timeout`` s of sim time
-  (0 disables), the joints get the safe damping torque from the next step on and a warning
-  is logged; a fresh command resumes control.
+  valid command. With ``wait_for_first_command`` the clock starts only at the first valid
+  command (after start-up and after each reset; until then the state is republished as in
+  lockstep), so that the robot does not sag before its controller is up. If no valid
+  command arrived within ``command_timeout`` s of sim time (0 disables), the joints get
+  the safe damping torque from the next step on and a warning is logged; a fresh command
+  resumes control.
 
 Every ``diagnostics_period`` s of wall time (0 disables) ``/simulator_diagnostics``
 (std_msgs/String, JSON) gives the step count, the realtime loop's rate and timing
@@ -47,7 +50,7 @@ from humanoid_primitives.core.loop import LoopTimer, prefer_loop_threads
 from humanoid_primitives.core.robot_model import STANDING_KNEE_FLEXION_RAD, RobotModel
 from humanoid_primitives.core.simulator import ContactParams, HumanoidSim, SimConfig
 from humanoid_primitives.nodes import messages
-from humanoid_primitives.nodes.common import LOG_THROTTLE_S, run_node, typed_parameter
+from humanoid_primitives.nodes.common import log_throttled, run_node, typed_parameter
 
 CLOCK_MODES = ("lockstep", "realtime")
 MAX_BACKLOG_S = 0.25
@@ -83,6 +86,11 @@ class SimulatorNode(Node):
         self._idle_period = self._parameter("idle_republish_period", 0.1, float)
         diagnostics_period = self._parameter("diagnostics_period", 1.0, float)
         self._clock_period = self._parameter("clock_period", 0.01, float)
+        self._base_period = self._parameter("base_state_period", 0.0, float)
+        self._wait_for_command = self._parameter("wait_for_first_command", False, bool)
+        if not self._base_period >= 0:
+            raise ValueError(f"parameter base_state_period must be >= 0, got {self._base_period}")
+        self._next_base_s = 0.0
         if not self._clock_period >= 0:
             raise ValueError(f"parameter clock_period must be >= 0, got {self._clock_period}")
         self._next_clock_s = 0.0
@@ -154,13 +162,11 @@ class SimulatorNode(Node):
             command = self.parser.parse(msg.name, msg.effort)
         except CommandError as error:
             self.stats["rejected"] += 1
-            self.get_logger().warning(f"rejected /effort_commands: {error}", throttle_duration_sec=LOG_THROTTLE_S)
+            log_throttled(self, "warning", f"rejected /effort_commands: {error}", "rejected")
             return
         if command.clamped:
             self.stats["clamped"] += 1
-            self.get_logger().warning(
-                f"clamped to effort limits: {', '.join(command.clamped)}", throttle_duration_sec=LOG_THROTTLE_S
-            )
+            log_throttled(self, "warning", f"clamped to effort limits: {', '.join(command.clamped)}", "clamped")
         if self.clock_mode == "lockstep":
             self.watchdog.feed(self.sim.time_s)
             self._step_and_publish(command.tau)
@@ -212,23 +218,32 @@ class SimulatorNode(Node):
         caught up by not sleeping; a backlog over ``MAX_BACKLOG_S`` (the machine was busy)
         is dropped and counted in ``stats['dropped_s']`` instead of being raced through."""
         while self._running and self.context.ok():
-            self.timer.tick_started()
             with self._lock:
                 if self._reset_requested:
                     self._reset_requested = False
                     self._reset()
                     self._reset_done.set()
+                waiting = self._wait_for_command and self._latest_tau is None
+            if waiting:
+                self._republish_if_idle()
+                self.timer.pause()
+                time.sleep(self.sim.time_step)
+                continue
+            self.timer.tick_started()
+            with self._lock:
                 stale = self.watchdog.check(self.sim.time_s)
                 transition = self.watchdog.take_transition()
                 tau = self._latest_tau
             if transition == "expired":
                 self.stats["watchdog_expiries"] += 1
-                self.get_logger().warning(
+                log_throttled(
+                    self,
+                    "warning",
                     f"no valid /effort_commands for {self.watchdog.timeout * 1e3:g} ms: safe damping",
-                    throttle_duration_sec=LOG_THROTTLE_S,
+                    "watchdog",
                 )
             elif transition == "resumed":
-                self.get_logger().info("effort commands resumed", throttle_duration_sec=LOG_THROTTLE_S)
+                log_throttled(self, "info", "effort commands resumed", "watchdog")
             if stale or tau is None:
                 tau = damping_torques(self._last_state.dq, self.damping_gains)
             try:
@@ -248,7 +263,7 @@ class SimulatorNode(Node):
 
     def _republish_if_idle(self) -> None:
         if time.monotonic() - self._last_publish_wall >= self._idle_period:
-            self._publish(self._last_state)
+            self._publish(self._last_state, every_topic=True)
 
     def _publish_diagnostics(self) -> None:
         trips = np.fromiter(self.round_trips_s, float) * 1e3
@@ -264,7 +279,7 @@ class SimulatorNode(Node):
         }
         self._diagnostics_pub.publish(String(data=json.dumps(document)))
 
-    def _publish(self, state) -> None:
+    def _publish(self, state, every_topic: bool = False) -> None:
         stamp_ns = int(round(state.time_s * 1e9))
         self._published_at[stamp_ns] = time.perf_counter()
         if len(self._published_at) > 1000:
@@ -272,9 +287,12 @@ class SimulatorNode(Node):
         if state.time_s >= self._next_clock_s - 1e-9 or state.time_s < self._next_clock_s - 1.0:
             self._clock_pub.publish(messages.clock_message(state.time_s))
             self._next_clock_s = state.time_s + self._clock_period
+        if every_topic or state.time_s >= self._next_base_s - 1e-9 or state.time_s < self._next_base_s - 1.0:
+            # before /joint_states, so that a subscriber assembling a state has the base first
+            self._base_pub.publish(messages.odometry_message(state))
+            self._contact_pub.publish(messages.foot_contacts_message(state))
+            self._next_base_s = state.time_s + self._base_period
         self._joint_pub.publish(messages.joint_state_message(self._joint_name_list, state))
-        self._base_pub.publish(messages.odometry_message(state))
-        self._contact_pub.publish(messages.foot_contacts_message(state))
         self._last_publish_wall = time.monotonic()
 
     def destroy_node(self) -> None:
