@@ -53,7 +53,7 @@ def measure(kind: str, args, domain_id: int) -> dict:
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(args=[], context=context)
     listener = DiagnosticsListener(context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(listener)

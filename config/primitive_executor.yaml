@@ -2,7 +2,7 @@
 primitive_executor:
   ros__parameters:
     rate_hz: 1000.0               # fixed-rate loop; a tick computes torques for the newest new state
-    state_timeout: 0.05           # s of wall time without a state before learned primitives abort and no torques go out
+    state_timeout: 0.5            # s of wall time without a new state before learned primitives abort (stale_state)
     leg_bending_model: ""         # empty: the package's models/leg_bending (.npz + .json)
     use_learned: true             # false: leg bending by the computed-torque law like the other primitives
     fixed_base: false             # true when the simulator holds the pelvis (hold law = gravity only)

@@ -240,7 +240,7 @@ def _absolute(topic: str) -> str:
 
 
 def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
-    rclpy.init(args=None)
+    rclpy.init(args=[])
     node = Node(f"hp_introspection_{os.getpid()}", start_parameter_services=False, enable_rosout=False)
     try:
         if args.command == "node":

@@ -117,7 +117,7 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
         if name in launcher.env:
             os.environ[name] = launcher.env[name]
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(args=[], context=context)  # not the launcher's argv: rcl would read NODE:NAME:=VALUE as a remap
     observer = WalkObserver(context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(observer)

@@ -57,10 +57,13 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
         walk.publish(String(data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0})))
         done = spin_until(executor, lambda: any(s["status"] == "finished" for s in walk_statuses), timeout=120.0)
         assert done, f"walk statuses: {walk_statuses}"
-        started = {s["id"] for s in primitive_statuses if s["status"] == "started"}
-        finished = {s["id"] for s in primitive_statuses if s["status"] == "finished"}
-        assert any("bending" in i for i in finished), "the learned leg bending ran through"
-        assert started and started == finished, "every primitive that started finished"
+        def ids(kind):
+            return {s["id"] for s in primitive_statuses if s["status"] == kind}
+
+        # the executor's last statuses may reach this process just after the planner's
+        spin_until(executor, lambda: ids("started") == ids("finished"), timeout=5.0)
+        assert any("bending" in i for i in ids("finished")), "the learned leg bending ran through"
+        assert ids("started") and ids("started") == ids("finished"), "every primitive that started finished"
         stamps = [messages.seconds(s.header.stamp) for s in states]
         assert stamps[-1] > stamps[0] + 2.0, "the joint states flowed all along"
     finally:

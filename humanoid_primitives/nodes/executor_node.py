@@ -47,7 +47,7 @@ class ExecutorNode(Node):
         rate_hz = typed_parameter(self, "rate_hz", 1000.0, float)
         if not 1.0 <= rate_hz <= 10_000.0:
             raise ValueError(f"parameter rate_hz must be in [1, 10000], got {rate_hz}")
-        self.state_timeout = typed_parameter(self, "state_timeout", 0.05, float)
+        self.state_timeout = typed_parameter(self, "state_timeout", 0.5, float)
         if not self.state_timeout > 0:
             raise ValueError(f"parameter state_timeout must be positive, got {self.state_timeout}")
         model_path = typed_parameter(self, "leg_bending_model", "", str)
