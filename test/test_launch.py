@@ -57,6 +57,7 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
         walk.publish(String(data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0})))
         done = spin_until(executor, lambda: any(s["status"] == "finished" for s in walk_statuses), timeout=120.0)
         assert done, f"walk statuses: {walk_statuses}"
+
         def ids(kind):
             return {s["id"] for s in primitive_statuses if s["status"] == kind}
 
