@@ -63,16 +63,21 @@ class LoopTimer:
         if self._tick_start is not None:
             self.compute_s.append(time.perf_counter() - self._tick_start)
 
-    def sleep(self) -> None:
-        """Wait until the next deadline (at once if it has passed)."""
+    def next_deadline(self) -> float:
+        """The ``time.perf_counter()`` at which the next tick is due (a backlog over
+        ``max_backlog_s`` is dropped and counted)."""
         now = time.perf_counter()
         self._deadline = now + self.period_s if self._deadline is None else self._deadline + self.period_s
-        delay = self._deadline - now
+        if self._deadline < now - self.max_backlog_s:
+            self.dropped_s += now - self._deadline
+            self._deadline = now
+        return self._deadline
+
+    def sleep(self) -> None:
+        """Wait until the next deadline (at once if it has passed)."""
+        delay = self.next_deadline() - time.perf_counter()
         if delay > 0:
             time.sleep(delay)
-        elif delay < -self.max_backlog_s:
-            self.dropped_s += -delay
-            self._deadline = now
 
     def pause(self) -> None:
         """The loop stops ticking for a while (e.g. waiting for input): the next tick starts

@@ -80,6 +80,8 @@ def run_node(factory: Callable[[], Node], name: str, args=None) -> None:
         kind = typed_parameter(node, "spin_executor", "single_threaded", str)
         executor = make_executor(kind)
         executor.add_node(node)
+        if hasattr(node, "spin_with"):  # a node whose fixed-rate loop runs the callbacks between ticks
+            node.spin_with(executor)
         # spin_once in a loop: the EventsExecutor's own spin() never returns here (it
         # ignores the shutdown that SIGINT/SIGTERM cause).
         while rclpy.ok():

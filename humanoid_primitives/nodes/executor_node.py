@@ -9,9 +9,12 @@ uses them only for the static-equilibrium term and the support feet) and ``/prim
 ``/primitive_status`` and, every ``diagnostics_period`` s, ``/executor_diagnostics`` (JSON:
 loop rate, share of periods over 2 ms, per-tick compute p50/p99/max, learned torque share).
 
-Callbacks only validate and store. A dedicated thread runs the fixed-rate loop
-(``rate_hz``, default 1000): each tick it takes the newest complete state and, if it is
-new, computes the torques and publishes them (a tick without a new state publishes
+Callbacks only validate and store. The fixed-rate loop (``rate_hz``, default 1000) runs
+apart from them: as its own process's main loop (``main``: between ticks it lets the rclpy
+executor run the callbacks that are ready, up to the next deadline, so that no second
+Python thread competes for the interpreter), or, for a node built in-process
+(``ExecutorNode()``, as the tests do), on a thread of its own. Each tick it takes the
+newest complete state and, if it is new, computes the torques and publishes them (a tick without a new state publishes
 nothing, so a lockstep simulator advances one step per computed command). When no state
 arrived for ``state_timeout`` s of wall time, running learned primitives are aborted, no
 torques are sent (the simulator's watchdog then damps the joints) and ``stale_state`` is
@@ -42,7 +45,7 @@ from humanoid_primitives.nodes.common import COMMAND_QOS, log_throttled, run_nod
 
 
 class ExecutorNode(Node):
-    def __init__(self, **node_kwargs) -> None:
+    def __init__(self, own_thread: bool = True, **node_kwargs) -> None:
         super().__init__("primitive_executor", **node_kwargs)
         rate_hz = typed_parameter(self, "rate_hz", 1000.0, float)
         if not 1.0 <= rate_hz <= 10_000.0:
@@ -86,9 +89,11 @@ class ExecutorNode(Node):
         self.timer = LoopTimer(1.0 / rate_hz)
         self.loop_error: Exception | None = None
         self._running = True
-        self._thread = threading.Thread(target=self._loop, name="executor_loop", daemon=True)
-        prefer_loop_threads()
-        self._thread.start()
+        self._thread = None
+        if own_thread:
+            self._thread = threading.Thread(target=self._loop, name="executor_loop", daemon=True)
+            prefer_loop_threads()
+            self._thread.start()
         self.get_logger().info(
             f"{rate_hz:g} Hz loop, learned: {'leg_bending' if learned else 'none'}, "
             f"{'fixed' if fixed_base else 'floating'} base, state timeout {self.state_timeout * 1e3:g} ms"
@@ -129,7 +134,12 @@ class ExecutorNode(Node):
             self._status_pub.publish(String(data=status))
 
     # -------------------------------------------------------------------- loop
-    def _loop(self) -> None:
+    def spin_with(self, executor) -> None:
+        """Run the loop in this thread, the callbacks of ``executor`` (which holds this node)
+        between the ticks, until shutdown."""
+        self._loop(executor)
+
+    def _loop(self, executor=None) -> None:
         last_state = None
         while self._running and self.context.ok():
             self.timer.tick_started()
@@ -145,7 +155,12 @@ class ExecutorNode(Node):
                 self.context.try_shutdown()
                 return
             self.timer.tick_done()
-            self.timer.sleep()
+            if executor is None:
+                self.timer.sleep()
+                continue
+            deadline = self.timer.next_deadline()
+            while (remaining := deadline - time.perf_counter()) > 0 and self.context.ok():
+                executor.spin_once(timeout_sec=remaining)
 
     def _tick(self, last_state):
         """One tick: torques for a new state, or the stale-state check; returns the state used."""
@@ -185,15 +200,16 @@ class ExecutorNode(Node):
 
     def destroy_node(self) -> None:
         self._running = False
-        self._thread.join(timeout=5.0)
-        if self._thread.is_alive():  # never close pybullet under a running tick
-            raise RuntimeError("the executor loop did not stop within 5 s")
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            if self._thread.is_alive():  # never close pybullet under a running tick
+                raise RuntimeError("the executor loop did not stop within 5 s")
         self.core.close()
         super().destroy_node()
 
 
 def main(args=None) -> None:
-    run_node(ExecutorNode, "primitive_executor", args)
+    run_node(lambda: ExecutorNode(own_thread=False), "primitive_executor", args)
 
 
 if __name__ == "__main__":
