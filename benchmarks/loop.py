@@ -66,10 +66,10 @@ def measure(kind: str, args, domain_id: int) -> dict:
             raise RuntimeError(f"the graph did not come up; see {log.name}")
         spin_for(executor, args.warmup)
         wall_a, executor_a = listener.latest["/executor_diagnostics"]
-        _, sim_a = listener.latest["/simulator_diagnostics"]
+        sim_wall_a, sim_a = listener.latest["/simulator_diagnostics"]
         spin_for(executor, args.seconds)
         wall_b, executor_b = listener.latest["/executor_diagnostics"]
-        _, sim_b = listener.latest["/simulator_diagnostics"]
+        sim_wall_b, sim_b = listener.latest["/simulator_diagnostics"]
         if launcher.dead_node() is not None:
             raise RuntimeError(f"{launcher.dead_node()} died; see {log.name}")
     finally:
@@ -86,7 +86,7 @@ def measure(kind: str, args, domain_id: int) -> dict:
         "compute p50 (us)": loop_b["compute_p50_us"],
         "compute p99 (us)": loop_b["compute_p99_us"],
         "compute max (us)": loop_b["compute_max_us"],
-        "sim steps per s": (sim_b["steps"] - sim_a["steps"]) / (wall_b - wall_a),
+        "sim steps per s": (sim_b["steps"] - sim_a["steps"]) / (sim_wall_b - sim_wall_a),
         "round trip p50 (ms)": sim_b["round_trip_p50_ms"],
         "round trip p99 (ms)": sim_b["round_trip_p99_ms"],
         "robot fell": sim_b["fallen"],

@@ -5,14 +5,18 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 from collections.abc import Callable
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from humanoid_primitives.core.loop import prefer_loop_threads
 
 # Commands and statuses must not be lost: reliable, with room for bursts.
 COMMAND_QOS = QoSProfile(
@@ -43,6 +47,64 @@ def log_throttled(node: Node, level: str, text: str, key: str) -> None:
         node.get_logger().warning(text)
     else:
         raise ValueError(f"level must be info or warning, got {level!r}")
+
+
+class FixedRateLoop:
+    """The fixed-rate loop of a node (simulator realtime stepping, executor ticks), run
+    either on a thread of its own (:meth:`start`: a node built in-process) or in the
+    calling thread with an rclpy executor's ready callbacks run between ticks until the
+    next deadline (:meth:`run`: a node in its own process, where no second Python thread
+    then competes for the interpreter).
+
+    ``tick()`` does one tick's work and returns False to skip the timing of that round
+    (e.g. while waiting for input). An exception in it is logged as fatal, kept in
+    ``error``, and shuts the node's context down rather than dying silently.
+    """
+
+    def __init__(self, node: Node, timer, tick: Callable[[], bool], name: str) -> None:
+        self.node, self.timer, self.tick, self.name = node, timer, tick, name
+        self.error: Exception | None = None
+        self.running = True
+        self._thread: threading.Thread | None = None
+
+    def start(self) -> None:
+        prefer_loop_threads()
+        self._thread = threading.Thread(target=self.run, name=self.name, daemon=True)
+        self._thread.start()
+
+    def run(self, executor=None) -> None:
+        context = self.node.context
+        while self.running and context.ok():
+            self.timer.tick_started()
+            try:
+                timed = self.tick()
+            except RCLError:
+                if context.ok():
+                    raise
+                return  # the context was shut down (Ctrl-C) between the check and a publish
+            except Exception as error:  # noqa: BLE001 - report, then stop the node rather than die silently
+                self.node.get_logger().fatal(f"{self.name} stopped: {error!r}")
+                self.error = error
+                context.try_shutdown()
+                return
+            if timed is False:
+                self.timer.pause()
+            else:
+                self.timer.tick_done()
+            deadline = self.timer.next_deadline()
+            if executor is None:
+                time.sleep(max(0.0, deadline - time.perf_counter()))
+                continue
+            while (remaining := deadline - time.perf_counter()) > 0 and context.ok():
+                executor.spin_once(timeout_sec=remaining)
+
+    def stop(self) -> None:
+        """Stop the loop and wait for its thread (never close what a running tick uses)."""
+        self.running = False
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            if self._thread.is_alive():
+                raise RuntimeError(f"{self.name} did not stop within 5 s")
 
 
 def typed_parameter(node: Node, name: str, default, kind: type):

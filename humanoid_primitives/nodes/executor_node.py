@@ -28,7 +28,6 @@ import threading
 import time
 
 from nav_msgs.msg import Odometry
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -36,12 +35,12 @@ from std_msgs.msg import Float64MultiArray, String
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.executor import ExecutorCore
-from humanoid_primitives.core.loop import LoopTimer, prefer_loop_threads
+from humanoid_primitives.core.loop import LoopTimer
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
 from humanoid_primitives.core.svr_model import SvrModel
 from humanoid_primitives.nodes import messages
-from humanoid_primitives.nodes.common import COMMAND_QOS, log_throttled, run_node, typed_parameter
+from humanoid_primitives.nodes.common import COMMAND_QOS, FixedRateLoop, log_throttled, run_node, typed_parameter
 
 
 class ExecutorNode(Node):
@@ -87,13 +86,10 @@ class ExecutorNode(Node):
             self.create_timer(diagnostics_period, self._publish_diagnostics)
 
         self.timer = LoopTimer(1.0 / rate_hz)
-        self.loop_error: Exception | None = None
-        self._running = True
-        self._thread = None
+        self._last_state = None
+        self.loop = FixedRateLoop(self, self.timer, self._tick, "executor loop")
         if own_thread:
-            self._thread = threading.Thread(target=self._loop, name="executor_loop", daemon=True)
-            prefer_loop_threads()
-            self._thread.start()
+            self.loop.start()
         self.get_logger().info(
             f"{rate_hz:g} Hz loop, learned: {'leg_bending' if learned else 'none'}, "
             f"{'fixed' if fixed_base else 'floating'} base, state timeout {self.state_timeout * 1e3:g} ms"
@@ -134,40 +130,22 @@ class ExecutorNode(Node):
             self._status_pub.publish(String(data=status))
 
     # -------------------------------------------------------------------- loop
+    @property
+    def loop_error(self) -> Exception | None:
+        return self.loop.error
+
     def spin_with(self, executor) -> None:
         """Run the loop in this thread, the callbacks of ``executor`` (which holds this node)
         between the ticks, until shutdown."""
-        self._loop(executor)
+        self.loop.run(executor)
 
-    def _loop(self, executor=None) -> None:
-        last_state = None
-        while self._running and self.context.ok():
-            self.timer.tick_started()
-            try:
-                last_state = self._tick(last_state)
-            except RCLError:
-                if self.context.ok():
-                    raise
-                return  # the context was shut down (Ctrl-C) between the check and the publish
-            except Exception as error:  # noqa: BLE001 - report, then stop the node rather than die silently
-                self.get_logger().fatal(f"executor loop stopped: {error!r}")
-                self.loop_error = error
-                self.context.try_shutdown()
-                return
-            self.timer.tick_done()
-            if executor is None:
-                self.timer.sleep()
-                continue
-            deadline = self.timer.next_deadline()
-            while (remaining := deadline - time.perf_counter()) > 0 and self.context.ok():
-                executor.spin_once(timeout_sec=remaining)
-
-    def _tick(self, last_state):
-        """One tick: torques for a new state, or the stale-state check; returns the state used."""
+    def _tick(self) -> None:
+        """One tick: torques for a new state, or the stale-state check."""
         tau = None
         with self._lock:
             state, received = self._latest_state, self._latest_state_wall
-            if state is not None and state is not last_state:
+            if state is not None and state is not self._last_state:
+                self._last_state = state
                 tau = self.core.step(state)
                 if self._stale:
                     self._stale = False
@@ -186,7 +164,6 @@ class ExecutorNode(Node):
             self.stats["ticks_without_state"] += 1
         for status in statuses:
             self._status_pub.publish(String(data=status))
-        return state
 
     def _publish_diagnostics(self) -> None:
         document = {
@@ -199,11 +176,7 @@ class ExecutorNode(Node):
         self._diagnostics_pub.publish(String(data=json.dumps(document)))
 
     def destroy_node(self) -> None:
-        self._running = False
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
-            if self._thread.is_alive():  # never close pybullet under a running tick
-                raise RuntimeError("the executor loop did not stop within 5 s")
+        self.loop.stop()
         self.core.close()
         super().destroy_node()
 

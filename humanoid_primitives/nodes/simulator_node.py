@@ -36,7 +36,6 @@ import time
 
 import numpy as np
 from nav_msgs.msg import Odometry
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -46,19 +45,24 @@ from std_srvs.srv import Trigger
 from humanoid_primitives.core.commands import CommandError, CommandWatchdog, EffortCommandParser, damping_torques
 from humanoid_primitives.core.control import bounded_gains
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
-from humanoid_primitives.core.loop import LoopTimer, prefer_loop_threads
+from humanoid_primitives.core.loop import LoopTimer
 from humanoid_primitives.core.robot_model import STANDING_KNEE_FLEXION_RAD, RobotModel
 from humanoid_primitives.core.simulator import ContactParams, HumanoidSim, SimConfig
 from humanoid_primitives.nodes import messages
-from humanoid_primitives.nodes.common import log_throttled, run_node, typed_parameter
+from humanoid_primitives.nodes.common import FixedRateLoop, log_throttled, run_node, typed_parameter
 
 CLOCK_MODES = ("lockstep", "realtime")
-MAX_BACKLOG_S = 0.25
+# A late step is caught up only within a few periods: racing through a longer backlog would
+# advance sim time faster than the controller can answer (its commands go stale, the
+# watchdog fires); sim time falls behind wall time instead, and the drop is counted.
+MAX_BACKLOG_S = 0.003
 ROUND_TRIP_WINDOW = 10_000
 
 
 class SimulatorNode(Node):
-    def __init__(self, **node_kwargs) -> None:
+    def __init__(self, own_thread: bool = True, **node_kwargs) -> None:
+        """``own_thread``: run the realtime loop on a thread (a node built in-process);
+        ``main`` passes False and runs it in the main thread through :meth:`spin_with`."""
         super().__init__("simulator", **node_kwargs)
         contact = ContactParams()
         config = SimConfig()
@@ -134,17 +138,15 @@ class SimulatorNode(Node):
         self._lock = threading.Lock()
         self._latest_tau: np.ndarray | None = None
         self._last_publish_wall = time.monotonic()
-        self._running = True
-        self.loop_error: Exception | None = None
-        self._loop_thread: threading.Thread | None = None
+        self.loop: FixedRateLoop | None = None
         self._last_state = self.sim.read_state()
         self._publish(self._last_state)
         if self.clock_mode == "lockstep":
             self.create_timer(self._idle_period, self._republish_if_idle)
         else:
-            self._loop_thread = threading.Thread(target=self._realtime_loop, name="sim_loop", daemon=True)
-            prefer_loop_threads()
-            self._loop_thread.start()
+            self.loop = FixedRateLoop(self, self.timer, self._realtime_tick, "simulation loop")
+            if own_thread:
+                self.loop.start()
         self.get_logger().info(
             f"{model.n_joints} joints, {self.clock_mode} mode, time step {self.sim.time_step * 1e3:g} ms, "
             f"command timeout {command_timeout * 1e3:g} ms"
@@ -213,53 +215,43 @@ class SimulatorNode(Node):
                 f"ground contact: {', '.join(state.foreign_ground_contacts) or 'none'})"
             )
 
-    def _realtime_loop(self) -> None:
-        """Step at 1 / time_step Hz of wall time on absolute deadlines: a late step is
-        caught up by not sleeping; a backlog over ``MAX_BACKLOG_S`` (the machine was busy)
-        is dropped and counted in ``stats['dropped_s']`` instead of being raced through."""
-        while self._running and self.context.ok():
-            with self._lock:
-                if self._reset_requested:
-                    self._reset_requested = False
-                    self._reset()
-                    self._reset_done.set()
-                waiting = self._wait_for_command and self._latest_tau is None
-            if waiting:
+    def _realtime_tick(self) -> bool:
+        """One realtime step (the loop keeps 1 / time_step Hz of wall time on absolute
+        deadlines; a late step is caught up by not sleeping, a backlog over
+        ``MAX_BACKLOG_S`` is dropped and counted in ``stats['dropped_s']``). Returns False
+        while waiting for the first command."""
+        with self._lock:
+            if self._reset_requested:
+                self._reset_requested = False
+                self._reset()
+                self._reset_done.set()
+            if self._wait_for_command and self._latest_tau is None:
                 self._republish_if_idle()
-                self.timer.pause()
-                time.sleep(self.sim.time_step)
-                continue
-            self.timer.tick_started()
-            with self._lock:
-                stale = self.watchdog.check(self.sim.time_s)
-                transition = self.watchdog.take_transition()
-                tau = self._latest_tau
-            if transition == "expired":
-                self.stats["watchdog_expiries"] += 1
-                log_throttled(
-                    self,
-                    "warning",
-                    f"no valid /effort_commands for {self.watchdog.timeout * 1e3:g} ms: safe damping",
-                    "watchdog",
-                )
-            elif transition == "resumed":
-                log_throttled(self, "info", "effort commands resumed", "watchdog")
-            if stale or tau is None:
-                tau = damping_torques(self._last_state.dq, self.damping_gains)
-            try:
-                self._step_and_publish(tau)
-            except RCLError:
-                if self.context.ok():
-                    raise
-                return  # the context was shut down (Ctrl-C) between the check and the publish
-            except Exception as error:  # noqa: BLE001 - report, then stop the node rather than die silently
-                self.get_logger().fatal(f"simulation loop stopped: {error!r}")
-                self.loop_error = error
-                self.context.try_shutdown()
-                return
-            self.timer.tick_done()
-            self.timer.sleep()
-            self.stats["dropped_s"] = self.timer.dropped_s
+                return False
+            stale = self.watchdog.check(self.sim.time_s)
+            transition = self.watchdog.take_transition()
+            tau = self._latest_tau
+        if transition == "expired":
+            self.stats["watchdog_expiries"] += 1
+            message = f"no valid /effort_commands for {self.watchdog.timeout * 1e3:g} ms: safe damping"
+            log_throttled(self, "warning", message, "watchdog")
+        elif transition == "resumed":
+            log_throttled(self, "info", "effort commands resumed", "watchdog")
+        if stale or tau is None:
+            tau = damping_torques(self._last_state.dq, self.damping_gains)
+        self._step_and_publish(tau)
+        self.stats["dropped_s"] = self.timer.dropped_s
+        return True
+
+    @property
+    def loop_error(self) -> Exception | None:
+        return None if self.loop is None else self.loop.error
+
+    def spin_with(self, executor) -> None:
+        """In realtime mode run the stepping loop in this thread, the callbacks of
+        ``executor`` (which holds this node) between the steps; in lockstep just spin."""
+        if self.loop is not None:
+            self.loop.run(executor)
 
     def _republish_if_idle(self) -> None:
         if time.monotonic() - self._last_publish_wall >= self._idle_period:
@@ -296,11 +288,8 @@ class SimulatorNode(Node):
         self._last_publish_wall = time.monotonic()
 
     def destroy_node(self) -> None:
-        self._running = False
-        if self._loop_thread is not None:
-            self._loop_thread.join(timeout=5.0)
-            if self._loop_thread.is_alive():  # never close pybullet under a running step
-                raise RuntimeError("the simulation loop did not stop within 5 s")
+        if self.loop is not None:
+            self.loop.stop()
             summary = (
                 f"realtime loop: {self.stats['steps']} steps to t={self.sim.time_s:.3f} s, "
                 f"{self.stats['dropped_s']:.3f} s of backlog dropped"
@@ -314,7 +303,7 @@ class SimulatorNode(Node):
 
 
 def main(args=None) -> None:
-    run_node(SimulatorNode, "simulator", args)
+    run_node(lambda: SimulatorNode(own_thread=False), "simulator", args)
 
 
 if __name__ == "__main__":
