@@ -133,7 +133,8 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
             executor,
             lambda: observer.pelvis
             and observer.walk_pub.get_subscription_count() > 0
-            and observer.count_publishers("/primitive_status") > 0,
+            and observer.count_publishers("/primitive_status") > 0
+            and observer.count_publishers("/walk_status") > 0,
             STARTUP_TIMEOUT_S,
             give_up,
         )  # fmt: skip

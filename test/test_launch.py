@@ -51,9 +51,13 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
     executor.add_node(client)
     output = ""
     try:
-        assert spin_until(executor, lambda: len(states) > 100 and walk.get_subscription_count() > 0, timeout=90.0), (
-            "the launched graph did not come up"
-        )
+
+        def ready():  # states flow, the planner listens, and this node hears both status streams
+            publishers = client.count_publishers("/primitive_status") and client.count_publishers("/walk_status")
+            return len(states) > 100 and walk.get_subscription_count() > 0 and publishers
+
+        assert spin_until(executor, ready, timeout=90.0), "the launched graph did not come up"
+        spin_until(executor, lambda: False, timeout=0.5)  # let the matched readers settle
         walk.publish(String(data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0})))
         done = spin_until(executor, lambda: any(s["status"] == "finished" for s in walk_statuses), timeout=120.0)
         assert done, f"walk statuses: {walk_statuses}"
