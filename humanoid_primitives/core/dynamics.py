@@ -39,6 +39,8 @@ class RigidBodyDynamics:
         self.robot_id = load_robot(self._pb, self.model, fixed_base)
         self._joint_ids, self._link_index = robot_indices(self._pb, self.robot_id, self.model)
         self._joint_id_list = [int(j) for j in self._joint_ids]
+        self._all_links = list(range(self._pb.getNumJoints(self.robot_id)))
+        self._link_masses: np.ndarray | None = None
         self.n = self.model.n_joints
         self._pose_key: tuple | None = None
 
@@ -206,6 +208,23 @@ class RigidBodyDynamics:
         return self.point_jacobian(link, q, point, base_position, base_orientation)
 
     # ---------------------------------------------------- standing equilibrium
+    def center_of_mass(self, q: np.ndarray, base_position, base_orientation) -> np.ndarray:
+        """(3,) m: the whole robot's centre of mass in the world."""
+        self._set_configuration(self._check(q), base_position, base_orientation)
+        if self._link_masses is None:
+            self._link_masses = np.array(
+                [self._pb.getDynamicsInfo(self.robot_id, i)[0] for i in [-1, *self._all_links]]
+            )
+        states = self._pb.getLinkStates(self.robot_id, self._all_links, computeForwardKinematics=True)
+        positions = np.array([self._pb.getBasePositionAndOrientation(self.robot_id)[0], *(s[0] for s in states)])
+        return self._link_masses @ positions / self._link_masses.sum()
+
+    def sole_centre(self, side: str, q: np.ndarray, base_position, base_orientation) -> np.ndarray:
+        """(3,) m: the world position of a foot's :meth:`sole_point`."""
+        link, point = self.sole_point(side)
+        self._set_configuration(self._check(q), base_position, base_orientation)
+        return self._world_point(self._link_index[link], point)
+
     def sole_point(self, side: str) -> tuple[str, np.ndarray]:
         """The foot link and the point (m, in its frame) at the centre of the four foot-body
         contact spheres: where a foot's ground wrench is expressed."""

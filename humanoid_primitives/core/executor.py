@@ -15,6 +15,16 @@ Torque laws, summed per joint:
   minimum-jerk contribution is added to the reference posture and its velocity to the
   reference velocity of the hold law, so they superpose as in the paper's Fig. 4. A
   finished one leaves its final contribution in the reference.
+* **Lateral balance** (a reflex primitive, floating base only): the weight transfer moves the
+  centre of mass sideways along the joint pattern of ``weight_transfer``, but under load the
+  bounded PD lets it overshoot the support foot by 3-5 cm, and beyond the foot's edge the
+  robot falls. So while a weight transfer runs the centre of mass is servoed (PI on its
+  lateral position, damped by the pelvis velocity, every ``hold_refresh_ticks``) along the
+  transfer's own s-curve from where it was at the start to its end: ``intensity`` times the
+  distance between the feet towards the ``side`` foot, at most to that foot's sole centre
+  (0.5 from the middle or 1 from the other foot reach it). The servo's output offsets the
+  reference posture along the same pattern; it holds that end after the transfer finishes,
+  through the single support, until the next transfer.
 * **Learned primitives** (leg bending): the SVR model gives the torques of its joints from
   ``[I, S, v_ankle, q_leg, q̇_leg]`` (the model is trained on the left leg; the right leg
   uses it mirrored); these replace the hold law on those joints. When an input is outside
@@ -46,9 +56,10 @@ from humanoid_primitives.core.primitives import (
     PrimitiveInstance,
     PrimitiveLibrary,
     duration_from_speed,
+    s_profile,
     speed_from_duration,
 )
-from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
 from humanoid_primitives.core.simulator import SimState
 from humanoid_primitives.core.svr_model import SvrModel
 
@@ -57,6 +68,56 @@ LEARNED_TIMEOUT_FACTOR = 3.0
 SUPPORT_LOAD_N = 30.0  # a foot with more normal force than this carries the robot
 MAX_START_AHEAD_S = 600.0
 MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
+
+
+class LateralBalance:
+    """The lateral balance reflex (see the module text); gains per m of centre-of-mass error.
+
+    ``LATERAL_M_PER_UNIT``: centre-of-mass shift of one unit of the weight-transfer pattern
+    (its 0.21 rad of leg roll times a centre-of-mass height of about 0.95 m).
+    """
+
+    LATERAL_M_PER_UNIT = 0.2
+    GAINS = {"kp": 1.0, "ki": 2.0, "kd": 0.5}  # 1/s for ki, s for kd
+    INTEGRAL_LIMIT_M_S = 0.1
+
+    def __init__(self, dynamics: RigidBodyDynamics, library: PrimitiveLibrary) -> None:
+        self.dynamics = dynamics
+        self.pattern = library["weight_transfer"].amplitudes(dynamics.model, "left")  # towards +y
+        self.run_id: str | None = None
+        self.start_y = self.end_y = 0.0
+        self.target_y: float | None = None
+        self.com_y = 0.0
+        self.integral = 0.0
+        self.activation = 0.0
+        self._last_time: float | None = None
+
+    def update(self, state: SimState, transfer: PrimitiveInstance | None, identifier: str | None) -> np.ndarray:
+        """(n_joints,) rad to add to the reference posture; ``transfer`` the running weight
+        transfer (None between transfers: the last target is held)."""
+        if transfer is None and self.target_y is None:  # no weight transfer yet: nothing to hold
+            return np.zeros_like(self.pattern)
+        com = self.dynamics.center_of_mass(state.q, state.base_position, state.base_orientation)
+        self.com_y = float(com[1])
+        if transfer is not None:
+            activation = transfer.activation
+            if identifier != self.run_id:
+                sides = [self.dynamics.sole_centre(s, state.q, state.base_position, state.base_orientation)[1]
+                         for s in (transfer.side, other_side(transfer.side))]  # fmt: skip
+                self.run_id, self.start_y = identifier, self.com_y
+                wanted = self.start_y + activation.intensity * (sides[0] - sides[1])
+                self.end_y = min(wanted, sides[0]) if sides[0] > sides[1] else max(wanted, sides[0])
+            progress, _, _ = s_profile((state.time_s - activation.start) / activation.duration)
+            self.target_y = self.start_y + (self.end_y - self.start_y) * float(progress)
+        dt = 0.0 if self._last_time is None else max(state.time_s - self._last_time, 0.0)
+        self._last_time = state.time_s
+        error = self.target_y - self.com_y
+        limit = self.INTEGRAL_LIMIT_M_S
+        self.integral = float(np.clip(self.integral + error * dt, -limit, limit))
+        g = self.GAINS
+        command_m = g["kp"] * error + g["ki"] * self.integral - g["kd"] * float(state.base_linear_velocity[1])
+        self.activation = command_m / self.LATERAL_M_PER_UNIT
+        return self.pattern * self.activation
 
 
 class LearnedLegBending:
@@ -157,13 +218,15 @@ class ExecutorCore:
         )
         # Gains are bounded for the step plus the state-to-command delay of the loop (a
         # torque computed from an old state acts like a longer explicit step).
+        self.balance = None if fixed_base else LateralBalance(self.dynamics, library)
+        self._balance_offset = np.zeros(model.n_joints)
         self.controller = PostureController(self.dynamics, model.standing_posture(), time_step + feedback_delay)
         self.hold_posture: np.ndarray | None = None
         self.runs: dict[str, _Run] = {}
         self.outbox: list[str] = []
         self.now = 0.0
         self.ticks = 0
-        self.torque_sums = {"learned": 0.0, "fallback": 0.0, "hold": 0.0}
+        self.torque_sums = {"learned": 0.0, "fallback": 0.0, "reflex": 0.0, "hold": 0.0}
         self._hold_torque = np.zeros(model.n_joints)
         self._hold_support: tuple[str, ...] = SIDES
         self._last_q: np.ndarray | None = None
@@ -297,8 +360,17 @@ class ExecutorCore:
         if self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support:
             self._hold_torque = self._equilibrium(state, support)
             self._hold_support = support
+            if self.balance is not None:
+                transfer = next(
+                    (r for r in self.runs.values() if r.started and r.command.primitive == "weight_transfer"), None
+                )
+                self._balance_offset = self.balance.update(
+                    state, transfer.instance if transfer else None, transfer.command.id if transfer else None
+                )
+        q_ref += self._balance_offset
         kp, kd = self.controller.gains(support)  # no support (in the air, or a held pelvis): free-limb bounds
         tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
+        reflex_sum = float(np.abs(kp * self._balance_offset).sum())
         learned_sum = fallback_sum = 0.0
         for run in list(self.runs.values()):
             if not run.started:
@@ -317,7 +389,8 @@ class ExecutorCore:
         total = float(np.abs(tau).sum())
         self.torque_sums["learned"] += learned_sum
         self.torque_sums["fallback"] += fallback_sum
-        self.torque_sums["hold"] += total - learned_sum - fallback_sum
+        self.torque_sums["reflex"] += reflex_sum
+        self.torque_sums["hold"] += max(total - learned_sum - fallback_sum - reflex_sum, 0.0)
         self.ticks += 1
         return tau
 

@@ -1,0 +1,76 @@
+"""The executor core on the ground, without ROS: the lateral balance reflex keeps the robot
+on one foot while the learned leg bending lifts the other; without it the robot falls."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from humanoid_primitives import paths
+from humanoid_primitives.core import protocol
+from humanoid_primitives.core.executor import ExecutorCore
+from humanoid_primitives.core.primitives import PrimitiveLibrary
+from humanoid_primitives.core.robot_model import other_side
+from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+from humanoid_primitives.core.svr_model import SvrModel
+
+
+def run(commands: dict[int, dict], seconds: float, balance: bool = True):
+    """Step the simulator with the executor's torques; ``commands`` by step index. Returns
+    (fell, final state, statuses, core)."""
+    sim = HumanoidSim(SimConfig.from_yaml())
+    model = sim.model
+    learned = SvrModel.load(paths.share_dir() / "models" / "leg_bending")
+    core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step, feedback_delay=0.008)
+    if not balance:
+        core.balance = None
+    state = sim.reset(model.standing_posture())
+    statuses, fell = [], False
+    try:
+        for k in range(int(seconds / sim.time_step)):
+            if k in commands:
+                core.submit(protocol.parse_primitive_command(json.dumps({"v": 1, **commands[k]})))
+            tau = core.step(state)
+            statuses += [json.loads(s) for s in core.take_statuses()]
+            sim.step(tau)
+            state = sim.read_state()
+            if sim.has_fallen(state):
+                fell = True
+                break
+        return fell, state, statuses, core
+    finally:
+        core.close()
+        sim.close()
+
+
+def one_leg(stance: str) -> dict[int, dict]:
+    return {
+        300: {"id": "w", "primitive": "weight_transfer", "side": stance, "intensity": 0.5, "duration": 2.0},
+        2600: {"id": "b", "primitive": "leg_bending", "side": other_side(stance), "intensity": 0.6, "duration": 0.6},
+    }
+
+
+@pytest.mark.parametrize("stance", ["right", "left"])
+def test_learned_leg_bending_on_one_foot_with_the_balance_reflex(stance):
+    fell, state, statuses, core = run(one_leg(stance), 5.0)
+    assert not fell
+    bending = next(s for s in statuses if s["id"] == "b" and s["status"] == "finished")
+    assert bending["result"]["ankle_target_error_m"] < 0.02
+    loads = dict(zip(("left", "right"), state.foot_loads))
+    assert loads[other_side(stance)] == 0.0, "the bent leg's foot is in the air"
+    assert abs(core.balance.com_y - core.balance.end_y) < 0.03, "the centre of mass is over the stance foot"
+    assert core.learned_torque_share > 0
+
+
+def test_without_the_reflex_the_robot_falls_from_one_foot():
+    fell, _, _, _ = run(one_leg("right"), 5.0, balance=False)
+    assert fell
+
+
+def test_standing_still_is_not_disturbed():
+    fell, state, _, core = run({}, 2.0)
+    assert not fell
+    assert np.linalg.norm(state.base_position[:2]) < 0.01
+    assert core.balance.target_y is None
