@@ -105,3 +105,18 @@ primitives:
       "{side}_elbow": -0.15
       "{other}_elbow": 0.15
     follows: [arm_swing]
+
+  crouch:
+    description: >
+      Both knees flex and the hips and ankles share the opposite pitch, lowering the pelvis
+      with the trunk upright and the feet flat; intensity 1 takes the knees from the
+      standing posture's 0.2 rad to the walking posture's 0.5 rad.
+    sided: false
+    default_duration: 1.0
+    joints:
+      left_hip_y: -0.15
+      right_hip_y: -0.15
+      left_knee: 0.30
+      right_knee: 0.30
+      left_ankle_y: -0.15
+      right_ankle_y: -0.15

@@ -60,7 +60,7 @@ def test_learned_leg_bending_on_one_foot_with_the_balance_reflex(stance):
     assert bending["result"]["ankle_target_error_m"] < 0.02
     loads = dict(zip(("left", "right"), state.foot_loads))
     assert loads[other_side(stance)] == 0.0, "the bent leg's foot is in the air"
-    assert abs(core.balance.com_y - core.balance.end_y) < 0.03, "the centre of mass is over the stance foot"
+    assert np.linalg.norm(core.balance.com - core.balance.end) < 0.03, "the centre of mass is over the stance foot"
     assert core.learned_torque_share > 0
 
 
@@ -73,4 +73,4 @@ def test_standing_still_is_not_disturbed():
     fell, state, _, core = run({}, 2.0)
     assert not fell
     assert np.linalg.norm(state.base_position[:2]) < 0.01
-    assert core.balance.target_y is None
+    assert core.balance.target is None

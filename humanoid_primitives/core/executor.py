@@ -15,16 +15,18 @@ Torque laws, summed per joint:
   minimum-jerk contribution is added to the reference posture and its velocity to the
   reference velocity of the hold law, so they superpose as in the paper's Fig. 4. A
   finished one leaves its final contribution in the reference.
-* **Lateral balance** (a reflex primitive, floating base only): the weight transfer moves the
+* **Balance** (a reflex primitive, floating base only): the weight transfer moves the
   centre of mass sideways along the joint pattern of ``weight_transfer``, but under load the
   bounded PD lets it overshoot the support foot by 3-5 cm, and beyond the foot's edge the
   robot falls. So while a weight transfer runs the centre of mass is servoed (PI on its
-  lateral position, damped by the pelvis velocity, every ``hold_refresh_ticks``) along the
-  transfer's own s-curve from where it was at the start to its end: ``intensity`` times the
-  distance between the feet towards the ``side`` foot, at most to that foot's sole centre
-  (0.5 from the middle or 1 from the other foot reach it). The servo's output offsets the
-  reference posture along the same pattern; it holds that end after the transfer finishes,
-  through the single support, until the next transfer.
+  horizontal position, damped by the pelvis velocity, every ``hold_refresh_ticks``) along
+  the transfer's own s-curve from where it was at the start to its end: sideways
+  ``intensity`` times the distance between the feet towards the ``side`` foot, at most to
+  that foot's sole centre (0.5 from the middle or 1 from the other foot reach it), and
+  forwards to that foot's sole centre. The servo's output offsets the reference posture
+  along the weight-transfer pattern (sideways) and ankle pitch of both legs (forwards); it
+  holds that end after the transfer finishes, through the single support, until the next
+  transfer.
 * **Learned primitives** (leg bending): the SVR model gives the torques of its joints from
   ``[I, S, v_ankle, q_leg, q̇_leg]`` (the model is trained on the left leg; the right leg
   uses it mirrored); these replace the hold law on those joints. When an input is outside
@@ -70,54 +72,62 @@ MAX_START_AHEAD_S = 600.0
 MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
 
 
-class LateralBalance:
-    """The lateral balance reflex (see the module text); gains per m of centre-of-mass error.
+class CentreOfMassBalance:
+    """The balance reflex (see the module text); gains per m of centre-of-mass error, the
+    same for both horizontal axes.
 
-    ``LATERAL_M_PER_UNIT``: centre-of-mass shift of one unit of the weight-transfer pattern
-    (its 0.21 rad of leg roll times a centre-of-mass height of about 0.95 m).
+    Two joint patterns move the centre of mass: sideways the weight-transfer pattern
+    (``M_PER_UNIT[1]``: its 0.21 rad of leg roll times a centre-of-mass height of about
+    0.95 m), forwards ankle pitch of both legs (``M_PER_UNIT[0]`` per rad) — both keep the
+    feet flat and the trunk upright, in single and in double support.
     """
 
-    LATERAL_M_PER_UNIT = 0.2
+    M_PER_UNIT = np.array([2.0, 0.2])  # x (sagittal), y (lateral)
     GAINS = {"kp": 1.0, "ki": 2.0, "kd": 0.5}  # 1/s for ki, s for kd
     INTEGRAL_LIMIT_M_S = 0.1
 
     def __init__(self, dynamics: RigidBodyDynamics, library: PrimitiveLibrary) -> None:
+        model = dynamics.model
         self.dynamics = dynamics
-        self.pattern = library["weight_transfer"].amplitudes(dynamics.model, "left")  # towards +y
+        sagittal = np.zeros(model.n_joints)
+        for side in SIDES:
+            sagittal[model.joint_index[f"{side}_ankle_y"]] = -1.0  # dorsiflexion: the body forward
+        lateral = library["weight_transfer"].amplitudes(model, "left")  # the body towards +y
+        self.patterns = np.vstack([sagittal, lateral])  # (2, n_joints)
         self.run_id: str | None = None
-        self.start_y = self.end_y = 0.0
-        self.target_y: float | None = None
-        self.com_y = 0.0
-        self.integral = 0.0
-        self.activation = 0.0
+        self.start = self.end = np.zeros(2)
+        self.target: np.ndarray | None = None  # (2,) m, world x, y
+        self.com = np.zeros(2)
+        self.integral = np.zeros(2)
+        self.activation = np.zeros(2)
         self._last_time: float | None = None
 
     def update(self, state: SimState, transfer: PrimitiveInstance | None, identifier: str | None) -> np.ndarray:
         """(n_joints,) rad to add to the reference posture; ``transfer`` the running weight
         transfer (None between transfers: the last target is held)."""
-        if transfer is None and self.target_y is None:  # no weight transfer yet: nothing to hold
-            return np.zeros_like(self.pattern)
-        com = self.dynamics.center_of_mass(state.q, state.base_position, state.base_orientation)
-        self.com_y = float(com[1])
+        if transfer is None and self.target is None:  # no weight transfer yet: nothing to hold
+            return np.zeros(self.patterns.shape[1])
+        self.com = self.dynamics.center_of_mass(state.q, state.base_position, state.base_orientation)[:2]
         if transfer is not None:
             activation = transfer.activation
             if identifier != self.run_id:
-                sides = [self.dynamics.sole_centre(s, state.q, state.base_position, state.base_orientation)[1]
-                         for s in (transfer.side, other_side(transfer.side))]  # fmt: skip
-                self.run_id, self.start_y = identifier, self.com_y
-                wanted = self.start_y + activation.intensity * (sides[0] - sides[1])
-                self.end_y = min(wanted, sides[0]) if sides[0] > sides[1] else max(wanted, sides[0])
+                to, away = (self.dynamics.sole_centre(s, state.q, state.base_position, state.base_orientation)[:2]
+                            for s in (transfer.side, other_side(transfer.side)))  # fmt: skip
+                self.run_id, self.start = identifier, self.com.copy()
+                wanted_y = self.start[1] + activation.intensity * (to[1] - away[1])
+                end_y = min(wanted_y, to[1]) if to[1] > away[1] else max(wanted_y, to[1])
+                self.end = np.array([to[0], end_y])
             progress, _, _ = s_profile((state.time_s - activation.start) / activation.duration)
-            self.target_y = self.start_y + (self.end_y - self.start_y) * float(progress)
+            self.target = self.start + (self.end - self.start) * float(progress)
         dt = 0.0 if self._last_time is None else max(state.time_s - self._last_time, 0.0)
         self._last_time = state.time_s
-        error = self.target_y - self.com_y
+        error = self.target - self.com
         limit = self.INTEGRAL_LIMIT_M_S
-        self.integral = float(np.clip(self.integral + error * dt, -limit, limit))
+        self.integral = np.clip(self.integral + error * dt, -limit, limit)
         g = self.GAINS
-        command_m = g["kp"] * error + g["ki"] * self.integral - g["kd"] * float(state.base_linear_velocity[1])
-        self.activation = command_m / self.LATERAL_M_PER_UNIT
-        return self.pattern * self.activation
+        command_m = g["kp"] * error + g["ki"] * self.integral - g["kd"] * state.base_linear_velocity[:2]
+        self.activation = command_m / self.M_PER_UNIT
+        return self.activation @ self.patterns
 
 
 class LearnedLegBending:
@@ -218,7 +228,7 @@ class ExecutorCore:
         )
         # Gains are bounded for the step plus the state-to-command delay of the loop (a
         # torque computed from an old state acts like a longer explicit step).
-        self.balance = None if fixed_base else LateralBalance(self.dynamics, library)
+        self.balance = None if fixed_base else CentreOfMassBalance(self.dynamics, library)
         self._balance_offset = np.zeros(model.n_joints)
         self.controller = PostureController(self.dynamics, model.standing_posture(), time_step + feedback_delay)
         self.hold_posture: np.ndarray | None = None
