@@ -81,10 +81,11 @@ def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float =
     distance = float(pelvis[-1, 1] - pelvis[0, 1]) if len(pelvis) else 0.0
     duration = max(float(t1 - t0), 0.0)
     kinds = [s["status"] for s in observer.primitive_statuses]
+    completed = max((int(s.get("steps_completed") or 0) for s in observer.walk_statuses), default=0)
     return {
         "steps_planned": steps_planned,
-        "steps_completed": int(end.get("steps_completed", 0)) if end else 0,
-        "outcome": end["status"] if end else "timeout",
+        "steps_completed": completed,
+        "outcome": end["status"] if end else ("fell" if fell else "timeout"),
         "reason": end.get("reason") if end else None,
         "fell": fell,
         "distance_m": round(distance, 4),
