@@ -36,8 +36,9 @@ NODES = (
     ("planner", "humanoid_primitives.nodes.planner_node", True),
 )
 STOP_GRACE_S = 10.0
-# The executor needs the pelvis and the foot contacts only for its static-equilibrium term
-# and support feet; at 1 kHz each stream costs every Python subscriber a good part of a core.
+# The executor needs the pelvis and the foot contacts only for its slower terms (static
+# equilibrium, support feet, balance: every 10 ms); at 1 kHz each stream costs every Python
+# subscriber a good part of a core.
 BASE_STATE_PERIOD_S = 0.005
 
 

@@ -47,16 +47,32 @@ class WalkObserver(Node):
             self.create_subscription(String, topic, self._on_diagnostics(topic), 10)
 
     @staticmethod
-    def _on(store: list):
-        return lambda msg: store.append(json.loads(msg.data))
+    def _document(msg: String) -> dict | None:
+        """The JSON object of a message (anyone may publish on these topics), else None."""
+        try:
+            document = json.loads(msg.data)
+        except ValueError:
+            return None
+        return document if isinstance(document, dict) and isinstance(document.get("status", ""), str) else None
+
+    def _on(self, store: list):
+        def append(msg: String) -> None:
+            document = self._document(msg)
+            if document is not None and "status" in document:
+                store.append(document)
+
+        return append
 
     def _on_diagnostics(self, topic: str):
         def store(msg: String) -> None:
-            document = json.loads(msg.data)
+            document = self._document(msg)
+            if document is None:
+                return
             self.diagnostics[topic] = document
-            if "pelvis_m" in document:
+            pelvis, t = document.get("pelvis_m"), document.get("t")
+            if isinstance(pelvis, list) and len(pelvis) == 3 and isinstance(t, int | float):
                 self.fallen = self.fallen or bool(document.get("fallen"))
-                self.pelvis.append((document["t"], *document["pelvis_m"]))
+                self.pelvis.append((t, *pelvis))
 
         return store
 
@@ -69,12 +85,16 @@ class WalkObserver(Node):
 
 def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float = 0.6) -> dict:
     """The walk's figures (JSON-ready): distance and drift of the pelvis from the walk's
-    start to its end, falls, timing of the executor, primitive counts."""
+    start to its end (the first 1 Hz pelvis sample at or after it: the robot stands still
+    then), falls, timing of the executor, primitive counts."""
     started = next((s for s in observer.walk_statuses if s["status"] == "started"), None)
     end = observer.walk_end()
     t0 = started["t"] if started else (observer.pelvis[0][0] if observer.pelvis else 0.0)
-    pelvis = np.array([p for p in observer.pelvis if p[0] >= t0]) if observer.pelvis else np.zeros((0, 4))
-    t1 = end["t"] if end and end.get("t") is not None else (pelvis[-1, 0] if len(pelvis) else t0)
+    t1 = end["t"] if end and end.get("t") is not None else (observer.pelvis[-1][0] if observer.pelvis else t0)
+    # pelvis samples (1 Hz) from the walk's start up to the first one at or after its end
+    samples = [p for p in observer.pelvis if p[0] >= t0]
+    after_end = next((k for k, p in enumerate(samples) if p[0] >= t1), len(samples) - 1)
+    pelvis = np.array(samples[: after_end + 1]).reshape(-1, 4)
     simulator = observer.diagnostics.get("/simulator_diagnostics", {})
     executor = observer.diagnostics.get("/executor_diagnostics", {})
     fell = observer.fallen or (len(pelvis) > 0 and float(pelvis[:, 3].min()) < fall_height_m)

@@ -74,3 +74,24 @@ def test_standing_still_is_not_disturbed():
     assert not fell
     assert np.linalg.norm(state.base_position[:2]) < 0.01
     assert core.balance.target is None
+
+
+def test_a_simulator_reset_aborts_the_running_primitives():
+    import dataclasses
+
+    sim = HumanoidSim(SimConfig.from_yaml())
+    core = ExecutorCore(sim.model, PrimitiveLibrary.load(model=sim.model), None, sim.time_step)
+    try:
+        state = sim.reset(sim.model.standing_posture())
+        core.step(dataclasses.replace(state, time_s=1.0))
+        core.submit(protocol.parse_primitive_command('{"v": 1, "id": "a", "primitive": "arm_swing", "side": "left", '
+                                                     '"intensity": 0.5, "duration": 2.0}'))  # fmt: skip
+        core.step(dataclasses.replace(state, time_s=1.001))
+        core.take_statuses()
+        core.step(dataclasses.replace(state, time_s=0.001))  # the simulation restarted at t = 0
+        aborted = [json.loads(s) for s in core.take_statuses() if '"aborted"' in s]
+        assert aborted and aborted[0]["id"] == "a" and "reset" in aborted[0]["reason"]
+        assert not core.runs
+    finally:
+        core.close()
+        sim.close()

@@ -196,3 +196,26 @@ def test_the_planner_aborts_on_a_rejected_primitive_and_refuses_a_second_walk():
     assert statuses(out, "walk")[-1]["status"] == "aborted"
     assert statuses(out, "primitive") == [{"v": 1, "op": "cancel", "all": True}]
     assert statuses(planner.command('{"v": 1, "op": "stop"}', 0.3), "walk")[0]["status"] == "rejected"
+
+
+def test_the_planner_ignores_statuses_of_the_wrong_shape():
+    planner = WalkPlanner()
+    planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.0)
+    for status in (
+        {"id": ["w"], "status": "finished"},
+        {"id": {"a": 1}, "status": "aborted"},
+        {"id": None, "status": "contact", "feet": 5},
+        {"id": None, "status": "contact", "feet": None},
+    ):
+        assert planner.on_status(status, 0.1) == []
+    assert planner.walking
+
+
+def test_a_new_walk_of_the_same_name_gets_new_primitive_ids():
+    planner = WalkPlanner()
+    first = statuses(planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.0), "primitive")
+    planner.command('{"v": 1, "op": "stand"}', 0.1)
+    second = statuses(planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.2), "primitive")
+    assert {c["id"] for c in first}.isdisjoint({c["id"] for c in second})
+    assert planner.on_status({"id": first[0]["id"], "status": "aborted", "reason": "cancelled (all)"}, 0.3) == []
+    assert planner.walking

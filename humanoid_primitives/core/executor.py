@@ -344,7 +344,11 @@ class ExecutorCore:
 
     # -------------------------------------------------------------------- loop
     def step(self, state: SimState) -> np.ndarray:
-        """(n_joints,) N·m for ``state``; statuses of what started or ended go to the outbox."""
+        """(n_joints,) N·m for ``state``; statuses of what started or ended go to the outbox.
+        A state older than the last one means the simulation was reset: every primitive is
+        aborted and the new posture is held."""
+        if self.ticks and state.time_s < self.now - 1e-6:
+            self._restart()
         self.now = t = state.time_s
         q, dq = state.q, state.dq
         self._last_q = q
@@ -386,7 +390,7 @@ class ExecutorCore:
             if not run.started:
                 continue
             if run.learned:
-                torques, fell_back = self._learned_torques(run, state, q_ref, dq_ref, tau)
+                torques, fell_back = self._learned_torques(run, state)
                 tau[run.joints] = torques
                 if fell_back:
                     fallback_sum += float(np.abs(torques).sum())
@@ -418,7 +422,7 @@ class ExecutorCore:
         tau, _ = self.dynamics.standing_torques(state.q, state.base_position, state.base_orientation, support)
         return tau
 
-    def _learned_torques(self, run: _Run, state: SimState, q_ref, dq_ref, hold_tau) -> tuple[np.ndarray, bool]:
+    def _learned_torques(self, run: _Run, state: SimState) -> tuple[np.ndarray, bool]:
         side, joints = run.command.side, run.joints
         speed = speed_from_duration(run.duration)
         q_leg, dq_leg = state.q[joints], state.dq[joints]
@@ -455,6 +459,14 @@ class ExecutorCore:
                 self.hold_posture += run.instance.contribution(self.now)[0]
         del self.runs[run.command.id]
         self.outbox.append(protocol.status_message(status, run.command.id, self.now, **fields))
+
+    def _restart(self) -> None:
+        for run in list(self.runs.values()):
+            self._end(run, "aborted", reason="the simulation was reset")
+        self.hold_posture = None
+        self._balance_offset = np.zeros(self.model.n_joints)
+        if self.balance is not None:
+            self.balance = CentreOfMassBalance(self.dynamics, self.library)
 
     def abort_learned(self, reason: str) -> None:
         """End every started learned primitive (e.g. the state went stale)."""

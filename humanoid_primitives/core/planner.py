@@ -37,6 +37,7 @@ from humanoid_primitives.core.robot_model import SIDES, other_side
 DOUBLE_SUPPORT_SHARE = 0.6
 INCLINATION_INTENSITY = 0.35
 MIN_BENDING_INTENSITY = 0.2
+CANCEL_ALL = json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})
 BENDING_DURATION_RANGE_S = (0.4, 0.9)
 
 
@@ -101,7 +102,7 @@ class WalkPlanner:
             return [("walk", self._status("accepted", now, op="stop"))]
         # stand: everything ends now; the executor holds the posture it is in
         out = [("walk", self._status("accepted", now, op="stand"))]
-        out.append(("primitive", json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})))
+        out.append(("primitive", CANCEL_ALL))
         return out + self._end("stopped", now)
 
     def _status(self, status: str, now: float, **fields) -> str:
@@ -115,7 +116,8 @@ class WalkPlanner:
 
     # ------------------------------------------------------------------ phases
     def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float):
-        identifier = f"{self.walk_id[:40]}-{self.steps_completed}-{role}"
+        # the walk's number keeps the ids of a walk apart from a former one of the same name
+        identifier = f"{self.walk_id[:32]}.{self._walks}-{self.steps_completed}-{role}"
         self._pending[identifier] = role
         self._phase_ids.add(identifier)
         document = {"v": protocol.PROTOCOL_VERSION, "id": identifier, "primitive": primitive, "intensity": intensity,
@@ -141,10 +143,15 @@ class WalkPlanner:
             out.append(self._issue("inclination", "inclination", None, INCLINATION_INTENSITY, span))
         return out
 
+    @property
+    def _half_swing(self) -> float:
+        """s: half of the single support (bending, then stretching)."""
+        return (1.0 - DOUBLE_SUPPORT_SHARE) * self.duration / 2
+
     def _swing(self) -> list[tuple[str, str]]:
         self._enter("swing")
         self._stretching = False
-        half = (1.0 - DOUBLE_SUPPORT_SHARE) * self.duration / 2
+        half = self._half_swing
         low, high = BENDING_DURATION_RANGE_S
         bending = min(max(half, low), high)
         intensity = max(self.intensity, MIN_BENDING_INTENSITY)
@@ -172,17 +179,18 @@ class WalkPlanner:
 
     # ------------------------------------------------------------------ events
     def on_status(self, status: dict, now: float) -> list[tuple[str, str]]:
-        """Handle one /primitive_status document (already decoded)."""
+        """Handle one /primitive_status document (already decoded; anyone may publish there,
+        so documents of the wrong shape are ignored)."""
         identifier = status.get("id")
         if identifier is None and status.get("status") == "contact":
-            return self._on_contact(status.get("feet", []), now)
-        if not self.walking or identifier not in self._pending:
+            feet = status.get("feet")
+            return self._on_contact(feet, now) if isinstance(feet, list) else []
+        if not self.walking or not isinstance(identifier, str) or identifier not in self._pending:
             return []
         kind = status.get("status")
         if kind in ("rejected", "aborted"):
             reason = f"{identifier} {kind}: {status.get('field', '')} {status.get('reason', '')}".strip()
-            cancel = ("primitive", json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True}))
-            return [cancel, *self._end("aborted", now, reason=reason)]
+            return [("primitive", CANCEL_ALL), *self._end("aborted", now, reason=reason)]
         if kind != "finished":
             return []
         role = self._pending.pop(identifier)
@@ -191,8 +199,7 @@ class WalkPlanner:
             return self._swing()
         if self.phase == "swing" and role == "bending":
             self._stretching = True
-            half = (1.0 - DOUBLE_SUPPORT_SHARE) * self.duration / 2
-            return [self._issue("stretching", "leg_stretching", self.swing_side, self.intensity, half)]
+            return [self._issue("stretching", "leg_stretching", self.swing_side, self.intensity, self._half_swing)]
         if self.phase == "swing" and role == "stretching":
             return self._half_step_done(now)
         if self.phase == "closing" and not self._phase_ids:

@@ -57,6 +57,7 @@ MAX_MESSAGE_BYTES = 16_384
 MAX_DEPTH = 4  # a schedule is {"commands": [{...}]}: depth 3
 MAX_ABS_NUMBER = 1e6
 MAX_SCHEDULE_LENGTH = 64
+MIN_DURATION_S = 0.01
 MAX_DURATION_S = 60.0
 PAST_TOLERANCE_S = 0.01
 ID_PATTERN = re.compile(r"[A-Za-z0-9_.:\-]{1,64}")
@@ -130,6 +131,12 @@ def _nesting_depth(text: str) -> int:
     return deepest
 
 
+def readable_id(document: dict) -> str | None:
+    """The document's ``id`` when it is a valid one (to name in a rejection), else None."""
+    identifier = document.get("id")
+    return identifier if isinstance(identifier, str) and ID_PATTERN.fullmatch(identifier) else None
+
+
 def decode(text: str | bytes) -> dict:
     """The JSON object of one message, checked for size, depth, number range, duplicate
     keys and version; ProtocolError otherwise."""
@@ -156,8 +163,7 @@ def decode(text: str | bytes) -> dict:
         raise ProtocolError("", f"invalid JSON: {str(error)[:80]}") from None
     if not isinstance(document, dict):
         raise ProtocolError("", f"expected a JSON object, got {type(document).__name__}")
-    identifier = document.get("id")
-    identifier = identifier if isinstance(identifier, str) and ID_PATTERN.fullmatch(identifier) else None
+    identifier = readable_id(document)
     if "v" not in document:
         raise ProtocolError("v", f"missing (this is protocol version {PROTOCOL_VERSION})", identifier)
     if document["v"] != PROTOCOL_VERSION or isinstance(document["v"], bool):
@@ -255,7 +261,7 @@ _START_FIELDS = {"id", "primitive", "side", "intensity", "duration", "start"}
 
 
 def _start_command(document: dict, prefix: str = "", allowed_extra: frozenset = frozenset()) -> StartCommand:
-    identifier = document.get("id") if isinstance(document.get("id"), str) else None
+    identifier = readable_id(document)
     fields = _Fields(document, _START_FIELDS | allowed_extra, prefix, identifier)
     identifier = fields.identifier()
     primitive = document.get("primitive")
@@ -272,7 +278,7 @@ def _start_command(document: dict, prefix: str = "", allowed_extra: frozenset = 
         primitive=primitive,
         side=side,
         intensity=intensity,
-        duration=fields.number("duration", 0.0, MAX_DURATION_S, low_open=True),
+        duration=fields.number("duration", MIN_DURATION_S, MAX_DURATION_S),
         start=fields.number("start", 0.0, MAX_ABS_NUMBER),
     )
 
@@ -281,7 +287,7 @@ def parse_primitive_command(text: str | bytes) -> PrimitiveCommand:
     """A /primitive_commands message (see the module text); ProtocolError naming the field."""
     document = decode(text)
     op = document.get("op", "start")
-    identifier = document.get("id") if isinstance(document.get("id"), str) else None
+    identifier = readable_id(document)
     if op == "start":
         return _start_command(document, allowed_extra=frozenset({"v", "op"}))
     if op == "schedule":
@@ -306,7 +312,7 @@ def parse_primitive_command(text: str | bytes) -> PrimitiveCommand:
         update = UpdateCommand(
             fields.identifier(),
             fields.number("intensity", 0.0, 1.0),
-            fields.number("duration", 0.0, MAX_DURATION_S, low_open=True),
+            fields.number("duration", MIN_DURATION_S, MAX_DURATION_S),
         )
         if update.intensity is None and update.duration is None:
             raise fields.error("intensity", "an update needs intensity or duration")
@@ -344,7 +350,7 @@ class WalkCommand:
 def parse_walk_command(text: str | bytes) -> WalkCommand:
     """A /walk_commands message (see the module text); ProtocolError naming the field."""
     document = decode(text)
-    identifier = document.get("id") if isinstance(document.get("id"), str) else None
+    identifier = readable_id(document)
     op = document.get("op")
     if op not in ("walk", "set", "stop", "stand"):
         raise ProtocolError("op", f"must be walk, set, stop or stand, got {json.dumps(op)[:40]}", identifier)

@@ -67,6 +67,10 @@ class FixedRateLoop:
         self.running = True
         self._thread: threading.Thread | None = None
 
+    @property
+    def on_own_thread(self) -> bool:
+        return self._thread is not None
+
     def start(self) -> None:
         prefer_loop_threads()
         self._thread = threading.Thread(target=self.run, name=self.name, daemon=True)
@@ -138,21 +142,22 @@ def run_node(factory: Callable[[], Node], name: str, args=None) -> None:
     node = None
     failed = False
     try:
-        node = factory()
-        kind = typed_parameter(node, "spin_executor", "single_threaded", str)
-        executor = make_executor(kind)
-        executor.add_node(node)
-        if hasattr(node, "spin_with"):  # a node whose fixed-rate loop runs the callbacks between ticks
-            node.spin_with(executor)
-        # spin_once in a loop: the EventsExecutor's own spin() never returns here (it
-        # ignores the shutdown that SIGINT/SIGTERM cause).
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        try:
+            node = factory()
+            executor = make_executor(typed_parameter(node, "spin_executor", "single_threaded", str))
+        except ValueError as error:  # a bad parameter (only here: later errors keep their traceback)
+            print(f"{name}: {error}", file=sys.stderr)
+            failed = True
+        if not failed:
+            executor.add_node(node)
+            if hasattr(node, "spin_with"):  # a node whose fixed-rate loop runs the callbacks between ticks
+                node.spin_with(executor)
+            # spin_once in a loop: the EventsExecutor's own spin() never returns here (it
+            # ignores the shutdown that SIGINT/SIGTERM cause).
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as error:  # a bad parameter: say which, without a traceback
-        print(f"{name}: {error}", file=sys.stderr)
-        failed = True
     finally:
         if node is not None:
             failed = failed or getattr(node, "loop_error", None) is not None

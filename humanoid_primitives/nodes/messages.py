@@ -15,8 +15,8 @@ topic          type                         content
                                             inner, heel outer, ball inner, ball outer, toe inner,
                                             toe outer), then the centre of pressure x, y (m,
                                             world; 0 when the foot is unloaded) and the foot's
-                                            total normal force (N). The time is the last
-                                            /clock (it is published just before).
+                                            total normal force (N). It has no stamp: it belongs
+                                            to the /base_state published just before it.
 ============== ============================ ===================================================
 
 QoS: the simulator publishes state reliably with depth 1 so that any subscriber, best-effort
@@ -195,10 +195,17 @@ class StateSynchronizer:
         cop[loaded, :2] = contacts[loaded, 6:8]
         cop[loaded, 2] = 0.0
         order = self._reorder(list(joints.name))
+        n = len(joints.name)
+        if len(joints.position) != n or len(joints.velocity) != n:
+            raise ValueError(f"/joint_states has {n} names but {len(joints.position)} positions, "
+                             f"{len(joints.velocity)} velocities")  # fmt: skip
+        q, dq = np.asarray(joints.position, float)[order], np.asarray(joints.velocity, float)[order]
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            raise ValueError("/joint_states has non-finite positions or velocities")
         return SimState(
             time_s=time_s,
-            q=np.asarray(joints.position, float)[order],
-            dq=np.asarray(joints.velocity, float)[order],
+            q=q,
+            dq=dq,
             tau=np.asarray(joints.effort, float)[order],
             base_position=np.array([pose.position.x, pose.position.y, pose.position.z]),
             base_orientation=orientation,

@@ -179,9 +179,12 @@ class SimulatorNode(Node):
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Stand the robot up again in double support at t = 0 (in realtime mode the loop
-        thread does it between two steps; the last command is dropped)."""
-        if self.clock_mode == "lockstep":
-            self._reset()
+        thread does it between two steps; the last command is dropped). When the loop runs
+        in this very thread (the node's own process), this callback runs between two steps
+        already, so it resets at once."""
+        if self.clock_mode == "lockstep" or not self.loop.on_own_thread:
+            with self._lock:
+                self._reset()
         else:
             self._reset_done.clear()
             with self._lock:
@@ -199,7 +202,8 @@ class SimulatorNode(Node):
         self._latest_tau = None
         self.watchdog = CommandWatchdog(self.watchdog.timeout)
         self.fallen = False
-        self._publish(self._last_state)
+        self._next_clock_s = self._next_base_s = 0.0
+        self._publish(self._last_state, every_topic=True)
         self.get_logger().info("reset to standing")
 
     # ----------------------------------------------------------------- loop
