@@ -40,7 +40,7 @@ class RigidBodyDynamics:
         self._joint_ids, self._link_index = robot_indices(self._pb, self.robot_id, self.model)
         self._joint_id_list = [int(j) for j in self._joint_ids]
         self._all_links = list(range(self._pb.getNumJoints(self.robot_id)))
-        self._link_masses: np.ndarray | None = None
+        self._link_masses = np.array([self._pb.getDynamicsInfo(self.robot_id, i)[0] for i in [-1, *self._all_links]])
         self.n = self.model.n_joints
         self._pose_key: tuple | None = None
 
@@ -211,10 +211,6 @@ class RigidBodyDynamics:
     def center_of_mass(self, q: np.ndarray, base_position, base_orientation) -> np.ndarray:
         """(3,) m: the whole robot's centre of mass in the world."""
         self._set_configuration(self._check(q), base_position, base_orientation)
-        if self._link_masses is None:
-            self._link_masses = np.array(
-                [self._pb.getDynamicsInfo(self.robot_id, i)[0] for i in [-1, *self._all_links]]
-            )
         states = self._pb.getLinkStates(self.robot_id, self._all_links, computeForwardKinematics=True)
         positions = np.array([self._pb.getBasePositionAndOrientation(self.robot_id)[0], *(s[0] for s in states)])
         return self._link_masses @ positions / self._link_masses.sum()

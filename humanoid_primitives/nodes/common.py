@@ -95,10 +95,10 @@ class FixedRateLoop:
                 self.timer.pause()
             else:
                 self.timer.tick_done()
-            deadline = self.timer.next_deadline()
             if executor is None:
-                time.sleep(max(0.0, deadline - time.perf_counter()))
+                self.timer.sleep()
                 continue
+            deadline = self.timer.next_deadline()
             while (remaining := deadline - time.perf_counter()) > 0 and context.ok():
                 executor.spin_once(timeout_sec=remaining)
 
