@@ -129,3 +129,47 @@ def test_posture_controller_holds_the_robot_standing(dynamics, robot_model):
         assert not sim.has_fallen(state)
         assert np.linalg.norm(state.base_position - start) < 0.01
         assert state.contact_forces.sum() == pytest.approx(robot_model.total_mass * GRAVITY_MPS2, rel=0.02)
+
+
+def test_standing_torques_honour_a_load_share(dynamics, robot_model):
+    """A fixed vertical split between two feet (it was a singular system before)."""
+    q = robot_model.standing_posture(0.5)
+    _, wrenches = dynamics.standing_torques(q, (0, 0, 0.9), (0, 0, 0, 1), ("left", "right"), [0.8, 0.2])
+    weight = robot_model.total_mass * GRAVITY_MPS2
+    np.testing.assert_allclose(wrenches[:, 2], [0.8 * weight, 0.2 * weight], rtol=1e-9)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_leg_inverse_kinematics_inverts_the_forward_kinematics(dynamics, robot_model, side):
+    from humanoid_primitives.core.leg import LegKinematics
+
+    leg = LegKinematics(robot_model, side)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = robot_model.standing_posture(0.5)
+        q[leg.indices] += rng.uniform(-0.3, 0.3, 6)
+        q[leg.indices[3]] = rng.uniform(0.2, 1.5)  # knee flexed: the solution is unique
+        base_position = rng.normal(0, 0.1, 3) + [0, 0, 0.9]
+        base_orientation = rng.normal(0, 0.1, 4) + [0, 0, 0, 1]
+        base_orientation /= np.linalg.norm(base_orientation)
+        ankle, foot = dynamics.link_pose(f"{side}_foot", q, base_position, base_orientation)
+        solved = leg.solve(base_position, _rotation(base_orientation), ankle, _rotation(foot))
+        np.testing.assert_allclose(solved, q[leg.indices], atol=1e-6)
+
+
+def test_leg_inverse_kinematics_stretches_towards_an_out_of_reach_target(robot_model):
+    from humanoid_primitives.core.leg import LegKinematics
+
+    leg = LegKinematics(robot_model, "left")
+    solved = leg.solve((0, 0, 0.9), np.eye(3), (0.0, 0.09, -0.5), np.eye(3))  # 1.4 m below the hip
+    assert np.all(np.isfinite(solved))
+    assert solved[3] == pytest.approx(robot_model.lower_limits[leg.indices[3]], abs=1e-3)
+
+
+def test_leg_inverse_kinematics_refuses_another_leg_structure(robot_model):
+    from humanoid_primitives.core.leg import LegKinematics
+    from humanoid_primitives.core.robot_model import RobotModel
+
+    text = robot_model.urdf_text.replace('<origin xyz="0 0 -0.42875"', '<origin xyz="0.02 0 -0.42875"', 1)
+    with pytest.raises(ValueError, match="not a yaw-roll-pitch"):
+        LegKinematics(RobotModel(text), "left")

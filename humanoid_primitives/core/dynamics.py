@@ -258,11 +258,12 @@ class RigidBodyDynamics:
         weights = np.tile([3.0, 3.0, 1.0, 1.0, 1.0, 0.3], len(support))  # cost of Fx Fy Fz Mx My Mz
         if load_share is not None:
             share = np.asarray(load_share, float)
-            fz_rows = np.zeros((len(support), 6 * len(support)))
-            for k in range(len(support)):
+            # The shares sum to 1 and the total is fixed by the base rows: all but the last foot.
+            fz_rows = np.zeros((len(support) - 1, 6 * len(support)))
+            for k in range(len(support) - 1):
                 fz_rows[k, 6 * k + 2] = 1.0
             A = np.vstack([A, fz_rows])
-            rhs = np.concatenate([base_wrench, share * base_wrench[2]])
+            rhs = np.concatenate([base_wrench, share[:-1] * base_wrench[2]])
         else:
             rhs = base_wrench
         W_inv = np.diag(1.0 / weights)

@@ -79,3 +79,76 @@ def bending_target(leg: SwingLeg, library: PrimitiveLibrary, intensity: float, r
     posture (3,) rad. A larger bending puts the target higher (and further forward)."""
     amplitudes = library["leg_bending"].amplitudes(leg.model, leg.side)[leg.indices]
     return leg.ankle_position(np.asarray(reference, float) + intensity * amplitudes)
+
+
+# ------------------------------------------------------------------ whole-leg kinematics
+WHOLE_LEG_JOINTS = ("hip_z", "hip_x", "hip_y", "knee", "ankle_y", "ankle_x")
+
+
+def rotation_x(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rotation_y(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+class LegKinematics:
+    """Closed-form inverse kinematics of one six-joint leg (hip yaw-roll-pitch about one
+    point, knee pitch, ankle pitch-roll about one point), as for the HRP legs in Kajita et
+    al., *Introduction to Humanoid Robotics* (2014), section 2.5.
+
+    The URDF is checked for that structure when the object is built. Poses are in the world
+    frame: positions (3,) m, rotations (3, 3). The ankle is the foot link's origin. Angles
+    come back in :data:`WHOLE_LEG_JOINTS` order (rad, signs as in the README: pitch positive
+    is hip extension, knee flexion, ankle plantarflexion), with ``indices`` their positions
+    in the robot's joint vector. Out-of-reach targets are clamped to the stretched leg (the
+    knee at its lower limit), so the answer is always finite.
+    """
+
+    def __init__(self, model: RobotModel, side: str) -> None:
+        names = [f"{side}_{j}" for j in WHOLE_LEG_JOINTS]
+        self.side = side
+        self.indices = np.array([model.joint_index[n] for n in names])
+        origin = model.joint_origin
+        between = [origin[n] for n in names[1:3] + names[5:6]]
+        axes = [model.joints[i].axis for i in self.indices]
+        expected = [(0, 0, 1), (1, 0, 0), (0, 1, 0), (0, 1, 0), (0, 1, 0), (1, 0, 0)]
+        thigh, shank = origin[names[3]], origin[names[4]]
+        if (
+            any(np.linalg.norm(v) > 1e-9 for v in between)
+            or [tuple(a) for a in axes] != expected
+            or np.linalg.norm(thigh[:2]) > 1e-9
+            or np.linalg.norm(shank[:2]) > 1e-9
+        ):
+            raise ValueError(f"the {side} leg of {model.source} is not a yaw-roll-pitch / pitch / pitch-roll leg")
+        self.hip_offset = origin[names[0]].copy()  # (3,) m, the hip in the pelvis frame
+        self.thigh_m = float(-thigh[2])
+        self.shank_m = float(-shank[2])
+        self.knee_lower = float(model.lower_limits[self.indices[3]])
+
+    def solve(
+        self, pelvis_position, pelvis_rotation: np.ndarray, ankle_position, foot_rotation: np.ndarray
+    ) -> np.ndarray:
+        """(6,) rad that put the ankle at ``ankle_position`` with the foot turned
+        ``foot_rotation``, the pelvis at ``pelvis_position`` turned ``pelvis_rotation``."""
+        hip = np.asarray(pelvis_position, float) + pelvis_rotation @ self.hip_offset
+        r = foot_rotation.T @ (hip - np.asarray(ankle_position, float))  # the hip seen from the ankle
+        a, b = self.thigh_m, self.shank_m
+        reach = float(np.linalg.norm(r))
+        longest = np.sqrt(a * a + b * b + 2 * a * b * np.cos(self.knee_lower))
+        reach = min(max(reach, abs(a - b) + 1e-6), longest)
+        cos_knee = (reach * reach - a * a - b * b) / (2 * a * b)
+        knee = float(np.arccos(np.clip(cos_knee, -1.0, 1.0)))
+        alpha = float(np.arcsin(np.clip(a * np.sin(knee) / reach, -1.0, 1.0)))
+        ankle_x = float(np.arctan2(r[1], r[2]))
+        ankle_y = float(-np.arctan2(r[0], np.sign(r[2]) * np.hypot(r[1], r[2])) - alpha)
+        hip_rotation = pelvis_rotation.T @ foot_rotation @ rotation_x(-ankle_x) @ rotation_y(-(knee + ankle_y))
+        hip_z = float(np.arctan2(-hip_rotation[0, 1], hip_rotation[1, 1]))
+        hip_x = float(
+            np.arctan2(hip_rotation[2, 1], -hip_rotation[0, 1] * np.sin(hip_z) + hip_rotation[1, 1] * np.cos(hip_z))
+        )
+        hip_y = float(np.arctan2(-hip_rotation[2, 0], hip_rotation[2, 2]))
+        return np.array([hip_z, hip_x, hip_y, knee, ankle_y, ankle_x])
