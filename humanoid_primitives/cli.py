@@ -75,6 +75,17 @@ def _plot(args: argparse.Namespace) -> int:
     if args.figure == "composition":
         print(f"wrote {plots.plot_composition(args.output or Path('composition.png'))}")
         return 0
+    if args.figure == "run":
+        try:
+            written = plots.figures_from_recording(
+                args.recording, args.output or args.recording.parent, animate=not args.no_animation
+            )
+        except (OSError, ValueError) as error:
+            print(f"hp plot run: {error}", file=sys.stderr)
+            return 1
+        for path in written:
+            print(f"wrote {path}")
+        return 0
     from humanoid_primitives.core.gait import kinematic_walk, replay_with_servo
     from humanoid_primitives.core.primitives import PrimitiveLibrary
     from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
@@ -210,6 +221,12 @@ def build_parser() -> argparse.ArgumentParser:
     stick.add_argument("--step-intensity", type=_intensity, default=1.0, help="step intensity in (0, 1] (default 1)")
     stick.add_argument("--spacing", type=_seconds, default=1.0, help="seconds between drawn frames (default 1)")
     stick.add_argument("--output", type=Path, help="PNG to write (default stick.png)")
+    recorded = plot_sub.add_parser(
+        "run", help="stick diagram, joint trajectories and GIF of a recorded run (an MCAP file from hp launch --walk)"
+    )
+    recorded.add_argument("recording", type=Path, help="the run's .mcap file")
+    recorded.add_argument("--output", type=Path, help="directory for the figures (default: the recording's)")
+    recorded.add_argument("--no-animation", action="store_true", help="skip the GIF")
     plot.set_defaults(run=_plot)
 
     from humanoid_primitives import introspection, launch

@@ -176,6 +176,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--intensity", type=float, help="step intensity of the --walk scenario (0, 1]")
     parser.add_argument("--duration", type=float, help="s per half-step of the --walk scenario")
     parser.add_argument("--report", metavar="FILE", help="write the --walk summary as JSON")
+    parser.add_argument(
+        "--output",
+        metavar="DIR",
+        default="walk_output",
+        help="--walk: directory for the run's recording (run.mcap) and figures (default walk_output)",
+    )
+    parser.add_argument("--no-figures", action="store_true", help="--walk: record, but draw no figures")
     parser.add_argument("--timeout", type=float, default=None, help="s of wall time before the scenario gives up")
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
     parser.add_argument(

@@ -210,3 +210,101 @@ def plot_leg_bending(path: Path, paper_trials: list, random_trials: list) -> Pat
     figure.suptitle("Learned leg bending in closed loop: o start, x target of the intensity, . reached")
     save_figure(figure, path)
     return Path(path)
+
+
+# ------------------------------------------------------------------ recorded runs
+RECORDED_JOINTS = ("hip_y", "knee", "ankle_y", "hip_x")
+
+
+def _primitive_intervals(statuses: list[dict]) -> list[tuple[str, float, float]]:
+    """(label, start, end) in s of every primitive that started, from its statuses."""
+    started: dict[str, tuple[str, float]] = {}
+    intervals = []
+    for status in statuses:
+        identifier, t = status.get("id"), status.get("t")
+        if not isinstance(identifier, str) or not isinstance(t, int | float):
+            continue
+        if status.get("status") == "started":
+            label = f"{status.get('primitive', '?')}" + (f" ({status['side']})" if status.get("side") else "")
+            started[identifier] = (label, float(t))
+        elif status.get("status") in ("finished", "aborted") and identifier in started:
+            label, start = started.pop(identifier)
+            intervals.append((label, start, float(t)))
+    return intervals
+
+
+def plot_recorded_joints(path: Path, run, model: RobotModel | None = None) -> Path:
+    """The composed joint trajectories of a recorded run (``recording.RecordedRun``): the
+    leg joints of both sides over time, with the interval of every primitive that ran
+    (the recorded counterpart of the paper's Fig. 4)."""
+    model = model or RobotModel.load()
+    index = {name: k for k, name in enumerate(run.joint_names)}
+    intervals = _primitive_intervals(run.statuses)
+    labels = sorted({label for label, _, _ in intervals})
+    colours = dict(zip(labels, plt.cm.tab20(np.linspace(0, 1, max(len(labels), 1)))))
+    figure, axes = plt.subplots(len(RECORDED_JOINTS), 1, figsize=(10, 8), sharex=True)
+    for axis, joint in zip(axes, RECORDED_JOINTS):
+        for side, style in zip(SIDES, ("-", "--")):
+            name = f"{side}_{joint}"
+            if name in index:
+                axis.plot(run.t, np.degrees(run.q[:, index[name]]), style, label=side, color="black", linewidth=1.2)
+        for label, start, end in intervals:
+            axis.axvspan(start, end, alpha=0.12, color=colours[label])
+        axis.set_ylabel(f"{joint} (deg)")
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper right")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colours[label], alpha=0.4) for label in labels]
+    if handles:
+        figure.legend(handles, labels, fontsize=7, loc="lower center", ncol=4)
+    axes[-1].set_xlabel("sim time (s)")
+    axes[0].set_title("recorded leg joints (solid left, dashed right) and the primitives that ran")
+    figure.subplots_adjust(bottom=0.16)
+    save_figure(figure, path)
+    return Path(path)
+
+
+def write_animation(path: Path, run, fps: float = 15.0, width: int = 480, height: int = 360) -> Path:
+    """An animated GIF of a recorded run rendered headless with pybullet's TinyRenderer,
+    ``fps`` frames per second of sim time (played at that rate)."""
+    from PIL import Image
+
+    from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+
+    times = np.arange(run.t[0], run.t[-1] + 1e-9, 1.0 / fps)
+    rows = np.clip(np.searchsorted(run.t, times), 0, len(run.t) - 1)
+    positions, orientations = run.base_at(run.t[rows])
+    frames = []
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        for row, position, orientation in zip(rows, positions, orientations):
+            sim.show_pose(run.q[row], position, orientation)
+            frames.append(Image.fromarray(sim.render(width, height)))
+    if not frames:
+        raise ValueError("the recording has no frames to animate")
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    frames[0].save(partial, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0)
+    partial.replace(path)
+    return path
+
+
+def figures_from_recording(recording: Path, directory: Path, animate: bool = True) -> list[Path]:
+    """Stick diagram, joint trajectories and (``animate``) a GIF of a recorded run, written
+    into ``directory``; returns their paths."""
+    from humanoid_primitives.recording import read_recording
+
+    model = RobotModel.load()
+    run = read_recording(recording, model.joint_names)
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    positions, orientations = run.base_at(run.t)
+    title = (
+        f"recorded run {Path(recording).name}: {run.t[-1] - run.t[0]:.1f} s, "
+        f"pelvis x {positions[0, 0]:+.2f} -> {positions[-1, 0]:+.2f} m, lowest pelvis {positions[:, 2].min():.2f} m"
+    )
+    written = [
+        plot_stick(directory / "stick.png", run.t, run.q, positions, orientations, 0.5, title),
+        plot_recorded_joints(directory / "joints.png", run, model),
+    ]
+    if animate:
+        written.append(write_animation(directory / "walk.gif", run))
+    return written

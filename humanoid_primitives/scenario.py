@@ -4,9 +4,11 @@ follows the walk, and summarizes it.
 The client is an ordinary ROS 2 participant in the launcher's process (its own rclpy
 context): it waits until the simulator publishes and the planner listens, sends
 ``{"op": "walk", "steps": N}`` on /walk_commands, and records /walk_status,
-/primitive_status and the nodes' diagnostics (with the pelvis position, once a second;
-the 1 kHz streams would cost this process a good part of a core) until the walk
-finishes, stops, aborts, the robot falls, a node dies, or the timeout passes.
+/primitive_status and the nodes' diagnostics (with the pelvis position, once a second)
+until the walk finishes, stops, aborts, the robot falls, a node dies, or the timeout
+passes. Meanwhile every message of the graph's topics goes, still serialized, into
+``OUTPUT/run.mcap`` (:mod:`humanoid_primitives.recording`); afterwards the figures of the
+run are drawn from that file (``hp plot run`` draws them again).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import json
 import os
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -25,6 +28,7 @@ from std_msgs.msg import String
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
 from humanoid_primitives.nodes.common import COMMAND_QOS
+from humanoid_primitives.recording import McapRecorder
 
 STARTUP_TIMEOUT_S = 60.0
 END_STATUSES = ("finished", "stopped", "aborted", "rejected")
@@ -142,6 +146,8 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
     observer = WalkObserver(context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(observer)
+    output = Path(args.output)
+    recorder = McapRecorder(observer, output / "run.mcap")
 
     def give_up() -> bool:
         dead = launcher.dead_node()
@@ -180,13 +186,23 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
         )
         _wait(executor, lambda: False, 1.2, give_up)  # one more round of diagnostics
         summary = summarize(observer, args.walk, fall_height)
+        summary["recording"] = str(recorder.close())
         for key, value in summary.items():
             launcher.say("summary", f"{key}: {json.dumps(value)}")
         if args.report:
             paths.write_atomically(args.report, (json.dumps(summary, indent=2) + "\n").encode())
             launcher.say("summary", f"wrote {args.report}")
+        if not args.no_figures:
+            from humanoid_primitives import plots  # matplotlib: only when drawing
+
+            try:
+                for path in plots.figures_from_recording(recorder.path, output):
+                    launcher.say("figures", f"wrote {path}")
+            except (OSError, ValueError) as error:
+                launcher.say("figures", f"failed: {error}")
         return 0 if summary["outcome"] == "finished" and not summary["fell"] else 1
     finally:
+        recorder.close()
         executor.shutdown()
         observer.destroy_node()
         context.try_shutdown()

@@ -100,10 +100,14 @@ def test_bad_launcher_options_are_refused():
 
 
 @pytest.mark.slow
-def test_the_walk_scenario_prints_a_summary_and_writes_a_report(tmp_path):
+def test_the_walk_scenario_prints_a_summary_and_writes_a_report_a_recording_and_figures(tmp_path):
+    from humanoid_primitives.recording import read_recording
+
     report = tmp_path / "walk.json"
     started = time.monotonic()
-    launcher = start_launcher("--walk", "1", "--duration", "2.0", "--report", str(report), *HELD_PELVIS)
+    launcher = start_launcher(
+        "--walk", "1", "--duration", "2.0", "--report", str(report), "--output", str(tmp_path), *HELD_PELVIS
+    )
     output, _ = launcher.communicate(timeout=240)
     assert launcher.returncode == 0, output[-3000:]
     summary = json.loads(report.read_text())
@@ -112,3 +116,9 @@ def test_the_walk_scenario_prints_a_summary_and_writes_a_report(tmp_path):
     assert summary["executor_loop"]["ticks"] > 1000
     assert "[summary] steps_completed: 1" in output
     assert time.monotonic() - started < 240
+    run = read_recording(summary["recording"])
+    assert run.t[-1] - run.t[0] >= summary["duration_s"] and run.q.shape[1] == 32
+    started_ids = {s["id"] for s in run.statuses if s["status"] == "started"}
+    assert len(started_ids) == summary["primitives_started"]  # nothing lost on the command topics
+    for figure in ("stick.png", "joints.png", "walk.gif"):
+        assert (tmp_path / figure).stat().st_size > 10_000, output[-2000:]

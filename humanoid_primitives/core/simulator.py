@@ -390,6 +390,12 @@ class HumanoidSim:
             return np.asarray(self._pb.getBasePositionAndOrientation(self.robot_id)[0])
         return np.asarray(self._pb.getLinkState(self.robot_id, index, computeForwardKinematics=True)[4])
 
+    def show_pose(self, q: np.ndarray, base_position, base_orientation) -> None:
+        """Put the robot in a pose without simulating (for rendering a recorded run):
+        ``q`` (n_joints,) rad, pelvis position (3,) m and orientation (4,) xyzw."""
+        self._pb.resetBasePositionAndOrientation(self.robot_id, list(base_position), list(base_orientation))
+        self._pb.resetJointStatesMultiDof(self.robot_id, [int(j) for j in self._joint_ids], [[float(a)] for a in q])
+
     def render(
         self, width: int = 640, height: int = 480, target: np.ndarray | None = None, yaw_deg: float = 60.0
     ) -> np.ndarray:
