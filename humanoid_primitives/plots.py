@@ -11,11 +11,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pybullet  # noqa: E402
 
 from humanoid_primitives import paths  # noqa: E402
 from humanoid_primitives.core import anthropometry  # noqa: E402
-from humanoid_primitives.core.dynamics import RigidBodyDynamics  # noqa: E402
+from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix  # noqa: E402
 from humanoid_primitives.core.primitives import PrimitiveLibrary, Schedule  # noqa: E402
 from humanoid_primitives.core.robot_model import SIDES, RobotModel  # noqa: E402
 
@@ -118,7 +117,7 @@ def stick_points(dynamics: RigidBodyDynamics, q: np.ndarray, base_position, base
                     else (model.parent_of[name], model.fixed_offset[name])
                 )
                 position, orientation = dynamics.link_pose(parent, q, base_position, base_orientation)
-                rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation.tolist()), (3, 3))
+                rotation = rotation_matrix(orientation)
                 points[name] = position + rotation @ offset
             else:
                 points[name] = dynamics.link_pose(name, q, base_position, base_orientation)[0]

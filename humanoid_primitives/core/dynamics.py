@@ -22,6 +22,11 @@ from humanoid_primitives.core.simulator import GRAVITY_MPS2, _ClientBound, load_
 IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
 
 
+def rotation_matrix(quaternion) -> np.ndarray:
+    """(3, 3) rotation of a quaternion (x, y, z, w)."""
+    return np.reshape(pybullet.getMatrixFromQuaternion(list(quaternion)), (3, 3))
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """(3, 3) matrix of the cross product ``v × ·``."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -99,7 +104,7 @@ class RigidBodyDynamics:
         )
         # pybullet gives the joint columns in the base frame; rotate them into the world.
         _, base_orientation_now = self._pb.getBasePositionAndOrientation(self.robot_id)
-        base_rotation = np.reshape(pybullet.getMatrixFromQuaternion(base_orientation_now), (3, 3))
+        base_rotation = rotation_matrix(base_orientation_now)
         jacobian = np.zeros((6, 6 + self.n))
         jacobian[:3, 6:] = base_rotation @ np.asarray(linear)[:, -self.n :]
         jacobian[3:, 6:] = base_rotation @ np.asarray(angular)[:, -self.n :]
@@ -119,7 +124,7 @@ class RigidBodyDynamics:
         else:
             state = self._pb.getLinkState(self.robot_id, index, computeForwardKinematics=True)
             position, orientation = state[4], state[5]
-        rotation = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        rotation = rotation_matrix(orientation)
         return np.asarray(position) + rotation @ np.asarray(local_point, float)
 
     # --------------------------------------------------------------- dynamics

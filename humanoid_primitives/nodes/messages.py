@@ -29,7 +29,6 @@ from __future__ import annotations
 import array
 
 import numpy as np
-import pybullet
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Odometry
@@ -38,6 +37,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from humanoid_primitives.core.dynamics import rotation_matrix
 from humanoid_primitives.core.robot_model import CONTACT_POINTS_PER_FOOT
 from humanoid_primitives.core.simulator import SimState
 
@@ -106,7 +106,7 @@ def odometry_message(state: SimState) -> Odometry:
     p.x, p.y, p.z = (float(v) for v in state.base_position)
     x, y, z, w = (float(v) for v in state.base_orientation)
     msg.pose.pose.orientation = Quaternion(x=x, y=y, z=z, w=w)
-    rotation = np.reshape(pybullet.getMatrixFromQuaternion(state.base_orientation.tolist()), (3, 3))
+    rotation = rotation_matrix(state.base_orientation)
     linear = rotation.T @ state.base_linear_velocity
     angular = rotation.T @ state.base_angular_velocity
     t = msg.twist.twist
@@ -189,7 +189,7 @@ class StateSynchronizer:
     def _assemble(self, time_s: float, joints: JointState, base: Odometry, contacts: np.ndarray) -> SimState:
         pose, twist = base.pose.pose, base.twist.twist
         orientation = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w])
-        rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation.tolist()), (3, 3))
+        rotation = rotation_matrix(orientation)
         cop = np.full((2, 3), np.nan)
         loaded = contacts[:, -1] > 0
         cop[loaded, :2] = contacts[loaded, 6:8]
