@@ -8,7 +8,7 @@ leg_bending:
     sample_period: 0.001
     # Random starting posture of the three learned joints (hip about x, hip about y, knee).
     start_ranges:
-      hip_x: [-0.10, 0.10]
+      hip_x: [-0.20, 0.20]
       hip_y: [-0.80, 0.45]     # from flexed 46 deg (the paper's cases start at 30 and 40 deg) to extended
       knee: [0.10, 0.80]
     intensity_range: [0.2, 1.0]

@@ -93,9 +93,12 @@ def train(dataset: Dataset, settings: dict, seed: int = 0, keep_svrs: list | Non
         "C": C,
         "epsilon": epsilon,
     }
-    model = SvrModel.from_svrs(
-        svrs, mean, scale, dataset.X[in_train].min(axis=0), dataset.X[in_train].max(axis=0), meta
-    )
+    low, high = dataset.X[in_train].min(axis=0), dataset.X[in_train].max(axis=0)
+    recipe = dataset.meta["recipe"]
+    for name in ("intensity", "speed"):  # drawn uniformly from the recipe's range: all of it is trained on
+        k = dataset.meta["inputs"].index(name)
+        low[k], high[k] = min(low[k], recipe[f"{name}_range"][0]), max(high[k], recipe[f"{name}_range"][1])
+    model = SvrModel.from_svrs(svrs, mean, scale, low, high, meta)
 
     held = np.isin(dataset.movement, held_out)
     prediction = np.vstack(
