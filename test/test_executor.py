@@ -1,5 +1,6 @@
-"""The executor core on the ground, without ROS: the lateral balance reflex keeps the robot
-on one foot while the learned leg bending lifts the other; without it the robot falls."""
+"""The executor core on the ground, without ROS: the balance reflex keeps the robot on one
+foot while the learned leg bending lifts the other (without it the robot falls), and the
+planner's walk runs through it half-step by half-step."""
 
 from __future__ import annotations
 
@@ -11,29 +12,45 @@ import pytest
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.executor import ExecutorCore
+from humanoid_primitives.core.planner import WalkPlanner
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import other_side
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import SvrModel
 
 
-def run(commands: dict[int, dict], seconds: float, balance: bool = True):
-    """Step the simulator with the executor's torques; ``commands`` by step index. Returns
-    (fell, final state, statuses, core)."""
+def run(commands: dict[int, dict], seconds: float, balance: bool = True, planner: WalkPlanner | None = None):
+    """Step the simulator with the executor's torques; ``commands`` by step index (walk
+    commands, with an ``op``, go to ``planner``, whose primitive commands go to the core).
+    Returns (fell, final state, statuses, core)."""
     sim = HumanoidSim(SimConfig.from_yaml())
     model = sim.model
     learned = SvrModel.load(paths.share_dir() / "models" / "leg_bending")
     core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step, feedback_delay=0.008)
     if not balance:
-        core.balance = None
+        core.walk = None  # the held-pelvis law: gravity and PD only
     state = sim.reset(model.standing_posture())
     statuses, fell = [], False
+
+    def route(messages):
+        for kind, text in messages:
+            if kind == "primitive":
+                core.submit(protocol.parse_primitive_command(text))
+            else:
+                statuses.append(json.loads(text))
+
     try:
         for k in range(int(seconds / sim.time_step)):
-            if k in commands:
+            if k in commands and "op" in commands[k]:
+                route(planner.command(json.dumps({"v": 1, **commands[k]}), state.time_s))
+            elif k in commands:
                 core.submit(protocol.parse_primitive_command(json.dumps({"v": 1, **commands[k]})))
             tau = core.step(state)
-            statuses += [json.loads(s) for s in core.take_statuses()]
+            for text in core.take_statuses():
+                status = json.loads(text)
+                statuses.append(status)
+                if planner is not None:
+                    route(planner.on_status(status, state.time_s))
             sim.step(tau)
             state = sim.read_state()
             if sim.has_fallen(state):
@@ -60,7 +77,9 @@ def test_learned_leg_bending_on_one_foot_with_the_balance_reflex(stance):
     assert bending["result"]["ankle_target_error_m"] < 0.02
     loads = dict(zip(("left", "right"), state.foot_loads))
     assert loads[other_side(stance)] == 0.0, "the bent leg's foot is in the air"
-    assert np.linalg.norm(core.balance.com - core.balance.end) < 0.03, "the centre of mass is over the stance foot"
+    stance_foot = core.walk.balance.sole_centre(stance)[:2]
+    assert np.linalg.norm(core.walk.com_path[3] - stance_foot) < 0.02, "the transfer aims at the stance foot"
+    assert np.linalg.norm(core.walk.balance.com[:2] - core.walk.com_path[3]) < 0.02, "and the centre of mass is there"
     assert core.learned_torque_share > 0
 
 
@@ -72,8 +91,24 @@ def test_without_the_reflex_the_robot_falls_from_one_foot():
 def test_standing_still_is_not_disturbed():
     fell, state, _, core = run({}, 2.0)
     assert not fell
-    assert np.linalg.norm(state.base_position[:2]) < 0.01
-    assert core.balance.target is None
+    assert np.linalg.norm(core.walk.balance.com[:2] - core.walk.com_path[3]) < 0.005, "the centre of mass stays"
+    assert np.linalg.norm(state.base_position[:2]) < 0.02, "the pelvis only moves back as the knees bend"
+
+
+def test_two_half_steps_of_the_planner_walk_on_the_ground():
+    """The paper's walk (two half-steps) through planner and executor, no ROS: no fall, the
+    feet land where they were sent, one after the other, and the pelvis moves forward."""
+    walk = {"op": "walk", "steps": 2, "duration": 2.5, "intensity": 0.9}
+    fell, state, statuses, core = run({1000: walk}, 10.0, planner=WalkPlanner("left"))
+    assert not fell
+    assert any(s.get("status") == "finished" and s.get("id") == "walk1" for s in statuses)
+    landings = [s for s in statuses if s.get("status") == "finished" and s["id"].endswith("stretching")]
+    assert [s["result"]["touched_down"] for s in landings] == [True, True]
+    assert all(s["result"]["landing_error_m"] < 0.05 for s in landings)
+    swings = [s["side"] for s in statuses if s.get("status") == "started" and s["id"].endswith("bending")]
+    assert swings == ["left", "right"], "the feet alternate"
+    assert state.base_position[0] > 0.1, "the pelvis moved forward"
+    assert core.torque_shares["learned"] > 0
 
 
 def test_a_simulator_reset_aborts_the_running_primitives():

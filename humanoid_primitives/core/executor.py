@@ -3,38 +3,37 @@
 No rclpy here; :mod:`humanoid_primitives.nodes.executor_node` feeds it commands (parsed by
 :mod:`humanoid_primitives.core.protocol`) and states, and publishes what it returns.
 
-Torque laws, summed per joint:
+Torque laws:
 
-* **Posture hold** (every joint): the static-equilibrium torque of the current posture
-  (gravity, and with a floating base the foot wrenches of the feet that carry load, see
-  :meth:`RigidBodyDynamics.standing_torques`) plus PD towards the reference posture, with
-  gains bounded for explicit stability (:class:`PostureController`). The equilibrium term
-  is refreshed every ``hold_refresh_ticks`` ticks (it changes with the posture, slowly,
-  and costs about 0.1-0.2 ms); the PD term every tick.
-* **Kinematic primitives** (those without a learned model): the computed-torque law — their
-  minimum-jerk contribution is added to the reference posture and its velocity to the
-  reference velocity of the hold law, so they superpose as in the paper's Fig. 4. A
-  finished one leaves its final contribution in the reference.
-* **Balance** (a reflex primitive, floating base only): the weight transfer moves the
-  centre of mass sideways along the joint pattern of ``weight_transfer``, but under load the
-  bounded PD lets it overshoot the support foot by 3-5 cm, and beyond the foot's edge the
-  robot falls. So while a weight transfer runs the centre of mass is servoed (PI on its
-  horizontal position, damped by the pelvis velocity, every ``hold_refresh_ticks``) along
-  the transfer's own s-curve from where it was at the start to its end: sideways
-  ``intensity`` times the distance between the feet towards the ``side`` foot, at most to
-  that foot's sole centre (0.5 from the middle or 1 from the other foot reach it), and
-  forwards to that foot's sole centre. The servo's output offsets the reference posture
-  along the weight-transfer pattern (sideways) and ankle pitch of both legs (forwards); it
-  holds that end after the transfer finishes, through the single support, until the next
-  transfer.
+* **With a held pelvis** (``fixed_base``, the learned primitives' data-generation setup):
+  every joint holds its reference posture by gravity compensation plus PD with gains
+  bounded for explicit stability (:class:`PostureController`); the gravity term is
+  refreshed every ``hold_refresh_ticks`` ticks.
+* **On the ground** the **balance reflex** of :mod:`humanoid_primitives.core.balance`
+  carries the robot: contact forces for the centre of mass and trunk attitude (refreshed
+  every ``hold_refresh_ticks`` ticks and whenever the measured contacts change) plus PD
+  towards a posture whose legs come from inverse kinematics. The walk primitives set its
+  targets (:class:`WalkReflex`): ``weight_transfer`` moves the centre of mass over a foot,
+  ``leg_bending`` lifts the other foot (single support), ``leg_stretching`` places it
+  ahead and ends at **touchdown** (the foot carrying more than 30 N; or, if it never lands,
+  after three times its duration). At the start the reflex crouches to
+  :data:`WALK_KNEE_FLEXION_RAD` of knee flexion over one second. The legs' part of other
+  kinematic primitives (weight acceptance, support stretching, inclination) is subsumed by
+  the reflex, which places the legs itself; their other joints (trunk, arms) follow them.
+* **Kinematic primitives** (those without a learned model): their minimum-jerk
+  contribution is added to the reference posture and its velocity to the reference
+  velocity, so they superpose as in the paper's Fig. 4. A finished one leaves its final
+  contribution in the reference.
 * **Learned primitives** (leg bending): the SVR model gives the torques of its joints from
   ``[I, S, v_ankle, q_leg, q̇_leg]`` (the model is trained on the left leg; the right leg
-  uses it mirrored); these replace the hold law on those joints. When an input is outside
-  the training domain, that tick uses the documented **fallback**: the hold law towards
-  the leg posture that defines the intensity's ankle target (status ``fallback`` once per
-  primitive, and the share of fallback ticks in ``finished``). A learned primitive finishes
-  once its duration has passed and the ankle is slower than 2 cm/s (or after three times
-  its duration); its joints then hold where they are.
+  uses it mirrored); these replace the other laws on those joints, and on the ground the
+  leg's remaining joints keep the foot flat where it is. When an input is outside the
+  training domain, that tick uses the documented **fallback**: with a held pelvis the hold
+  law towards the leg posture that defines the intensity's ankle target, on the ground the
+  balance reflex's swing path (status ``fallback`` once per primitive, and the share of
+  fallback ticks in ``finished``). A learned primitive finishes once its duration has
+  passed and the ankle is slower than 2 cm/s (or after three times its duration); its
+  joints then hold where they are.
 
 Whenever the set of feet carrying load changes (a foot with more than
 :data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
@@ -50,84 +49,27 @@ from dataclasses import dataclass
 import numpy as np
 
 from humanoid_primitives.core import protocol
+from humanoid_primitives.core.balance import ContactForceBalance, WalkReflex
 from humanoid_primitives.core.control import PostureController
-from humanoid_primitives.core.dynamics import RigidBodyDynamics
+from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
 from humanoid_primitives.core.leg import SwingLeg
 from humanoid_primitives.core.primitives import (
     Activation,
     PrimitiveInstance,
     PrimitiveLibrary,
     duration_from_speed,
-    s_profile,
     speed_from_duration,
 )
-from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
+from humanoid_primitives.core.robot_model import SIDES, RobotModel
 from humanoid_primitives.core.simulator import SimState
 from humanoid_primitives.core.svr_model import SvrModel
 
 SETTLED_ANKLE_SPEED_MPS = 0.02
 LEARNED_TIMEOUT_FACTOR = 3.0
+WALK_KNEE_FLEXION_RAD = 0.5  # the walk reflex crouches to this knee flexion (a stretched knee cannot step)
 SUPPORT_LOAD_N = 30.0  # a foot with more normal force than this carries the robot
 MAX_START_AHEAD_S = 600.0
 MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
-
-
-class CentreOfMassBalance:
-    """The balance reflex (see the module text); gains per m of centre-of-mass error, the
-    same for both horizontal axes.
-
-    Two joint patterns move the centre of mass: sideways the weight-transfer pattern
-    (``M_PER_UNIT[1]``: its 0.21 rad of leg roll times a centre-of-mass height of about
-    0.95 m), forwards ankle pitch of both legs (``M_PER_UNIT[0]`` per rad) — both keep the
-    feet flat and the trunk upright, in single and in double support.
-    """
-
-    M_PER_UNIT = np.array([2.0, 0.2])  # x (sagittal), y (lateral)
-    GAINS = {"kp": 1.0, "ki": 2.0, "kd": 0.5}  # 1/s for ki, s for kd
-    INTEGRAL_LIMIT_M_S = 0.1
-
-    def __init__(self, dynamics: RigidBodyDynamics, library: PrimitiveLibrary) -> None:
-        model = dynamics.model
-        self.dynamics = dynamics
-        sagittal = np.zeros(model.n_joints)
-        for side in SIDES:
-            sagittal[model.joint_index[f"{side}_ankle_y"]] = -1.0  # dorsiflexion: the body forward
-        lateral = library["weight_transfer"].amplitudes(model, "left")  # the body towards +y
-        self.patterns = np.vstack([sagittal, lateral])  # (2, n_joints)
-        self.run_id: str | None = None
-        self.start = self.end = np.zeros(2)
-        self.target: np.ndarray | None = None  # (2,) m, world x, y
-        self.com = np.zeros(2)
-        self.integral = np.zeros(2)
-        self.activation = np.zeros(2)
-        self._last_time: float | None = None
-
-    def update(self, state: SimState, transfer: PrimitiveInstance | None, identifier: str | None) -> np.ndarray:
-        """(n_joints,) rad to add to the reference posture; ``transfer`` the running weight
-        transfer (None between transfers: the last target is held)."""
-        if transfer is None and self.target is None:  # no weight transfer yet: nothing to hold
-            return np.zeros(self.patterns.shape[1])
-        self.com = self.dynamics.center_of_mass(state.q, state.base_position, state.base_orientation)[:2]
-        if transfer is not None:
-            activation = transfer.activation
-            if identifier != self.run_id:
-                to, away = (self.dynamics.sole_centre(s, state.q, state.base_position, state.base_orientation)[:2]
-                            for s in (transfer.side, other_side(transfer.side)))  # fmt: skip
-                self.run_id, self.start = identifier, self.com.copy()
-                wanted_y = self.start[1] + activation.intensity * (to[1] - away[1])
-                end_y = min(wanted_y, to[1]) if to[1] > away[1] else max(wanted_y, to[1])
-                self.end = np.array([to[0], end_y])
-            progress, _, _ = s_profile((state.time_s - activation.start) / activation.duration)
-            self.target = self.start + (self.end - self.start) * float(progress)
-        dt = 0.0 if self._last_time is None else max(state.time_s - self._last_time, 0.0)
-        self._last_time = state.time_s
-        error = self.target - self.com
-        limit = self.INTEGRAL_LIMIT_M_S
-        self.integral = np.clip(self.integral + error * dt, -limit, limit)
-        g = self.GAINS
-        command_m = g["kp"] * error + g["ki"] * self.integral - g["kd"] * state.base_linear_velocity[:2]
-        self.activation = command_m / self.M_PER_UNIT
-        return self.activation @ self.patterns
 
 
 class LearnedLegBending:
@@ -190,6 +132,7 @@ class _Run:
     ticks: int = 0
     fallback_ticks: int = 0
     fallback_reported: bool = False
+    in_domain: bool = True  # learned: the last tick's input was inside the training domain
 
     @property
     def label(self) -> str:
@@ -221,6 +164,7 @@ class ExecutorCore:
         self.time_step = time_step
         self.fixed_base = fixed_base
         self.hold_refresh_ticks = hold_refresh_ticks
+        self.feedback_delay = feedback_delay
         self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
         self._fixed = self.dynamics if fixed_base else RigidBodyDynamics(model, fixed_base=True)
         self.leg_bending = (
@@ -228,8 +172,7 @@ class ExecutorCore:
         )
         # Gains are bounded for the step plus the state-to-command delay of the loop (a
         # torque computed from an old state acts like a longer explicit step).
-        self.balance = None if fixed_base else CentreOfMassBalance(self.dynamics, library)
-        self._balance_offset = np.zeros(model.n_joints)
+        self.walk = None if fixed_base else self._new_walk_reflex()
         self.controller = PostureController(self.dynamics, model.standing_posture(), time_step + feedback_delay)
         self.hold_posture: np.ndarray | None = None
         self.runs: dict[str, _Run] = {}
@@ -240,6 +183,15 @@ class ExecutorCore:
         self._hold_torque = np.zeros(model.n_joints)
         self._hold_support: tuple[str, ...] = SIDES
         self._last_q: np.ndarray | None = None
+        self._last_q_ref: np.ndarray | None = None
+        self._walk_started = False
+        self._planned_landing: dict[str, np.ndarray] = {}  # side -> (3,) m, where a stretching foot is sent
+        self._leg_joints = np.concatenate([self.walk.balance.legs[s].indices for s in SIDES]) if self.walk else []
+
+    def _new_walk_reflex(self) -> WalkReflex:
+        posture = self.model.standing_posture(WALK_KNEE_FLEXION_RAD)
+        balance = ContactForceBalance(self.dynamics, posture, self.time_step, self.feedback_delay)
+        return WalkReflex(balance)
 
     # ---------------------------------------------------------------- commands
     def submit(self, command: protocol.PrimitiveCommand, now: float | None = None) -> None:
@@ -361,6 +313,8 @@ class ExecutorCore:
                 if run.learned:
                     target = self.leg_bending.target(run.command.side, run.intensity)
                     details["ankle_target_m"] = target.round(4).tolist()
+                if self.walk is not None and self._walk_started:
+                    details.update(self._start_walk_primitive(run, state))
                 self.outbox.append(protocol.status_message("started", run.command.id, t, **details))
         q_ref, dq_ref = self.hold_posture.copy(), np.zeros_like(q)
         for run in self.runs.values():
@@ -371,36 +325,33 @@ class ExecutorCore:
         support = self._support(state)
         if support != self._hold_support or self.ticks == 0:
             self.outbox.append(protocol.status_message("contact", None, t, feet=list(support)))
-        if self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support:
-            self._hold_torque = self._equilibrium(state, support)
-            self._hold_support = support
-            if self.balance is not None:
-                transfer = next(
-                    (r for r in self.runs.values() if r.started and r.command.primitive == "weight_transfer"), None
-                )
-                self._balance_offset = self.balance.update(
-                    state, transfer.instance if transfer else None, transfer.command.id if transfer else None
-                )
-        q_ref += self._balance_offset
-        kp, kd = self.controller.gains(support)  # no support (in the air, or a held pelvis): free-limb bounds
-        tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
-        reflex_sum = float(np.abs(kp * self._balance_offset).sum())
+        refresh = self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support
+        self._hold_support = support
+        if self.walk is None:  # a held pelvis: gravity and PD
+            if refresh:
+                self._hold_torque = self.dynamics.generalized_gravity(q)[6:]
+            kp, kd = self.controller.gains(())
+            tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
+        else:
+            tau = self._walk_torques(state, q_ref, refresh)
         learned_sum = fallback_sum = 0.0
         for run in list(self.runs.values()):
             if not run.started:
                 continue
             if run.learned:
-                torques, fell_back = self._learned_torques(run, state)
+                torques, fell_back = self._learned_torques(run, state, tau[run.joints])
                 tau[run.joints] = torques
                 if fell_back:
                     fallback_sum += float(np.abs(torques).sum())
                 else:
                     learned_sum += float(np.abs(torques).sum())
-            elif t >= run.instance.activation.end:
+            elif t >= run.instance.activation.end and not self._awaits_touchdown(run, t):
                 self.hold_posture += run.instance.contribution(t)[0]
-                error = float(np.abs(q_ref - q)[run.joints].max()) if len(run.joints) else 0.0
-                self._end(run, "finished", result={"joint_error_rad": round(error, 5)})
+                self._end(run, "finished", result=self._kinematic_result(run, state, q_ref))
         total = float(np.abs(tau).sum())
+        reflex_sum = 0.0  # on the ground the legs' torques (those not learned) are the balance reflex's
+        if self.walk is not None:
+            reflex_sum = float(np.abs(tau[self._leg_joints]).sum()) - learned_sum - fallback_sum
         self.torque_sums["learned"] += learned_sum
         self.torque_sums["fallback"] += fallback_sum
         self.torque_sums["reflex"] += reflex_sum
@@ -408,34 +359,109 @@ class ExecutorCore:
         self.ticks += 1
         return tau
 
+    def _walk_torques(self, state: SimState, q_ref: np.ndarray, refresh: bool) -> np.ndarray:
+        """The balance reflex's torques (n_joints,) N·m on the floating base; ``q_ref``
+        holds every joint but the legs."""
+        walk, t = self.walk, state.time_s
+        if not self._walk_started:
+            walk.reset(state)
+            self._walk_started = True
+        landed = walk.touched_down(state)
+        if landed is not None:
+            refresh = True
+            for run in list(self.runs.values()):
+                if run.started and run.command.primitive == "leg_stretching" and run.command.side == landed:
+                    self._end(run, "finished", result={"touched_down": True, **self._landing(landed)})
+        target = walk.target(t)
+        balance = walk.balance
+        if refresh:
+            balance.update_wrenches(state, target)
+        q_ref = balance.reference(state, target, q_ref)
+        for run in self.runs.values():  # a learned swing: its other joints keep the foot flat where it is
+            swinging = walk.swing is not None and walk.swing[0] == run.command.side
+            if run.started and run.learned and run.in_domain and swinging:
+                leg = balance.legs[run.command.side]
+                ankle = self.dynamics.link_pose(f"{run.command.side}_foot", state.q, state.base_position,
+                                                state.base_orientation)[0]  # fmt: skip
+                rotation = rotation_matrix(state.base_orientation)
+                flat = leg.solve(state.base_position, rotation, ankle, np.eye(3))
+                others = ~np.isin(leg.indices, run.joints)
+                q_ref[leg.indices[others]] = flat[others]
+        previous = self._last_q_ref
+        dq_ref = np.zeros_like(q_ref) if previous is None else (q_ref - previous) / self.time_step
+        self._last_q_ref = q_ref
+        return balance.torques(state, target, q_ref, dq_ref)
+
+    def _start_walk_primitive(self, run: _Run, state: SimState) -> dict:
+        """Hand a starting walk primitive to the balance reflex; what it aims at, for ``started``."""
+        walk, side, primitive, t = self.walk, run.command.side, run.command.primitive, state.time_s
+        intensity = run.intensity if run.learned else run.instance.activation.intensity
+        if primitive == "weight_transfer":
+            walk.transfer(side, intensity, t, run.duration)
+            return {"com_target_m": walk.com_path[3].round(4).tolist()}
+        if primitive == "leg_bending":
+            walk.bend(side, intensity, t, run.duration)
+        elif primitive == "leg_stretching":
+            ankle = self.dynamics.link_pose(f"{side}_foot", state.q, state.base_position, state.base_orientation)[0]
+            walk.stretch(side, intensity, t, run.duration, ankle)
+            if walk.swing is not None and walk.swing[0] == side:
+                self._planned_landing[side] = walk.swing[2].end.copy()
+                return {"landing_target_m": walk.swing[2].end.round(4).tolist()}
+        return {}
+
+    def _landing(self, side: str) -> dict:
+        """What a touchdown reached: where the foot landed against where it was sent."""
+        planned = self._planned_landing.pop(side, None)
+        anchor = self.walk.balance.anchors[side]
+        result = {"landed_at_m": anchor.round(4).tolist()}
+        if planned is not None:
+            result["landing_error_m"] = round(float(np.linalg.norm((anchor - planned)[:2])), 5)
+        return result
+
+    def _kinematic_result(self, run: _Run, state: SimState, q_ref: np.ndarray) -> dict:
+        """What a finished primitive without a model reached: on the ground a weight transfer
+        the centre-of-mass target, otherwise its joints their reference."""
+        if self.walk is not None and run.command.primitive == "weight_transfer":
+            error = np.linalg.norm(self.walk.balance.com[:2] - self.walk.com_path[3])
+            return {"com_error_m": round(float(error), 5)}
+        if self.walk is not None and run.command.primitive == "leg_stretching":
+            return {"touched_down": False}
+        joints = run.joints if self.walk is None else np.setdiff1d(run.joints, self._leg_joints)
+        error = float(np.abs(q_ref - state.q)[joints].max()) if len(joints) else 0.0
+        return {"joint_error_rad": round(error, 5)}
+
+    def _awaits_touchdown(self, run: _Run, t: float) -> bool:
+        """A stretching swing leg ends at touchdown (or after three times its duration)."""
+        if self.walk is None or run.command.primitive != "leg_stretching" or self.walk.swing is None:
+            return False
+        return self.walk.swing[0] == run.command.side and t < run.start + LEARNED_TIMEOUT_FACTOR * run.duration
+
     def _support(self, state: SimState) -> tuple[str, ...]:
         if self.fixed_base:
             return ()
         loads = state.foot_loads
         return tuple(side for side, load in zip(SIDES, loads) if load > SUPPORT_LOAD_N)
 
-    def _equilibrium(self, state: SimState, support: tuple[str, ...]) -> np.ndarray:
-        if self.fixed_base:
-            return self.dynamics.generalized_gravity(state.q)[6:]
-        if not support:  # in the air (or fallen): nothing to push against
-            return np.zeros(self.model.n_joints)
-        tau, _ = self.dynamics.standing_torques(state.q, state.base_position, state.base_orientation, support)
-        return tau
-
-    def _learned_torques(self, run: _Run, state: SimState) -> tuple[np.ndarray, bool]:
+    def _learned_torques(self, run: _Run, state: SimState, reflex: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The model's torques on ``run.joints``, or the fallback: on the ground the walk
+        reflex's own (``reflex``), with a held pelvis the hold law towards the target."""
         side, joints = run.command.side, run.joints
         speed = speed_from_duration(run.duration)
         q_leg, dq_leg = state.q[joints], state.dq[joints]
         torques, in_domain, reason, velocity = self.leg_bending.evaluate(side, run.intensity, speed, q_leg, dq_leg)
         run.ticks += 1
+        run.in_domain = in_domain
         if not in_domain:
             run.fallback_ticks += 1
             if not run.fallback_reported:
                 run.fallback_reported = True
                 self.outbox.append(protocol.status_message("fallback", run.command.id, state.time_s, reason=reason))
-            kp, kd = self.controller.gains(self._hold_support)
-            target = self.leg_bending.target_leg_posture(side, run.intensity)
-            torques = self._hold_torque[joints] + kp[joints] * (target - q_leg) - kd[joints] * dq_leg
+            if self.walk is not None:
+                torques = reflex
+            else:
+                kp, kd = self.controller.gains(())
+                target = self.leg_bending.target_leg_posture(side, run.intensity)
+                torques = self._hold_torque[joints] + kp[joints] * (target - q_leg) - kd[joints] * dq_leg
         elapsed = state.time_s - run.start
         settled = elapsed >= run.duration and float(np.linalg.norm(velocity)) < SETTLED_ANKLE_SPEED_MPS
         if settled or elapsed >= LEARNED_TIMEOUT_FACTOR * run.duration:
@@ -464,15 +490,22 @@ class ExecutorCore:
         for run in list(self.runs.values()):
             self._end(run, "aborted", reason="the simulation was reset")
         self.hold_posture = None
-        self._balance_offset = np.zeros(self.model.n_joints)
-        if self.balance is not None:
-            self.balance = CentreOfMassBalance(self.dynamics, self.library)
+        self._last_q_ref = None
+        self._walk_started = False  # the walk reflex starts again from the new standing state
+        self._planned_landing.clear()
 
     def abort_learned(self, reason: str) -> None:
         """End every started learned primitive (e.g. the state went stale)."""
         for run in list(self.runs.values()):
             if run.learned and run.started:
                 self._end(run, "aborted", reason=reason)
+
+    @property
+    def torque_shares(self) -> dict[str, float]:
+        """Shares of the summed |τ| so far: learned (models in their domain), fallback (their
+        fallback law), reflex (the balance reflex on the legs), hold (posture PD elsewhere)."""
+        total = sum(self.torque_sums.values())
+        return {name: (value / total if total > 0 else 0.0) for name, value in self.torque_sums.items()}
 
     @property
     def learned_torque_share(self) -> float:

@@ -172,6 +172,7 @@ class ExecutorNode(Node):
             "loop": self.timer.summary(),
             "active_primitives": sorted(self.core.runs),
             "learned_torque_share": round(self.core.learned_torque_share, 4),
+            "torque_shares": {name: round(share, 4) for name, share in self.core.torque_shares.items()},
             **self.stats,
         }
         self._diagnostics_pub.publish(String(data=json.dumps(document)))

@@ -1,0 +1,391 @@
+"""The balance reflex of the walk: centre-of-mass servo by contact forces, leg postures by
+inverse kinematics (no rclpy here).
+
+Every refresh, :class:`ContactForceBalance` asks the supporting feet for the ground wrench
+that gives the centre of mass its wanted acceleration and keeps the pelvis upright (the
+passivity-based contact-force control of Hyon, Hale and Cheng, "Full-body compliant
+human-humanoid interaction", IEEE T-RO 23(5), 2007):
+
+* wanted horizontal acceleration of the centre of mass: the target's plus
+  ``ω²·(c_target − c) + 2ζω·(v_target − v)``, bounded to what friction gives;
+* wanted moment: PD on the pelvis attitude towards upright;
+* that wrench (plus gravity's) is split into forces at the four sole corners of every
+  support foot, each inside a linearized friction cone, by non-negative least squares
+  (:func:`scipy.optimize.nnls`); a foot that has just touched down is loaded gradually;
+* the joint torques that make the feet push so: ``τ = g_joints − Σ J_soleᵀ W_sole``.
+
+On top, PD holds a reference posture: the legs from :class:`LegKinematics` (a support
+foot flat where it stands, a swing foot along its :class:`FootPath`), every other joint
+as given. The support legs' knee and ankle PD is softened so that it does not fight the
+contact forces. The gains are bounded for explicit stability like every PD here
+(:class:`PostureController`); the attitude gains are kept low because the contact
+forces are refreshed only every few ticks (1000 and 100 N·m·s/rad oscillated).
+
+:class:`WalkReflex` turns the walk primitives (weight transfer, leg bending, leg
+stretching) into the targets of the reflex: where the centre of mass goes, which feet
+carry the robot, and the swing foot's path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import nnls
+
+from humanoid_primitives.core.control import PostureController
+from humanoid_primitives.core.dynamics import GRAVITY_MPS2, RigidBodyDynamics, rotation_matrix
+from humanoid_primitives.core.leg import LegKinematics
+from humanoid_primitives.core.primitives import s_profile
+from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
+from humanoid_primitives.core.simulator import SimState
+
+
+@dataclass
+class BalanceGains:
+    """Gains of :class:`ContactForceBalance` (SI units)."""
+
+    com_frequency: float = 4.0  # rad/s, ω of the centre-of-mass servo
+    com_damping_ratio: float = 1.0
+    friction: float = 0.6  # friction coefficient the force split assumes (the ground's is 0.9)
+    max_horizontal_share: float = 0.15  # |F_xy| ≤ this · m g
+    attitude_stiffness: float = 300.0  # N·m/rad on the pelvis attitude
+    attitude_damping: float = 10.0  # N·m·s/rad
+    yaw_share: float = 0.3  # of the attitude gains about the vertical
+    moment_weight: float = 2.0  # weight of the moment rows against the force rows in the split
+    regularization: float = 0.01  # on the corner forces (N²)
+    touchdown_ramp_s: float = 0.3  # a foot's load share grows over this after touchdown
+    velocity_filter: float = 0.1  # low-pass factor per refresh of the centre-of-mass velocity
+    support_pd_share: float = 0.3  # of the posture PD on a support leg's knee and ankle
+    foot_press_m: float = 0.003  # a support foot's reference is this far below where it stands
+
+
+@dataclass
+class FootPath:
+    """One segment of a swing foot's ankle path (world, m) from ``t0`` over ``duration`` s:
+    horizontally from ``start`` to ``end`` along a minimum-jerk curve over the
+    ``horizontal_window`` of the segment (fractions of it), its height above that line
+    going from ``lift_from_m`` to ``lift_to_m`` over the ``vertical_window``. After its end
+    the ankle keeps reaching down at ``descent_mps`` (a foot that has not met the ground
+    yet looks for it)."""
+
+    t0: float
+    duration: float
+    start: np.ndarray
+    end: np.ndarray
+    lift_from_m: float = 0.0
+    lift_to_m: float = 0.0
+    descent_mps: float = 0.0
+    horizontal_window: tuple[float, float] = (0.0, 1.0)
+    vertical_window: tuple[float, float] = (0.0, 1.0)
+
+    def at(self, t: float) -> np.ndarray:
+        """(3,) m: the ankle's place at time ``t`` (s)."""
+        u = (t - self.t0) / self.duration
+
+        def progress(window):
+            return float(s_profile((u - window[0]) / (window[1] - window[0]))[0])
+
+        point = self.start + progress(self.horizontal_window) * (self.end - self.start)
+        point[2] += self.lift_from_m + progress(self.vertical_window) * (self.lift_to_m - self.lift_from_m)
+        point[2] -= self.descent_mps * max(t - self.t0 - self.duration, 0.0)
+        return point
+
+
+@dataclass
+class BalanceTarget:
+    """What the balance holds at one instant: the centre-of-mass target (world, m, m/s,
+    m/s²), the feet carrying the robot, and the swing foot's path (None in double support)."""
+
+    com: np.ndarray
+    com_velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    com_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    support: tuple[str, ...] = SIDES
+    swing: tuple[str, FootPath] | None = None
+
+
+class ContactForceBalance:
+    """The balance reflex (see the module text) on a floating-base ``dynamics`` model."""
+
+    def __init__(
+        self,
+        dynamics: RigidBodyDynamics,
+        posture: np.ndarray,
+        time_step: float,
+        feedback_delay: float = 0.0,
+        gains: BalanceGains | None = None,
+    ) -> None:
+        if dynamics.fixed_base:
+            raise ValueError("the balance reflex needs a floating-base dynamics model")
+        self.dynamics = dynamics
+        self.model: RobotModel = dynamics.model
+        self.gains = gains or BalanceGains()
+        self.posture = np.asarray(posture, float).copy()
+        self.legs = {side: LegKinematics(self.model, side) for side in SIDES}
+        self.controller = PostureController(dynamics, self.posture, time_step + feedback_delay)
+        self.mass = self.model.total_mass
+        self.corners = {
+            side: [offset for _, parent, offset in self.model.contact_points if parent == f"{side}_foot"]
+            for side in SIDES
+        }
+        mu = self.gains.friction
+        edges = [(mu, 0), (-mu, 0), (0, mu), (0, -mu)]
+        self._edges = np.array([[ex, ey, 1.0] for ex, ey in edges]) / np.sqrt(1 + mu * mu)  # (4, 3)
+        self.anchors: dict[str, np.ndarray] = {}  # side -> (3,) m, ankle position of a foot on the ground
+        self.touchdown_time: dict[str, float] = {}
+        self.com = np.zeros(3)
+        self.com_velocity = np.zeros(2)
+        self._last_com_time: float | None = None
+        self.wrench_torque = np.zeros(self.model.n_joints)
+        self.foot_wrenches: dict[str, np.ndarray] = {}
+        self._leg_pd_scale = {}
+        for side in SIDES:
+            scale = np.ones(self.model.n_joints)
+            for joint in ("knee", "ankle_y", "ankle_x"):
+                scale[self.model.joint_index[f"{side}_{joint}"]] = self.gains.support_pd_share
+            self._leg_pd_scale[side] = scale
+        self._height_from = self._height_to = 0.0
+        self._crouch = (0.0, 1.0)
+
+    # ---------------------------------------------------------------- state
+    def reset(self, state: SimState, crouch_s: float = 1.0) -> None:
+        """Take the feet where they stand as anchors; the pelvis goes down (or up) to the
+        height of :attr:`posture` over ``crouch_s`` s."""
+        for side in SIDES:
+            self.anchors[side] = self._ankle(side, state)
+        self._height_from = float(state.base_position[2])
+        self._height_to = self._height_from + self._hip_height(self.posture) - self._hip_height(state.q)
+        self._crouch = (state.time_s, max(crouch_s, 1e-3))
+        self.com = self.dynamics.center_of_mass(state.q, state.base_position, state.base_orientation)
+        self.com_velocity = np.zeros(2)
+        self._last_com_time = state.time_s
+
+    def pelvis_height(self, t: float) -> float:
+        """m: the support legs' pelvis height at time ``t`` (s)."""
+        start, duration = self._crouch
+        progress = float(s_profile((t - start) / duration)[0])
+        return self._height_from + progress * (self._height_to - self._height_from)
+
+    def _hip_height(self, q: np.ndarray) -> float:
+        """m: the pelvis above the ankles (their mean) in posture ``q``, the trunk upright."""
+        ankles = [self.dynamics.link_pose(f"{side}_foot", q, (0, 0, 0), (0, 0, 0, 1))[0][2] for side in SIDES]
+        return -float(np.mean(ankles))
+
+    def _ankle(self, side: str, state: SimState) -> np.ndarray:
+        return self.dynamics.link_pose(f"{side}_foot", state.q, state.base_position, state.base_orientation)[0]
+
+    def touchdown(self, side: str, state: SimState) -> None:
+        """A swing foot has landed: it stands where it is (at the nominal ankle height)."""
+        anchor = self._ankle(side, state)
+        anchor[2] = self.anchors[side][2] if side in self.anchors else anchor[2]
+        self.anchors[side] = anchor
+        self.touchdown_time[side] = state.time_s
+
+    def sole_centre(self, side: str) -> np.ndarray:
+        """(3,) m: the sole centre of a foot standing flat at its anchor."""
+        _, point = self.dynamics.sole_point(side)
+        return self.anchors[side] + point
+
+    # ------------------------------------------------------------ wrenches
+    def update_wrenches(self, state: SimState, target: BalanceTarget) -> np.ndarray:
+        """Refresh the contact-force torques (n_joints,) N·m for ``target`` (the costly part:
+        a few dynamics queries and one small NNLS)."""
+        g = self.gains
+        q, position, orientation = state.q, state.base_position, state.base_orientation
+        com = self.dynamics.center_of_mass(q, position, orientation)
+        if self._last_com_time is not None and state.time_s > self._last_com_time:
+            raw = (com[:2] - self.com[:2]) / (state.time_s - self._last_com_time)
+            self.com_velocity += g.velocity_filter * (raw - self.com_velocity)
+        self.com, self._last_com_time = com, state.time_s
+        omega, zeta = g.com_frequency, g.com_damping_ratio
+        acceleration = (
+            target.com_acceleration
+            + omega * omega * (target.com[:2] - com[:2])
+            + 2 * zeta * omega * (target.com_velocity - self.com_velocity)
+        )
+        force = np.zeros(3)
+        force[:2] = self.mass * acceleration
+        limit = g.max_horizontal_share * self.mass * GRAVITY_MPS2
+        norm = np.linalg.norm(force[:2])
+        if norm > limit:
+            force[:2] *= limit / norm
+        rotation = rotation_matrix(orientation)
+        attitude_error = -0.5 * np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
+                                          rotation[1, 0] - rotation[0, 1]])  # fmt: skip
+        weights = np.array([1.0, 1.0, g.yaw_share])
+        moment = weights * (g.attitude_stiffness * attitude_error - g.attitude_damping * state.base_angular_velocity)
+        gravity = self.dynamics.generalized_gravity(q, position, orientation)
+        wanted = gravity[:6] + np.concatenate([force, np.cross(com - position, force) + moment])
+
+        columns, regularization, jacobians = [], [], []
+        for side in target.support:
+            link, sole = self.dynamics.sole_point(side)
+            jacobian = self.dynamics.point_jacobian(link, q, sole, position, orientation)
+            jacobians.append(jacobian)
+            foot_rotation = rotation_matrix(self.dynamics.link_pose(link, q, position, orientation)[1])
+            sole_world = self.dynamics.sole_centre(side, q, position, orientation)
+            since = state.time_s - self.touchdown_time.get(side, -np.inf)
+            ramp = min(max(since / g.touchdown_ramp_s, 0.0), 1.0)
+            for corner in self.corners[side]:
+                point = sole_world + foot_rotation @ (np.asarray(corner) - sole)
+                for edge in self._edges:
+                    columns.append(np.concatenate([edge, np.cross(point - position, edge)]))
+                    regularization.append(g.regularization * (1.0 + 100.0 * (1.0 - ramp)))
+        A = np.array(columns).T  # (6, k)
+        row_weights = np.array([1, 1, 1, g.moment_weight, g.moment_weight, g.moment_weight], float)
+        system = np.vstack([row_weights[:, None] * A, np.diag(np.sqrt(regularization))])
+        rhs = np.concatenate([row_weights * wanted, np.zeros(len(regularization))])
+        magnitudes, _ = nnls(system, rhs, maxiter=50 * len(regularization))
+        tau = gravity[6:].copy()
+        per_foot = 4 * len(self._edges)
+        self.foot_wrenches = {}
+        for k, side in enumerate(target.support):
+            forces = magnitudes[k * per_foot : (k + 1) * per_foot]
+            block = A[:, k * per_foot : (k + 1) * per_foot] @ forces  # the foot's wrench about the pelvis
+            sole_world = self.dynamics.sole_centre(side, q, position, orientation)
+            wrench = np.concatenate([block[:3], block[3:] - np.cross(sole_world - position, block[:3])])
+            self.foot_wrenches[side] = wrench
+            tau -= jacobians[k][:, 6:].T @ wrench
+        self.wrench_torque = tau
+        return tau
+
+    # ------------------------------------------------------------- posture
+    def reference(self, state: SimState, target: BalanceTarget, posture: np.ndarray | None = None) -> np.ndarray:
+        """(n_joints,) rad: the posture the PD holds: the legs by inverse kinematics, every
+        other joint from ``posture`` (default :attr:`posture`)."""
+        q_ref = (self.posture if posture is None else posture).copy()
+        measured = np.asarray(state.base_position, float)
+        upright = np.eye(3)
+        for side in target.support:
+            pelvis = np.array([measured[0], measured[1], self.pelvis_height(state.time_s)])
+            foot = self.anchors[side] - np.array([0.0, 0.0, self.gains.foot_press_m])
+            leg = self.legs[side]
+            q_ref[leg.indices] = leg.solve(pelvis, upright, foot, upright)
+        if target.swing is not None:
+            side, path = target.swing
+            leg = self.legs[side]
+            rotation = rotation_matrix(state.base_orientation)
+            q_ref[leg.indices] = leg.solve(measured, rotation, path.at(state.time_s), upright)
+        return q_ref
+
+    def torques(self, state: SimState, target: BalanceTarget, q_ref: np.ndarray, dq_ref: np.ndarray) -> np.ndarray:
+        """(n_joints,) N·m: the last contact-force torques plus PD towards ``q_ref``."""
+        kp, kd = self.controller.gains(target.support)
+        if len(target.support) == 1:
+            scale = self._leg_pd_scale[target.support[0]]
+        else:
+            scale = np.minimum(self._leg_pd_scale["left"], self._leg_pd_scale["right"])
+        return self.wrench_torque + scale * (kp * (q_ref - state.q) + kd * (dq_ref - state.dq))
+
+
+STEP_LENGTH_PER_INTENSITY_M = 0.15  # leg_stretching: the foot lands this far ahead of the support foot at intensity 1
+LIFT_PER_INTENSITY_M = 0.05  # leg_bending: the foot rises this high at intensity 1
+INWARD_MARGIN_M = 0.015  # a weight transfer stops this far inside the support foot's sole centre
+TOUCHDOWN_LOAD_N = 30.0  # a stretching swing foot with more normal force has landed
+DESCENT_MPS = 0.05  # a swing foot still in the air after stretching keeps going down at this speed
+
+
+class WalkReflex:
+    """The walk primitives as targets of the balance reflex (see the module text).
+
+    * ``weight_transfer`` (side, intensity I): the centre of mass moves along a
+      minimum-jerk curve from its current target sideways by I times the distance between
+      the feet towards the ``side`` foot, at most to :data:`INWARD_MARGIN_M` inside that
+      foot's sole centre, and forwards to it.
+    * ``leg_bending`` (side, I): that foot leaves the ground (single support on the other)
+      and rises ``I`` times :data:`LIFT_PER_INTENSITY_M` while it comes forward to beside
+      the support foot.
+    * ``leg_stretching`` (side, I): the foot goes forward to ``I`` times
+      :data:`STEP_LENGTH_PER_INTENSITY_M` ahead of the support foot, at the step width the
+      feet had at the start, and down to the ground; touchdown (more than
+      :data:`TOUCHDOWN_LOAD_N` on it) ends the swing and the foot stands where it landed.
+    """
+
+    def __init__(self, balance: ContactForceBalance) -> None:
+        self.balance = balance
+        self.com_path = (0.0, 1.0, np.zeros(2), np.zeros(2))  # t0, duration, start, end
+        self.support: tuple[str, ...] = SIDES
+        self.swing: tuple[str, str, FootPath] | None = None  # side, "bending" | "stretching", path
+        self.step_width_m = 0.0
+
+    def reset(self, state: SimState) -> None:
+        """Stand where the robot is: the feet as they stand, the centre of mass held."""
+        balance = self.balance
+        balance.reset(state)
+        com = balance.dynamics.center_of_mass(state.q, state.base_position, state.base_orientation)[:2]
+        self.com_path = (state.time_s, 1.0, com, com)
+        self.support, self.swing = SIDES, None
+        self.step_width_m = float(abs(balance.anchors["left"][1] - balance.anchors["right"][1]))
+
+    def com_target(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Centre-of-mass target position (2,) m, velocity m/s, acceleration m/s² at ``t``."""
+        t0, duration, start, end = self.com_path
+        s, ds, dds = s_profile((t - t0) / duration)
+        change = end - start
+        return start + float(s) * change, float(ds) / duration * change, float(dds) / duration**2 * change
+
+    def target(self, t: float) -> BalanceTarget:
+        position, velocity, acceleration = self.com_target(t)
+        swing = None if self.swing is None else (self.swing[0], self.swing[2])
+        return BalanceTarget(position, velocity, acceleration, self.support, swing)
+
+    # ------------------------------------------------------------ primitives
+    def transfer(self, side: str, intensity: float, t0: float, duration: float) -> None:
+        start = self.com_target(t0)[0]
+        to = self.balance.sole_centre(side)[:2]
+        away = self.balance.sole_centre(other_side(side))[:2]
+        inward = np.sign(away[1] - to[1])
+        limit = to[1] + inward * INWARD_MARGIN_M
+        wanted = start[1] + intensity * (to[1] - away[1])
+        end_y = max(wanted, limit) if inward > 0 else min(wanted, limit)
+        self.com_path = (t0, duration, start, np.array([to[0], end_y]))
+
+    def bend(self, side: str, intensity: float, t0: float, duration: float) -> None:
+        anchors = self.balance.anchors
+        start = anchors[side].copy()
+        end = np.array([anchors[other_side(side)][0], start[1], start[2]])
+        self.support = (other_side(side),)
+        self.swing = (
+            side,
+            "bending",
+            FootPath(
+                t0,
+                duration,
+                start,
+                end,
+                0.0,
+                intensity * LIFT_PER_INTENSITY_M,
+                horizontal_window=(0.3, 1.0),
+                vertical_window=(0.0, 0.7),
+            ),
+        )
+
+    def stretch(self, side: str, intensity: float, t0: float, duration: float, ankle: np.ndarray | None = None) -> None:
+        """``ankle``: (3,) m, where the ankle is now (default: where the bending path put it)."""
+        if self.swing is None or self.swing[0] != side:
+            return  # the foot is on the ground (no bending before): nothing to stretch
+        bending = self.swing[2]
+        ground = bending.start[2]
+        start = bending.at(t0) if ankle is None else np.asarray(ankle, float).copy()
+        lift = float(start[2] - ground)
+        start[2] = ground
+        support = self.balance.anchors[other_side(side)]
+        lateral = 1.0 if side == "left" else -1.0
+        end = np.array([support[0] + intensity * STEP_LENGTH_PER_INTENSITY_M,
+                        support[1] + lateral * self.step_width_m, ground])  # fmt: skip
+        self.swing = (
+            side,
+            "stretching",
+            FootPath(t0, duration, start, end, lift, 0.0, DESCENT_MPS, (0.0, 0.7)),
+        )
+
+    def touched_down(self, state: SimState) -> str | None:
+        """The side of a stretching foot that has just landed (it then stands), else None."""
+        if self.swing is None or self.swing[1] != "stretching":
+            return None
+        side = self.swing[0]
+        if state.foot_loads[SIDES.index(side)] <= TOUCHDOWN_LOAD_N:
+            return None
+        self.balance.touchdown(side, state)
+        self.support, self.swing = SIDES, None
+        return side
