@@ -175,6 +175,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--walk", type=int, metavar="N", help="scenario: walk N half-steps, print a summary, exit")
     parser.add_argument("--intensity", type=float, help="step intensity of the --walk scenario (0, 1]")
     parser.add_argument("--duration", type=float, help="s per half-step of the --walk scenario")
+    parser.add_argument(
+        "--change-after",
+        type=int,
+        metavar="K",
+        help="--walk: after K half-steps send a set command with --new-intensity / --new-duration",
+    )
+    parser.add_argument("--new-intensity", type=float, help="step intensity sent by --change-after")
+    parser.add_argument("--new-duration", type=float, help="s per half-step sent by --change-after")
     parser.add_argument("--report", metavar="FILE", help="write the --walk summary as JSON")
     parser.add_argument(
         "--output",
@@ -203,6 +211,9 @@ def run(args: argparse.Namespace, out=None) -> int:
         overrides = parse_overrides(args.param)
     except argparse.ArgumentTypeError as error:
         print(f"hp launch: {error}", file=sys.stderr)
+        return 2
+    if args.walk is not None and args.change_after is not None and args.new_intensity is args.new_duration is None:
+        print("hp launch: --change-after needs --new-intensity or --new-duration", file=sys.stderr)
         return 2
     options = LaunchOptions(args.domain_id, args.clock_mode, args.spin_executor, args.gui, overrides)
     launcher = Launcher(options, out)

@@ -83,8 +83,24 @@ class WalkObserver(Node):
     def send(self, document: dict) -> None:
         self.walk_pub.publish(String(data=json.dumps(document)))
 
+    def steps_completed(self) -> int:
+        return max((int(s.get("steps_completed") or 0) for s in self.walk_statuses), default=0)
+
     def walk_end(self) -> dict | None:
         return next((s for s in self.walk_statuses if s["status"] in END_STATUSES), None)
+
+
+def touchdowns(statuses: list[dict]) -> list[tuple[str, float]]:
+    """(side, x of the landed ankle in m) of every swing that ended at touchdown, in order."""
+    sides = {s.get("id"): s.get("side") for s in statuses if s.get("status") == "started"}
+    landed = []
+    for status in statuses:
+        result = status.get("result")
+        if status.get("status") == "finished" and isinstance(result, dict) and result.get("touched_down"):
+            position = result.get("landed_at_m")
+            if isinstance(position, list) and len(position) == 3 and sides.get(status.get("id")) in ("left", "right"):
+                landed.append((sides[status["id"]], float(position[0])))
+    return landed
 
 
 def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float = 0.6) -> dict:
@@ -105,7 +121,9 @@ def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float =
     distance = float(pelvis[-1, 1] - pelvis[0, 1]) if len(pelvis) else 0.0
     duration = max(float(t1 - t0), 0.0)
     kinds = [s["status"] for s in observer.primitive_statuses]
-    completed = max((int(s.get("steps_completed") or 0) for s in observer.walk_statuses), default=0)
+    landings = touchdowns(observer.primitive_statuses)
+    forward = np.diff([x for _, x in landings])
+    completed = observer.steps_completed()
     return {
         "steps_planned": steps_planned,
         "steps_completed": completed,
@@ -116,11 +134,19 @@ def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float =
         "speed_mps": round(distance / duration, 4) if duration > 0 else 0.0,
         "lateral_drift_m": round(float(pelvis[-1, 2] - pelvis[0, 2]), 4) if len(pelvis) else 0.0,
         "duration_s": round(duration, 3),
+        "touchdowns": [side for side, _ in landings],
+        "step_length_m": round(float(forward.mean()), 4) if len(forward) else None,
         "learned_torque_share": executor.get("learned_torque_share"),
+        "torque_shares": executor.get("torque_shares"),
         "primitives_started": kinds.count("started"),
         "primitives_finished": kinds.count("finished"),
         "primitives_aborted": kinds.count("aborted"),
         "learned_fallbacks": kinds.count("fallback"),
+        "parameter_changes": [
+            {k: s.get(k) for k in ("t", "intensity", "duration", "steps_completed")}
+            for s in observer.walk_statuses
+            if s.get("status") == "accepted" and s.get("op") == "set"
+        ],
         "executor_loop": executor.get("loop"),
         "simulator_round_trip_p50_ms": simulator.get("round_trip_p50_ms"),
     }
@@ -178,12 +204,22 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
         half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
         timeout = args.timeout or 60.0 + 3.0 * half_step * (args.walk + 1)
         fall_height = 0.6
-        _wait(
-            executor,
-            lambda: observer.walk_end() is not None or observer.fallen,
-            timeout,
-            give_up,
-        )
+        change = None
+        if getattr(args, "change_after", None) is not None:
+            change = {"v": protocol.PROTOCOL_VERSION, "op": "set", "id": "scenario"}
+            for key, value in (("intensity", args.new_intensity), ("duration", args.new_duration)):
+                if value is not None:
+                    change[key] = value
+
+        def ended() -> bool:
+            nonlocal change
+            if change is not None and observer.steps_completed() >= args.change_after:
+                observer.send(change)
+                launcher.say("scenario", f"sent {json.dumps(change)}")
+                change = None
+            return observer.walk_end() is not None or observer.fallen
+
+        _wait(executor, ended, timeout, give_up)
         _wait(executor, lambda: False, 1.2, give_up)  # one more round of diagnostics
         summary = summarize(observer, args.walk, fall_height)
         summary["recording"] = str(recorder.close())

@@ -1,9 +1,9 @@
 """The launcher end to end: three node processes, driven from this (separate) process.
 
-The walk here is a graph test, not a balance test: the simulator holds the pelvis so that
-the swing legs move in the air, and the test checks that states flow, that a walk command
-from another process turns into primitives that start and finish, and that the launcher
-shuts down cleanly. (Walking on the ground is the walk issue's end-to-end test.)"""
+The first walks here are graph tests, not balance tests: the simulator holds the pelvis so
+that the swing legs move in the air, and the tests check that states flow, that a walk
+command from another process turns into primitives that start and finish, and that the
+launcher shuts down cleanly. The last one is the paper's walk on the ground."""
 
 from __future__ import annotations
 
@@ -122,3 +122,19 @@ def test_the_walk_scenario_prints_a_summary_and_writes_a_report_a_recording_and_
     assert len(started_ids) == summary["primitives_started"]  # nothing lost on the command topics
     for figure in ("stick.png", "joints.png", "walk.gif"):
         assert (tmp_path / figure).stat().st_size > 10_000, output[-2000:]
+
+
+@pytest.mark.slow
+def test_two_half_steps_on_the_ground_through_the_launched_graph(tmp_path):
+    """The paper's walk (section IV.C): two half-steps on the ground, all torques from the
+    executor's primitives, nothing holding the robot up."""
+    report = tmp_path / "walk.json"
+    launcher = start_launcher("--walk", "2", "--report", str(report), "--output", str(tmp_path), "--no-figures")
+    output, _ = launcher.communicate(timeout=300)
+    assert launcher.returncode == 0, output[-3000:]
+    summary = json.loads(report.read_text())
+    assert summary["outcome"] == "finished" and summary["steps_completed"] == 2 and not summary["fell"]
+    assert summary["touchdowns"] == ["left", "right"], "the feet alternate"
+    assert summary["distance_m"] > 0.1, "the pelvis moves forward"
+    assert abs(summary["lateral_drift_m"]) < 0.05
+    assert summary["torque_shares"]["learned"] > 0
