@@ -124,8 +124,8 @@ class ContactForceBalance:
         self.legs = {side: LegKinematics(self.model, side) for side in SIDES}
         self.controller = PostureController(dynamics, self.posture, time_step + feedback_delay)
         self.mass = self.model.total_mass
-        self.corners = {
-            side: [offset for _, parent, offset in self.model.contact_points if parent == f"{side}_foot"]
+        self.corners = {  # side -> (4, 3) m, the foot-body contact spheres in the foot frame
+            side: np.array([offset for _, parent, offset in self.model.contact_points if parent == f"{side}_foot"])
             for side in SIDES
         }
         mu = self.gains.friction
@@ -218,6 +218,7 @@ class ContactForceBalance:
         wanted = gravity[:6] + np.concatenate([force, np.cross(com - position, force) + moment])
 
         columns, regularization, jacobians = [], [], []
+        n_edges = len(self._edges)
         for side in target.support:
             link, sole = self.dynamics.sole_point(side)
             jacobian = self.dynamics.point_jacobian(link, q, sole, position, orientation)
@@ -226,12 +227,12 @@ class ContactForceBalance:
             sole_world = self.dynamics.sole_centre(side, q, position, orientation)
             since = state.time_s - self.touchdown_time.get(side, -np.inf)
             ramp = min(max(since / g.touchdown_ramp_s, 0.0), 1.0)
-            for corner in self.corners[side]:
-                point = sole_world + foot_rotation @ (np.asarray(corner) - sole)
-                for edge in self._edges:
-                    columns.append(np.concatenate([edge, np.cross(point - position, edge)]))
-                    regularization.append(g.regularization * (1.0 + 100.0 * (1.0 - ramp)))
-        A = np.array(columns).T  # (6, k)
+            corners = sole_world + (self.corners[side] - sole) @ foot_rotation.T  # (4, 3) world
+            directions = np.tile(self._edges, (len(corners), 1))  # (4 n_edges, 3): each corner's cone edges
+            levers = np.repeat(corners - position, n_edges, axis=0)
+            columns.append(np.hstack([directions, np.cross(levers, directions)]))
+            regularization += [g.regularization * (1.0 + 100.0 * (1.0 - ramp))] * len(directions)
+        A = np.vstack(columns).T  # (6, k): the base wrench of a unit force along each cone edge
         row_weights = np.array([1, 1, 1, g.moment_weight, g.moment_weight, g.moment_weight], float)
         system = np.vstack([row_weights[:, None] * A, np.diag(np.sqrt(regularization))])
         rhs = np.concatenate([row_weights * wanted, np.zeros(len(regularization))])
