@@ -18,7 +18,7 @@ $(STAMP): requirements.txt requirements-colcon.txt setup.py setup.cfg
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/hp stand --duration 5 --picture stand.png
+	$(BIN)/hp launch --walk 4 --output walk_output
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

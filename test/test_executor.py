@@ -98,8 +98,8 @@ def test_standing_still_is_not_disturbed():
 def test_two_half_steps_of_the_planner_walk_on_the_ground():
     """The paper's walk (two half-steps) through planner and executor, no ROS: no fall, the
     feet land where they were sent, one after the other, and the pelvis moves forward."""
-    walk = {"op": "walk", "steps": 2, "duration": 2.5, "intensity": 0.9}
-    fell, state, statuses, core = run({1000: walk}, 10.0, planner=WalkPlanner("left"))
+    walk = {"op": "walk", "steps": 2}  # the default step: intensity 1, 3.4 s per half-step
+    fell, state, statuses, core = run({1000: walk}, 12.0, planner=WalkPlanner("left"))
     assert not fell
     assert any(s.get("status") == "finished" and s.get("id") == "walk1" for s in statuses)
     landings = [s for s in statuses if s.get("status") == "finished" and s["id"].endswith("stretching")]

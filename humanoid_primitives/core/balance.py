@@ -58,6 +58,7 @@ class BalanceGains:
     velocity_filter: float = 0.1  # low-pass factor per refresh of the centre-of-mass velocity
     support_pd_share: float = 0.3  # of the posture PD on a support leg's knee and ankle
     foot_press_m: float = 0.003  # a support foot's reference is this far below where it stands
+    pelvis_filter: float = 0.05  # low-pass factor per tick of the pelvis position the support legs follow
 
 
 @dataclass
@@ -144,6 +145,7 @@ class ContactForceBalance:
             for joint in ("knee", "ankle_y", "ankle_x"):
                 scale[self.model.joint_index[f"{side}_{joint}"]] = self.gains.support_pd_share
             self._leg_pd_scale[side] = scale
+        self._pelvis_xy: np.ndarray | None = None  # (2,) m, low-passed
         self._height_from = self._height_to = 0.0
         self._crouch = (0.0, 1.0)
 
@@ -156,6 +158,7 @@ class ContactForceBalance:
         self._height_from = float(state.base_position[2])
         self._height_to = self._height_from + self._hip_height(self.posture) - self._hip_height(state.q)
         self._crouch = (state.time_s, max(crouch_s, 1e-3))
+        self._pelvis_xy = np.asarray(state.base_position[:2], float).copy()
         self.com = self.dynamics.center_of_mass(state.q, state.base_position, state.base_orientation)
         self.com_velocity = np.zeros(2)
         self._last_com_time = state.time_s
@@ -256,9 +259,12 @@ class ContactForceBalance:
         other joint from ``posture`` (default :attr:`posture`)."""
         q_ref = (self.posture if posture is None else posture).copy()
         measured = np.asarray(state.base_position, float)
+        if self._pelvis_xy is None:
+            self._pelvis_xy = measured[:2].copy()
+        self._pelvis_xy += self.gains.pelvis_filter * (measured[:2] - self._pelvis_xy)
         upright = np.eye(3)
         for side in target.support:
-            pelvis = np.array([measured[0], measured[1], self.pelvis_height(state.time_s)])
+            pelvis = np.array([*self._pelvis_xy, self.pelvis_height(state.time_s)])
             foot = self.anchors[side] - np.array([0.0, 0.0, self.gains.foot_press_m])
             leg = self.legs[side]
             q_ref[leg.indices] = leg.solve(pelvis, upright, foot, upright)
