@@ -31,6 +31,8 @@ from humanoid_primitives.nodes.common import COMMAND_QOS
 from humanoid_primitives.recording import McapRecorder
 
 STARTUP_TIMEOUT_S = 60.0
+COMMAND_ATTEMPTS = 5
+ANSWER_TIMEOUT_S = 2.0  # s of wall time for the planner's first /walk_status
 END_STATUSES = ("finished", "stopped", "aborted", "rejected")
 
 
@@ -87,7 +89,11 @@ class WalkObserver(Node):
         return max((int(s.get("steps_completed") or 0) for s in self.walk_statuses), default=0)
 
     def walk_end(self) -> dict | None:
-        return next((s for s in self.walk_statuses if s["status"] in END_STATUSES), None)
+        """The status that ended the walk (a rejection only if the walk was never accepted:
+        a repeated command is rejected while the first one walks)."""
+        accepted = any(s["status"] == "accepted" for s in self.walk_statuses)
+        ends = (s for s in self.walk_statuses if s["status"] in END_STATUSES)
+        return next((s for s in ends if not (accepted and s["status"] == "rejected")), None)
 
 
 def touchdowns(statuses: list[dict]) -> list[tuple[str, float]]:
@@ -199,8 +205,16 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
             command["intensity"] = args.intensity
         if args.duration is not None:
             command["duration"] = args.duration
-        observer.send(command)
-        launcher.say("scenario", f"sent {json.dumps(command)}")
+        # A reliable, volatile topic can still lose the first message when the planner has
+        # not finished matching this publisher: send again until the planner answers.
+        for attempt in range(1, COMMAND_ATTEMPTS + 1):
+            observer.send(command)
+            launcher.say("scenario", f"sent {json.dumps(command)}" + (f" (attempt {attempt})" if attempt > 1 else ""))
+            if _wait(executor, lambda: observer.walk_statuses, ANSWER_TIMEOUT_S, give_up):
+                break
+        else:
+            launcher.say("scenario", f"the planner did not answer {COMMAND_ATTEMPTS} walk commands")
+            return 1
         half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
         timeout = args.timeout or 60.0 + 3.0 * half_step * (args.walk + 1)
         fall_height = 0.6
