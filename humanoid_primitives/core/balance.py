@@ -55,7 +55,6 @@ class BalanceGains:
     moment_weight: float = 2.0  # weight of the moment rows against the force rows in the split
     regularization: float = 0.01  # on the corner forces (N²)
     touchdown_ramp_s: float = 0.3  # a foot's load share grows over this after touchdown
-    held_load_n: float = 100.0  # a support foot with less normal force gets gains between air and ground
     velocity_filter: float = 0.1  # low-pass factor per refresh of the centre-of-mass velocity
     support_pd_share: float = 0.3  # of the posture PD on a support leg's knee and ankle
     foot_press_m: float = 0.003  # a support foot's reference is this far below where it stands
@@ -229,7 +228,8 @@ class ContactForceBalance:
             jacobians.append(jacobian)
             foot_rotation = rotation_matrix(self.dynamics.link_pose(link, q, position, orientation)[1])
             sole_world = self.dynamics.sole_centre(side, q, position, orientation)
-            ramp = self._load_ramp(side, state.time_s)
+            since = state.time_s - self.touchdown_time.get(side, -np.inf)
+            ramp = min(max(since / g.touchdown_ramp_s, 0.0), 1.0)
             corners = sole_world + (self.corners[side] - sole) @ foot_rotation.T  # (4, 3) world
             directions = np.tile(self._edges, (len(corners), 1))  # (4 n_edges, 3): each corner's cone edges
             levers = np.repeat(corners - position, n_edges, axis=0)
@@ -276,33 +276,13 @@ class ContactForceBalance:
         return q_ref
 
     def torques(self, state: SimState, target: BalanceTarget, q_ref: np.ndarray, dq_ref: np.ndarray) -> np.ndarray:
-        """(n_joints,) N·m: the last contact-force torques plus PD towards ``q_ref``. A foot
-        that has just landed is not yet held by the ground: its leg's gains go from those of
-        a leg in the air to those of a support leg over the touchdown ramp, and a support
-        foot that carries less than :attr:`BalanceGains.held_load_n` (it tips or lifts) is
-        treated as partly in the air, in proportion."""
+        """(n_joints,) N·m: the last contact-force torques plus PD towards ``q_ref``."""
         kp, kd = self.controller.gains(target.support)
         if len(target.support) == 1:
             scale = self._leg_pd_scale[target.support[0]]
         else:
             scale = np.minimum(self._leg_pd_scale["left"], self._leg_pd_scale["right"])
-        kp, kd = scale * kp, scale * kd
-        if len(target.support) == 2:
-            loads = state.foot_loads
-            for side in target.support:
-                held = min(loads[SIDES.index(side)] / self.gains.held_load_n, 1.0)
-                ramp = min(self._load_ramp(side, state.time_s), held)
-                if ramp < 1.0:
-                    air_kp, air_kd = self.controller.gains((other_side(side),))
-                    leg = self.legs[side].indices
-                    kp[leg] = (1.0 - ramp) * air_kp[leg] + ramp * kp[leg]
-                    kd[leg] = (1.0 - ramp) * air_kd[leg] + ramp * kd[leg]
-        return self.wrench_torque + kp * (q_ref - state.q) + kd * (dq_ref - state.dq)
-
-    def _load_ramp(self, side: str, t: float) -> float:
-        """0 at a foot's touchdown, 1 once it has stood :attr:`BalanceGains.touchdown_ramp_s`."""
-        since = t - self.touchdown_time.get(side, -np.inf)
-        return min(max(since / self.gains.touchdown_ramp_s, 0.0), 1.0)
+        return self.wrench_torque + scale * (kp * (q_ref - state.q) + kd * (dq_ref - state.dq))
 
 
 STEP_LENGTH_PER_INTENSITY_M = 0.15  # leg_stretching: the foot lands this far ahead of the support foot at intensity 1
