@@ -112,6 +112,17 @@ def test_two_half_steps_of_the_planner_walk_on_the_ground():
     assert core.torque_shares["learned"] > 0
 
 
+def test_stand_in_the_middle_of_a_half_step_keeps_the_robot_up():
+    """``stand`` cancels everything at once, here in single support: the swing foot goes
+    down where it is and the robot stands."""
+    commands = {1000: {"op": "walk"}, 6000: {"op": "stand"}}
+    fell, state, statuses, core = run(commands, 12.0, planner=WalkPlanner("left"))
+    assert not fell
+    assert any(s.get("id") == "walk1" and s.get("status") == "stopped" for s in statuses)
+    assert not core.runs and core.walk.swing is None, "the foot came down"
+    assert min(state.foot_loads) > 30.0, "on both feet"
+
+
 def test_a_simulator_reset_aborts_the_running_primitives():
     import dataclasses
 
