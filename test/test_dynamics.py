@@ -131,14 +131,6 @@ def test_posture_controller_holds_the_robot_standing(dynamics, robot_model):
         assert state.contact_forces.sum() == pytest.approx(robot_model.total_mass * GRAVITY_MPS2, rel=0.02)
 
 
-def test_standing_torques_honour_a_load_share(dynamics, robot_model):
-    """A fixed vertical split between two feet (it was a singular system before)."""
-    q = robot_model.standing_posture(0.5)
-    _, wrenches = dynamics.standing_torques(q, (0, 0, 0.9), (0, 0, 0, 1), ("left", "right"), [0.8, 0.2])
-    weight = robot_model.total_mass * GRAVITY_MPS2
-    np.testing.assert_allclose(wrenches[:, 2], [0.8 * weight, 0.2 * weight], rtol=1e-9)
-
-
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_leg_inverse_kinematics_inverts_the_forward_kinematics(dynamics, robot_model, side):
     from humanoid_primitives.core.leg import LegKinematics

@@ -239,7 +239,6 @@ class RigidBodyDynamics:
         base_position,
         base_orientation,
         support: tuple[str, ...] = SIDES,
-        load_share: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Joint torques (n,) N·m that hold posture ``q`` still with the ``support`` feet on
         the ground, and the foot wrenches (len(support), 6) [force N, moment N·m] at the sole
@@ -248,8 +247,7 @@ class RigidBodyDynamics:
         Static equilibrium of the floating base: sum_f [F_f; r_f × F_f + M_f] equals the base
         part of the generalized gravity; each foot's wrench is the weighted least-norm split
         (horizontal forces cost more than foot moments, so the feet hold the body by shifting
-        their centres of pressure rather than by friction); ``load_share`` (per support foot,
-        summing to 1) fixes the vertical split instead. Then τ = g_joints − Σ J_fᵀ W_f.
+        their centres of pressure rather than by friction). Then τ = g_joints − Σ J_fᵀ W_f.
         """
         gravity = self.generalized_gravity(q, base_position, base_orientation)
         base_wrench = gravity[:6]
@@ -261,18 +259,8 @@ class RigidBodyDynamics:
             columns.append(jac[:, :6].T)
         A = np.hstack(columns)  # (6, 6 k)
         weights = np.tile([3.0, 3.0, 1.0, 1.0, 1.0, 0.3], len(support))  # cost of Fx Fy Fz Mx My Mz
-        if load_share is not None:
-            share = np.asarray(load_share, float)
-            # The shares sum to 1 and the total is fixed by the base rows: all but the last foot.
-            fz_rows = np.zeros((len(support) - 1, 6 * len(support)))
-            for k in range(len(support) - 1):
-                fz_rows[k, 6 * k + 2] = 1.0
-            A = np.vstack([A, fz_rows])
-            rhs = np.concatenate([base_wrench, share[:-1] * base_wrench[2]])
-        else:
-            rhs = base_wrench
         W_inv = np.diag(1.0 / weights)
-        wrenches = W_inv @ A.T @ np.linalg.solve(A @ W_inv @ A.T, rhs)
+        wrenches = W_inv @ A.T @ np.linalg.solve(A @ W_inv @ A.T, base_wrench)
         tau = gravity[6:].copy()
         for k, jac in enumerate(jacobians):
             tau -= jac[:, 6:].T @ wrenches[6 * k : 6 * k + 6]
