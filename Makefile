@@ -31,6 +31,7 @@ urdf: $(STAMP)
 
 models: $(STAMP)
 	$(BIN)/hp train leg_bending --dataset data/leg_bending
+	$(BIN)/hp train leg_stretching
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info .pytest_cache

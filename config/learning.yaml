@@ -35,3 +35,40 @@ leg_bending:
       C: 100.0
       epsilon: 0.1
       gamma_grid: [0.05, 0.1]
+
+# Swing leg stretching, learned with the same pipeline: from a bent leg the ankle goes
+# forward and down to where `leg_stretching` at I takes it from the fully bent posture.
+leg_stretching:
+  default:
+    side: left
+    movements: 178
+    seed: 20260202
+    sample_period: 0.001
+    start_ranges:
+      hip_x: [-0.20, 0.20]
+      hip_y: [-0.90, -0.30]    # the bent leg: hip flexed 17-52 deg
+      knee: [0.60, 1.40]
+    intensity_range: [0.2, 1.0]
+    speed_range: [0.2, 1.0]
+    # leg_bending at intensity 1 from the walking posture [0, -0.25, 0.5]
+    target_reference: [0.0, -0.75, 1.3]
+    hold: 0.05
+    start_speed_spread: 0.5
+    ankle_motion: attractor
+    ik_gain: 40.0
+    min_knee: 0.05
+    training:
+      subsample: 0.10
+      held_out_movements: 0.2
+      C: 100.0
+      epsilon: 0.1
+      gamma_grid: [0.01, 0.02, 0.05]
+  quick:
+    inherit: default
+    movements: 12
+    training:
+      subsample: 0.10
+      held_out_movements: 0.25
+      C: 100.0
+      epsilon: 0.1
+      gamma_grid: [0.05, 0.1]

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+LEARNED_PRIMITIVES = ("leg_bending", "leg_stretching")  # those with recipes in config/learning.yaml
+
 
 def positive_int(text: str) -> int:
     value = int(text)
@@ -147,14 +149,19 @@ def _evaluate(args: argparse.Namespace) -> int:
         )
         return 2
     recipe = Recipe(**model.meta["recipe"])
-    evaluation = evaluate.LegBendingEvaluation(model, recipe)
+    if recipe.primitive != args.primitive:
+        print(f"hp: that model is of {recipe.primitive}, not {args.primitive}", file=sys.stderr)
+        return 2
+    evaluation = evaluate.SwingPrimitiveEvaluation(model, recipe)
     try:
-        paper = [evaluation.trial(c["start"], c["intensity"], c["speed"]) for c in evaluate.PAPER_CASES]
+        cases = evaluate.PAPER_CASES if recipe.primitive == "leg_bending" else ()  # the paper's are bendings
+        paper = [evaluation.trial(c["start"], c["intensity"], c["speed"]) for c in cases]
         random = evaluation.random_trials(args.trials, args.seed)
     finally:
         evaluation.close()
     document = evaluate.report(paper, random, args.seed)
-    print(f"{'case':28} {'error':>9} {'paper':>9} {'t_prim':>8} {'paper':>8}")
+    if document["paper_cases"]:
+        print(f"{'case':28} {'error':>9} {'paper':>9} {'t_prim':>8} {'paper':>8}")
     for case in document["paper_cases"]:
         print(
             f"I={case['intensity']:.2f} S={case['speed']:.2f}{'':14} {100 * case['error_m']:7.2f}cm "
@@ -170,7 +177,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.json:
         evaluate.write_json(args.json, document)
         print(f"wrote {args.json}")
-    print(f"wrote {plots.plot_leg_bending(args.png, paper, random)}")
+    png = args.png or Path(f"{args.primitive}.png")
+    print(f"wrote {plots.plot_leg_primitive(png, paper, random, recipe.primitive)}")
     return 0
 
 
@@ -190,7 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     urdf.set_defaults(run=_urdf)
 
     train = sub.add_parser("train", help="generate the dataset of a learned primitive and train its SVR model")
-    train.add_argument("primitive", choices=["leg_bending"])
+    train.add_argument("primitive", choices=LEARNED_PRIMITIVES)
     train.add_argument("--recipe", default="default", help="recipe in config/learning.yaml (default: default)")
     train.add_argument(
         "--output", type=Path, help="model path without suffix (default: the package's models/<primitive>)"
@@ -200,16 +208,14 @@ def build_parser() -> argparse.ArgumentParser:
     train.set_defaults(run=_train)
 
     evaluation = sub.add_parser("evaluate", help="closed-loop evaluation of a learned primitive (paper Fig. 7)")
-    evaluation.add_argument("primitive", choices=["leg_bending"])
+    evaluation.add_argument("primitive", choices=LEARNED_PRIMITIVES)
     evaluation.add_argument(
         "--trials", type=int, default=20, help="random trials besides the paper's cases (default 20)"
     )
     evaluation.add_argument("--seed", type=int, default=0, help="seed of the random trials (default 0)")
     evaluation.add_argument("--model", type=Path, help="model path without suffix (default: the shipped one)")
     evaluation.add_argument("--json", type=Path, help="write the report as JSON here")
-    evaluation.add_argument(
-        "--png", type=Path, default=Path("leg_bending.png"), help="figure (default leg_bending.png)"
-    )
+    evaluation.add_argument("--png", type=Path, help="figure (default <primitive>.png)")
     evaluation.set_defaults(run=_evaluate)
 
     plot = sub.add_parser("plot", help="write a figure as PNG")

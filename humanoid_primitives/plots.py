@@ -178,14 +178,14 @@ def plot_stick(
     return Path(path)
 
 
-def plot_leg_bending(path: Path, paper_trials: list, random_trials: list) -> Path:
-    """Ankle paths of closed-loop leg bendings in the sagittal plane (like the paper's
-    Figs. 5 and 7): start (circle), intensity target (cross), where the ankle ended (dot)."""
-    figure, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-    for axis, trials, title in (
-        (axes[0], paper_trials, "the paper's two cases"),
-        (axes[1], random_trials, "random trials"),
-    ):
+def plot_leg_primitive(path: Path, paper_trials: list, random_trials: list, primitive: str = "leg_bending") -> Path:
+    """Ankle paths of a learned swing primitive in closed loop in the sagittal plane (like
+    the paper's Figs. 5 and 7): start (circle), intensity target (cross), where the ankle
+    ended (dot); the paper's cases (leg bending only) on the left."""
+    panels = [(paper_trials, "the paper's two cases")] if paper_trials else []
+    panels.append((random_trials, "random trials"))
+    figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.6), squeeze=False)
+    for axis, (trials, title) in zip(axes[0], panels):
         for trial in trials:
             line = axis.plot(trial.path[:, 0], trial.path[:, 2], linewidth=1.0, alpha=0.8)[0]
             colour = line.get_color()
@@ -205,8 +205,9 @@ def plot_leg_bending(path: Path, paper_trials: list, random_trials: list) -> Pat
         axis.set_xlabel("ankle x, forward of the pelvis (m)")
         axis.set_aspect("equal", adjustable="datalim")
         axis.grid(alpha=0.3)
-    axes[0].set_ylabel("ankle z, relative to the pelvis (m)")
-    figure.suptitle("Learned leg bending in closed loop: o start, x target of the intensity, . reached")
+    axes[0, 0].set_ylabel("ankle z, relative to the pelvis (m)")
+    name = primitive.replace("_", " ")
+    figure.suptitle(f"Learned {name} in closed loop: o start, x target of the intensity, . reached")
     save_figure(figure, path)
     return Path(path)
 

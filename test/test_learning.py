@@ -1,5 +1,6 @@
-"""The learned leg-bending primitive on a quick dataset: the leg model, the dataset and its
-sidecar, training, model files, and the fast evaluator against scikit-learn."""
+"""The learned swing primitives on quick datasets: the leg model, the dataset and its
+sidecar, training, model files, and the fast evaluator against scikit-learn (leg bending;
+leg stretching goes through the same pipeline from its own recipe)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 from sklearn.svm import SVR
 
-from humanoid_primitives.core.leg import SwingLeg, bending_target
+from humanoid_primitives.core.leg import SwingLeg, primitive_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import ModelFileError, SvrModel
@@ -40,11 +41,29 @@ def test_leg_jacobian_matches_finite_differences(leg):
     np.testing.assert_allclose(jacobian, numeric, atol=2e-4)
 
 
-def test_bending_target_rises_with_intensity(robot_model, leg):
+def test_primitive_target_rises_with_intensity(robot_model, leg):
     library = PrimitiveLibrary.load(model=robot_model)
     reference = np.array([0.0, -0.25, 0.5])
-    heights = [bending_target(leg, library, i, reference)[2] for i in (0.0, 0.5, 1.0)]
+    heights = [primitive_target(leg, library, i, reference)[2] for i in (0.0, 0.5, 1.0)]
     assert heights[0] < heights[1] < heights[2]
+
+
+def test_stretching_target_goes_forward_and_down_with_intensity(robot_model, leg):
+    library = PrimitiveLibrary.load(model=robot_model)
+    bent = np.array(dataset.Recipe.load("default", "leg_stretching").target_reference)
+    targets = np.array([primitive_target(leg, library, i, bent, "leg_stretching") for i in (0.0, 0.5, 1.0)])
+    assert np.all(np.diff(targets[:, 0]) > 0) and np.all(np.diff(targets[:, 2]) < 0)
+
+
+def test_the_stretching_recipe_runs_through_the_same_pipeline(leg, robot_model):
+    recipe = dataclasses.replace(dataset.Recipe.load("quick", "leg_stretching"), movements=3, start_speed_spread=0.0)
+    data = dataset.generate(recipe, workers=1)
+    assert data.meta["primitive"] == data.meta["recipe"]["primitive"] == "leg_stretching"
+    library = PrimitiveLibrary.load(model=robot_model)
+    for movement in range(3):
+        rows = data.X[data.movement == movement]
+        target = primitive_target(leg, library, rows[0, 0], np.array(recipe.target_reference), "leg_stretching")
+        assert np.linalg.norm(leg.ankle_position(rows[-1, 5:8]) - target) < 2e-3
 
 
 def test_dataset_schema_and_sidecar(quick, tmp_path, robot_model):
@@ -72,7 +91,7 @@ def test_a_movement_from_rest_follows_a_straight_ankle_line_to_its_target(quick,
     for movement in range(3):
         rows = data.X[data.movement == movement]
         positions = np.array([leg.ankle_position(q) for q in rows[:, 5:8]])
-        target = bending_target(leg, library, rows[0, 0], np.array(recipe.target_reference))
+        target = primitive_target(leg, library, rows[0, 0], np.array(recipe.target_reference))
         assert np.linalg.norm(positions[-1] - target) < 2e-3
         direction = (target - positions[0]) / np.linalg.norm(target - positions[0])
         offsets = positions - positions[0]
@@ -171,14 +190,16 @@ def test_fast_evaluator_equals_sklearn(quick):
     np.testing.assert_allclose(model.predict_many(tests), expected, rtol=0, atol=1e-9)
 
 
-def test_shipped_model_loads_and_belongs_to_this_robot(robot_model):
+@pytest.mark.parametrize("primitive", ["leg_bending", "leg_stretching"])
+def test_shipped_model_loads_and_belongs_to_this_robot(robot_model, primitive):
     from humanoid_primitives import paths
 
-    model = SvrModel.load(paths.share_dir() / "models" / "leg_bending")
+    model = SvrModel.load(paths.share_dir() / "models" / primitive)
     assert model.meta["robot_model_sha256"] == robot_model.sha256, "URDF changed: run `make models`"
     assert model.input_names == dataset.INPUT_NAMES and model.output_names == dataset.OUTPUT_NAMES
     assert model.meta["C"] == 100.0 and model.meta["epsilon"] == 0.1
-    assert model.meta["recipe"] == dataset.Recipe.load("default").as_dict(), "recipe changed: run `make models`"
+    expected = dataset.Recipe.load("default", primitive).as_dict()
+    assert model.meta["recipe"] == expected, "recipe changed: run `make models`"
 
 
 def test_hp_train_quick_writes_a_model(tmp_path):

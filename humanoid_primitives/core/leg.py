@@ -73,11 +73,14 @@ class SwingLeg:
             self.dynamics.close()
 
 
-def bending_target(leg: SwingLeg, library: PrimitiveLibrary, intensity: float, reference: np.ndarray) -> np.ndarray:
-    """(3,) m: the ankle target of leg bending at ``intensity``: where the library's
-    leg_bending primitive at that intensity takes the ankle from the ``reference`` leg
-    posture (3,) rad. A larger bending puts the target higher (and further forward)."""
-    amplitudes = library["leg_bending"].amplitudes(leg.model, leg.side)[leg.indices]
+def primitive_target(
+    leg: SwingLeg, library: PrimitiveLibrary, intensity: float, reference: np.ndarray, primitive: str = "leg_bending"
+) -> np.ndarray:
+    """(3,) m: the ankle target of a learned swing primitive at ``intensity``: where the
+    library's ``primitive`` at that intensity takes the ankle from the ``reference`` leg
+    posture (3,) rad. A larger bending puts the target higher (and further forward); a
+    larger stretching, from the bent leg, further forward and lower."""
+    amplitudes = library[primitive].amplitudes(leg.model, leg.side)[leg.indices]
     return leg.ankle_position(np.asarray(reference, float) + intensity * amplitudes)
 
 

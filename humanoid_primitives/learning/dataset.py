@@ -38,7 +38,7 @@ import numpy as np
 import yaml
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.leg import LEG_JOINTS, SwingLeg, bending_target
+from humanoid_primitives.core.leg import LEG_JOINTS, SwingLeg, primitive_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed, s_profile
 from humanoid_primitives.core.robot_model import RobotModel
 
@@ -72,6 +72,7 @@ class Recipe:
     ik_gain: float
     min_knee: float
     training: dict = field(default_factory=dict)
+    primitive: str = "leg_bending"  # the section of config/learning.yaml the recipe is in
 
     @classmethod
     def load(cls, recipe: str = "default", primitive: str = "leg_bending", path: str | Path | None = None) -> Recipe:
@@ -86,10 +87,10 @@ class Recipe:
             body = base
         fields_ = {f for f in cls.__dataclass_fields__ if f != "name"}
         unknown = set(body) - fields_
-        missing = fields_ - set(body) - {"training"}
+        missing = fields_ - set(body) - {"training", "primitive"}
         if unknown or missing:
             raise ValueError(f"{path}: recipe {recipe}: unknown {sorted(unknown)}, missing {sorted(missing)}")
-        return cls(name=recipe, **body)
+        return cls(name=recipe, primitive=primitive, **{k: v for k, v in body.items() if k != "primitive"})
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -117,7 +118,7 @@ def _movement(leg: SwingLeg, library: PrimitiveLibrary, recipe: Recipe, rng: np.
     intensity = rng.uniform(*recipe.intensity_range)
     speed = rng.uniform(*recipe.speed_range)
     duration = duration_from_speed(speed)
-    target = bending_target(leg, library, intensity, np.array(recipe.target_reference))
+    target = primitive_target(leg, library, intensity, np.array(recipe.target_reference), recipe.primitive)
     start = leg.ankle_position(q)
     if np.linalg.norm(target - start) < 0.01:
         return None
@@ -231,7 +232,7 @@ def generate(recipe: Recipe, workers: int | None = None, progress: bool = False)
     model = RobotModel.load()
     meta = {
         "format": DATASET_FORMAT,
-        "primitive": "leg_bending",
+        "primitive": recipe.primitive,
         "recipe": recipe.as_dict(),
         "robot_model_sha256": model.sha256,
         "inputs": list(INPUT_NAMES),

@@ -1,4 +1,4 @@
-"""Closed-loop evaluation of the learned leg bending (the paper's Fig. 7 test).
+"""Closed-loop evaluation of a learned swing primitive (the paper's Fig. 7 test).
 
 In the simulator, with the pelvis held as in the data generation, the three learned joints
 get only the SVR torques, computed every millisecond from the current state; all other
@@ -22,7 +22,7 @@ import numpy as np
 from humanoid_primitives import paths
 from humanoid_primitives.core.control import bounded_gains, gains_by_pattern
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
-from humanoid_primitives.core.leg import SwingLeg, bending_target
+from humanoid_primitives.core.leg import SwingLeg, primitive_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import SvrModel
@@ -51,8 +51,9 @@ class Trial:
     target: np.ndarray  # (3,) m
 
 
-class LegBendingEvaluation:
-    """Runs closed-loop trials of a leg-bending model."""
+class SwingPrimitiveEvaluation:
+    """Runs closed-loop trials of a learned swing primitive's model (leg bending, leg
+    stretching)."""
 
     def __init__(self, model: SvrModel, recipe: Recipe) -> None:
         self.model = model
@@ -71,7 +72,9 @@ class LegBendingEvaluation:
         q = self.posture.copy()
         q[self.leg.indices] = start
         state = self.sim.reset(q)
-        target = bending_target(self.leg, self.library, intensity, np.array(self.recipe.target_reference))
+        target = primitive_target(
+            self.leg, self.library, intensity, np.array(self.recipe.target_reference), self.recipe.primitive
+        )
         duration = duration_from_speed(speed)
         steps = int(max(3.0 * duration, 1.5) / self.sim.time_step)
         path, speeds, outside = np.empty((steps, 3)), np.empty(steps), 0
