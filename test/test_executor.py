@@ -89,6 +89,15 @@ def test_without_the_reflex_the_robot_falls_from_one_foot():
     assert fell
 
 
+def test_a_weight_transfer_from_the_very_first_tick_moves_the_centre_of_mass():
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "right", "intensity": 0.5, "duration": 1.0}
+    fell, _, statuses, core = run({0: transfer}, 1.5)
+    assert not fell
+    finished = next(s for s in statuses if s["id"] == "w" and s["status"] == "finished")
+    assert finished["result"]["com_error_m"] < 0.02
+    assert core.walk.balance.com[1] < -0.06, "over the right foot"
+
+
 def test_standing_still_is_not_disturbed():
     fell, state, _, core = run({}, 2.0)
     assert not fell

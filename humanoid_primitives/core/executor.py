@@ -306,6 +306,9 @@ class ExecutorCore:
         self._last_q = q
         if self.hold_posture is None:
             self.hold_posture = q.copy()
+        if self.walk is not None and not self._walk_started:  # before any walk primitive starts
+            self.walk.reset(state)
+            self._walk_started = True
         for run in self.runs.values():
             if not run.started and run.start <= t + 1e-9:
                 run.started = True
@@ -313,7 +316,7 @@ class ExecutorCore:
                 if run.learned:
                     target = self.leg_bending.target(run.command.side, run.intensity)
                     details["ankle_target_m"] = target.round(4).tolist()
-                if self.walk is not None and self._walk_started:
+                if self.walk is not None:
                     details.update(self._start_walk_primitive(run, state))
                 self.outbox.append(protocol.status_message("started", run.command.id, t, **details))
         q_ref, dq_ref = self.hold_posture.copy(), np.zeros_like(q)
@@ -363,9 +366,6 @@ class ExecutorCore:
         """The balance reflex's torques (n_joints,) N·m on the floating base; ``q_ref``
         holds every joint but the legs."""
         walk, t = self.walk, state.time_s
-        if not self._walk_started:
-            walk.reset(state)
-            self._walk_started = True
         landed = walk.touched_down(state)
         if landed is not None:
             refresh = True
