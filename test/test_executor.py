@@ -18,10 +18,12 @@ from humanoid_primitives.core.robot_model import other_side
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import SvrModel
 
+WALK_OPS = ("walk", "set", "stop", "stand")  # these go to the planner; the others to the executor core
+
 
 def run(commands: dict[int, dict], seconds: float, balance: bool = True, planner: WalkPlanner | None = None):
     """Step the simulator with the executor's torques; ``commands`` by step index (walk
-    commands, with an ``op``, go to ``planner``, whose primitive commands go to the core).
+    commands go to ``planner``, whose primitive commands go to the core).
     Returns (fell, final state, statuses, core)."""
     sim = HumanoidSim(SimConfig.from_yaml())
     model = sim.model
@@ -41,7 +43,7 @@ def run(commands: dict[int, dict], seconds: float, balance: bool = True, planner
 
     try:
         for k in range(int(seconds / sim.time_step)):
-            if k in commands and "op" in commands[k]:
+            if k in commands and commands[k].get("op") in WALK_OPS:
                 route(planner.command(json.dumps({"v": 1, **commands[k]}), state.time_s))
             elif k in commands:
                 core.submit(protocol.parse_primitive_command(json.dumps({"v": 1, **commands[k]})))
@@ -96,6 +98,16 @@ def test_a_weight_transfer_from_the_very_first_tick_moves_the_centre_of_mass():
     finished = next(s for s in statuses if s["id"] == "w" and s["status"] == "finished")
     assert finished["result"]["com_error_m"] < 0.02
     assert core.walk.balance.com[1] < -0.06, "over the right foot"
+
+
+def test_an_update_retargets_a_running_weight_transfer():
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "right", "intensity": 0.5, "duration": 1.0}
+    update = {"op": "update", "id": "w", "intensity": 0.25}
+    fell, _, statuses, core = run({0: transfer, 400: update}, 1.8)
+    assert not fell
+    width = core.walk.step_width_m
+    assert core.walk.com_path[3][1] == pytest.approx(-0.25 * width, abs=0.01), "a quarter of the way across"
+    assert abs(core.walk.balance.com[1] - core.walk.com_path[3][1]) < 0.01
 
 
 def test_standing_still_is_not_disturbed():

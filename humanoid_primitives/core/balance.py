@@ -314,6 +314,7 @@ class WalkReflex:
         self.support: tuple[str, ...] = SIDES
         self.swing: tuple[str, str, FootPath] | None = None  # side, "bending" | "stretching", path
         self.step_width_m = 0.0
+        self._transfer_origin = np.zeros(2)  # (2,) m, where the last weight transfer started
 
     def reset(self, state: SimState) -> None:
         """Stand where the robot is: the feet as they stand, the centre of mass held."""
@@ -337,13 +338,17 @@ class WalkReflex:
         return BalanceTarget(position, velocity, acceleration, self.support, swing)
 
     # ------------------------------------------------------------ primitives
-    def transfer(self, side: str, intensity: float, t0: float, duration: float) -> None:
+    def transfer(self, side: str, intensity: float, t0: float, duration: float, retarget: bool = False) -> None:
+        """Start a weight transfer at ``t0``; ``retarget``: change the running one (its end
+        is computed from where it started, its path goes on from where it is now)."""
         start = self.com_target(t0)[0]
+        origin = self._transfer_origin if retarget else start
+        self._transfer_origin = origin
         to = self.balance.sole_centre(side)[:2]
         away = self.balance.sole_centre(other_side(side))[:2]
         inward = np.sign(away[1] - to[1])
         limit = to[1] + inward * INWARD_MARGIN_M
-        wanted = start[1] + intensity * (to[1] - away[1])
+        wanted = origin[1] + intensity * (to[1] - away[1])
         end_y = max(wanted, limit) if inward > 0 else min(wanted, limit)
         self.com_path = (t0, duration, start, np.array([to[0], end_y]))
 

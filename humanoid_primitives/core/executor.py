@@ -287,8 +287,13 @@ class ExecutorCore:
             self._check_learned_domain(intensity, duration, command.id)
             run.intensity, run.duration = intensity, duration
         else:
-            run.instance.activation.retarget(max(now, 0.0), command.intensity, command.duration)
-            run.duration = run.instance.activation.duration
+            activation = run.instance.activation
+            activation.retarget(max(now, 0.0), command.intensity, command.duration)
+            run.duration = activation.duration
+            if self.walk is not None and run.started and run.command.primitive == "weight_transfer":
+                # the centre of mass goes on from where its path is now to the new end
+                remaining = max(activation.end - now, 1e-3)
+                self.walk.transfer(run.command.side, activation.intensity, now, remaining, retarget=True)
         self.outbox.append(
             protocol.status_message("accepted", command.id, now, op="update", intensity=run.intensity
                                     if run.learned else run.instance.activation.intensity, duration=run.duration)
