@@ -86,7 +86,8 @@ class WalkObserver(Node):
         self.walk_pub.publish(String(data=json.dumps(document)))
 
     def steps_completed(self) -> int:
-        return max((int(s.get("steps_completed") or 0) for s in self.walk_statuses), default=0)
+        counts = [s.get("steps_completed") for s in self.walk_statuses]
+        return max((int(c) for c in counts if isinstance(c, int | float) and not isinstance(c, bool)), default=0)
 
     def walk_end(self) -> dict | None:
         """The status that ended the walk (a rejection only if the walk was never accepted:

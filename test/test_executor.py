@@ -133,11 +133,14 @@ def test_two_half_steps_of_the_planner_walk_on_the_ground():
     assert core.torque_shares["learned"] > 0
 
 
-def test_stand_in_the_middle_of_a_half_step_keeps_the_robot_up():
+@pytest.mark.parametrize("tick, swinging", [(3400, "bending"), (4300, "stretching")])
+def test_stand_in_the_middle_of_a_swing_puts_the_foot_down_and_keeps_the_robot_up(tick, swinging):
     """``stand`` cancels everything at once, here in single support: the swing foot goes
-    down where it is and the robot stands."""
-    commands = {1000: {"op": "walk"}, 6000: {"op": "stand"}}
-    fell, state, statuses, core = run(commands, 12.0, planner=WalkPlanner("left"))
+    down where it is and the robot stands on both feet."""
+    commands = {1000: {"op": "walk"}, tick: {"op": "stand"}}
+    fell, state, statuses, core = run(commands, tick / 1000 + 4.0, planner=WalkPlanner("left"))
+    aborted = [s["id"] for s in statuses if s.get("status") == "aborted"]
+    assert any(a.endswith(swinging) for a in aborted), f"the stand came during {swinging}: {aborted}"
     assert not fell
     assert any(s.get("id") == "walk1" and s.get("status") == "stopped" for s in statuses)
     assert not core.runs and core.walk.swing is None, "the foot came down"
@@ -160,6 +163,11 @@ def test_a_simulator_reset_aborts_the_running_primitives():
         aborted = [json.loads(s) for s in core.take_statuses() if '"aborted"' in s]
         assert aborted and aborted[0]["id"] == "a" and "reset" in aborted[0]["reason"]
         assert not core.runs
+        # the walk reflex starts again too: no touchdown of the old timeline counts as recent
+        core.walk.balance.touchdown_time["left"] = 4.0
+        core.step(dataclasses.replace(state, time_s=0.0))
+        core.step(dataclasses.replace(state, time_s=0.001))
+        assert not core.walk.balance.touchdown_time
     finally:
         core.close()
         sim.close()

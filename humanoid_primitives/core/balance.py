@@ -155,6 +155,8 @@ class ContactForceBalance:
         height of :attr:`posture` over ``crouch_s`` s."""
         for side in SIDES:
             self.anchors[side] = self._ankle(side, state)
+        self.touchdown_time.clear()  # a new run's clock starts again
+        self.foot_wrenches = {}
         self._height_from = float(state.base_position[2])
         self._height_to = self._height_from + self._hip_height(self.posture) - self._hip_height(state.q)
         self._crouch = (state.time_s, max(crouch_s, 1e-3))
@@ -390,6 +392,19 @@ class WalkReflex:
             "stretching",
             FootPath(t0, duration, start, end, lift, 0.0, DESCENT_MPS, (0.0, 0.7)),
         )
+
+    def halt(self, t: float, ankle: np.ndarray | None = None) -> None:
+        """Everything stops at ``t`` (a cancel or ``stand``): the centre of mass stays where
+        its path is now, and a swinging foot goes straight down from ``ankle`` ((3,) m, where
+        it is) until it touches the ground."""
+        here = self.com_target(t)[0]
+        self.com_path = (t, 1.0, here, here)
+        if self.swing is not None and ankle is not None:
+            side, _, path = self.swing
+            ground = path.end[2] if path.lift_to_m == 0.0 else path.start[2]
+            foot = np.array([ankle[0], ankle[1], ground])
+            lift = max(float(ankle[2] - ground), 0.0)
+            self.swing = (side, "stretching", FootPath(t, 0.5, foot, foot.copy(), lift, 0.0, DESCENT_MPS))
 
     def touched_down(self, state: SimState) -> str | None:
         """The side of a stretching foot that has just landed (it then stands), else None."""

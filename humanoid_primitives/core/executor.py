@@ -33,7 +33,8 @@ Torque laws:
   balance reflex's swing path (status ``fallback`` once per primitive, and the share of
   fallback ticks in ``finished``). A learned primitive finishes once its duration has
   passed and the ankle is slower than 2 cm/s (or after three times its duration); its
-  joints then hold where they are.
+  joints then hold where they are (with a held pelvis; on the ground the reflex's swing
+  path takes the leg on).
 
 Whenever the set of feet carrying load changes (a foot with more than
 :data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
@@ -66,6 +67,8 @@ from humanoid_primitives.core.svr_model import SvrModel
 
 SETTLED_ANKLE_SPEED_MPS = 0.02
 LEARNED_TIMEOUT_FACTOR = 3.0
+WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the walk reflex's targets on the ground
+MAX_REFERENCE_SPEED_RAD_S = 10.0  # the reference velocity (a finite difference) is clipped to this
 WALK_KNEE_FLEXION_RAD = 0.5  # the walk reflex crouches to this knee flexion (a stretched knee cannot step)
 SUPPORT_LOAD_N = 30.0  # a foot with more normal force than this carries the robot
 MAX_START_AHEAD_S = 600.0
@@ -142,7 +145,8 @@ class _Run:
 class ExecutorCore:
     """Turns primitive commands and states into torques (see the module text).
 
-    ``learned``: primitive name -> learned model (only ``leg_bending`` is known so far).
+    ``learned_leg_bending``: the learned leg-bending model (None: leg bending by the
+    computed-torque law like the other primitives).
     ``fixed_base``: the pelvis is held in the simulator (as in the data generation): the
     hold law compensates gravity only.
     """
@@ -183,7 +187,9 @@ class ExecutorCore:
         self._hold_torque = np.zeros(model.n_joints)
         self._hold_support: tuple[str, ...] = SIDES
         self._last_q: np.ndarray | None = None
+        self._last_state: SimState | None = None
         self._last_q_ref: np.ndarray | None = None
+        self._reference_sources: dict[str, tuple] = {}
         self._walk_started = False
         self._planned_landing: dict[str, np.ndarray] = {}  # side -> (3,) m, where a stretching foot is sent
         self._leg_joints = np.concatenate([self.walk.balance.legs[s].indices for s in SIDES]) if self.walk else []
@@ -309,9 +315,11 @@ class ExecutorCore:
         self.now = t = state.time_s
         q, dq = state.q, state.dq
         self._last_q = q
+        self._last_state = state
         if self.hold_posture is None:
             self.hold_posture = q.copy()
-        if self.walk is not None and not self._walk_started:  # before any walk primitive starts
+        fresh = self.walk is not None and not self._walk_started
+        if fresh:  # before any walk primitive starts
             self.walk.reset(state)
             self._walk_started = True
         for run in self.runs.values():
@@ -333,7 +341,7 @@ class ExecutorCore:
         support = self._support(state)
         if support != self._hold_support or self.ticks == 0:
             self.outbox.append(protocol.status_message("contact", None, t, feet=list(support)))
-        refresh = self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support
+        refresh = fresh or self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support
         self._hold_support = support
         if self.walk is None:  # a held pelvis: gravity and PD
             if refresh:
@@ -395,7 +403,22 @@ class ExecutorCore:
         previous = self._last_q_ref
         dq_ref = np.zeros_like(q_ref) if previous is None else (q_ref - previous) / self.time_step
         self._last_q_ref = q_ref
+        sources = {side: self._reference_source(side, target) for side in SIDES}
+        for side, source in sources.items():  # a reference that changed its source jumps: no velocity from it
+            if source != self._reference_sources.get(side):
+                dq_ref[balance.legs[side].indices] = 0.0
+        self._reference_sources = sources
+        np.clip(dq_ref, -MAX_REFERENCE_SPEED_RAD_S, MAX_REFERENCE_SPEED_RAD_S, out=dq_ref)
         return balance.torques(state, target, q_ref, dq_ref)
+
+    def _reference_source(self, side: str, target) -> tuple:
+        """What a leg's reference comes from this tick (support, swing phase, learned)."""
+        if side in target.support:
+            return ("support",)
+        swing = self.walk.swing
+        phase = swing[1] if swing is not None and swing[0] == side else None
+        learned = any(r.started and r.learned and r.in_domain and r.command.side == side for r in self.runs.values())
+        return ("swing", phase, id(swing[2]) if swing is not None else None, learned)
 
     def _start_walk_primitive(self, run: _Run, state: SimState) -> dict:
         """Hand a starting walk primitive to the balance reflex; what it aims at, for ``started``."""
@@ -483,6 +506,13 @@ class ExecutorCore:
         return torques, not in_domain
 
     def _end(self, run: _Run, status: str, **fields) -> None:
+        if status == "aborted" and run.started and self.walk is not None and run.command.primitive in WALK_PRIMITIVES:
+            swing = self.walk.swing
+            ankle = None
+            if swing is not None:
+                ankle = self.dynamics.link_pose(f"{swing[0]}_foot", self._last_state.q, self._last_state.base_position,
+                                                self._last_state.base_orientation)[0]  # fmt: skip
+            self.walk.halt(self.now, ankle)
         if status == "aborted" and run.started:
             if run.learned:
                 self.hold_posture[run.joints] = self._last_q[run.joints]
@@ -497,6 +527,7 @@ class ExecutorCore:
         self.hold_posture = None
         self._last_q_ref = None
         self._walk_started = False  # the walk reflex starts again from the new standing state
+        self._reference_sources.clear()
         self._planned_landing.clear()
 
     def abort_learned(self, reason: str) -> None:

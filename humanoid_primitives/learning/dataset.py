@@ -1,4 +1,5 @@
-"""The leg-bending training set, generated as in the paper's section IV (steps 1–6).
+"""The training set of a learned swing primitive (leg bending, and leg stretching from its
+own recipe), generated as in the paper's section IV (steps 1–6).
 
 For each movement: a random starting posture of the swing leg's hip x, hip y and knee
 (step 1; optionally with random joint speeds, so that the learned law sees states off the
