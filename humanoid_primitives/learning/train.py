@@ -1,6 +1,7 @@
 """Training of a learned swing primitive (leg bending, leg stretching): scikit-learn SVR
-with an RBF kernel, one model per torque, the paper's C = 100 and ε = 0.1, on a random 10 % of the samples (paper
-section IV.B), inputs standardized, γ picked from a small grid on validation movements.
+with an RBF kernel, one model per torque, the paper's C = 100 and ε = 0.1, on a random
+10 % of the samples (paper section IV.B), inputs standardized, γ picked from a small grid
+on validation movements.
 Scores are normalized mean squared errors (MSE / variance) per torque on held-out movements
 the models never saw."""
 
