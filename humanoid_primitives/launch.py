@@ -191,7 +191,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="--walk: directory for the run's recording (run.mcap) and figures (default walk_output)",
     )
     parser.add_argument("--no-figures", action="store_true", help="--walk: record, but draw no figures")
-    parser.add_argument("--timeout", type=float, default=None, help="s of wall time before the scenario gives up")
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        help="s of wall time before the scenario gives up (default: 60 + 10 per s of planned walk)",
+    )
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
     parser.add_argument(
         "--clock-mode", choices=("lockstep", "realtime"), default="lockstep", help="simulator clock (default lockstep)"

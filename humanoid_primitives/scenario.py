@@ -217,7 +217,8 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
             launcher.say("scenario", f"the planner did not answer {COMMAND_ATTEMPTS} walk commands")
             return 1
         half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
-        timeout = args.timeout or 60.0 + 3.0 * half_step * (args.walk + 1)
+        # lockstep runs at about a quarter of real time on this machine (the round trip per step)
+        timeout = args.timeout or 60.0 + 10.0 * half_step * (args.walk + 1)
         fall_height = 0.6
         change = None
         if getattr(args, "change_after", None) is not None:
