@@ -130,6 +130,8 @@ def test_two_half_steps_of_the_planner_walk_on_the_ground():
     swings = [s["side"] for s in statuses if s.get("status") == "started" and s["id"].endswith("bending")]
     assert swings == ["left", "right"], "the feet alternate"
     assert state.base_position[0] > 0.1, "the pelvis moved forward"
+    acceptance = next(s for s in statuses if s.get("status") == "finished" and s["id"].endswith("acceptance"))
+    assert acceptance["result"] == {"subsumed_by_reflex": True}, "its joints are all leg joints"
     assert core.torque_shares["learned"] > 0
 
 

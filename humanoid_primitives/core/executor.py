@@ -455,6 +455,8 @@ class ExecutorCore:
         if self.walk is not None and run.command.primitive == "leg_stretching":
             return {"touched_down": False}
         joints = run.joints if self.walk is None else np.setdiff1d(run.joints, self._leg_joints)
+        if len(run.joints) and not len(joints):
+            return {"subsumed_by_reflex": True}  # only leg joints, which the balance reflex places
         error = float(np.abs(q_ref - state.q)[joints].max()) if len(joints) else 0.0
         return {"joint_error_rad": round(error, 5)}
 
