@@ -139,12 +139,13 @@ class ContactForceBalance:
         self._last_com_time: float | None = None
         self.wrench_torque = np.zeros(self.model.n_joints)
         self.foot_wrenches: dict[str, np.ndarray] = {}
-        self._leg_pd_scale = {}
-        for side in SIDES:
+        self._leg_pd_scale: dict[tuple[str, ...], np.ndarray] = {}  # support feet -> (n_joints,) PD factor
+        for support in ((side,) for side in SIDES):
             scale = np.ones(self.model.n_joints)
             for joint in ("knee", "ankle_y", "ankle_x"):
-                scale[self.model.joint_index[f"{side}_{joint}"]] = self.gains.support_pd_share
-            self._leg_pd_scale[side] = scale
+                scale[self.model.joint_index[f"{support[0]}_{joint}"]] = self.gains.support_pd_share
+            self._leg_pd_scale[support] = scale
+        self._leg_pd_scale[SIDES] = np.minimum(*(self._leg_pd_scale[(side,)] for side in SIDES))
         self._pelvis_xy: np.ndarray | None = None  # (2,) m, low-passed
         self._height_from = self._height_to = 0.0
         self._crouch = (0.0, 1.0)
@@ -154,7 +155,7 @@ class ContactForceBalance:
         """Take the feet where they stand as anchors; the pelvis goes down (or up) to the
         height of :attr:`posture` over ``crouch_s`` s."""
         for side in SIDES:
-            self.anchors[side] = self._ankle(side, state)
+            self.anchors[side] = self.ankle(side, state)
         self.touchdown_time.clear()  # a new run's clock starts again
         self.foot_wrenches = {}
         self._height_from = float(state.base_position[2])
@@ -176,12 +177,13 @@ class ContactForceBalance:
         ankles = [self.dynamics.link_pose(f"{side}_foot", q, (0, 0, 0), (0, 0, 0, 1))[0][2] for side in SIDES]
         return -float(np.mean(ankles))
 
-    def _ankle(self, side: str, state: SimState) -> np.ndarray:
+    def ankle(self, side: str, state: SimState) -> np.ndarray:
+        """(3,) m: where a foot's ankle (the foot link's origin) is in the world."""
         return self.dynamics.link_pose(f"{side}_foot", state.q, state.base_position, state.base_orientation)[0]
 
     def touchdown(self, side: str, state: SimState) -> None:
         """A swing foot has landed: it stands where it is (at the nominal ankle height)."""
-        anchor = self._ankle(side, state)
+        anchor = self.ankle(side, state)
         anchor[2] = self.anchors[side][2] if side in self.anchors else anchor[2]
         self.anchors[side] = anchor
         self.touchdown_time[side] = state.time_s
@@ -222,7 +224,7 @@ class ContactForceBalance:
         gravity = self.dynamics.generalized_gravity(q, position, orientation)
         wanted = gravity[:6] + np.concatenate([force, np.cross(com - position, force) + moment])
 
-        columns, regularization, jacobians = [], [], []
+        columns, regularization, jacobians, soles = [], [], [], []
         n_edges = len(self._edges)
         for side in target.support:
             link, sole = self.dynamics.sole_point(side)
@@ -230,6 +232,7 @@ class ContactForceBalance:
             jacobians.append(jacobian)
             foot_rotation = rotation_matrix(self.dynamics.link_pose(link, q, position, orientation)[1])
             sole_world = self.dynamics.sole_centre(side, q, position, orientation)
+            soles.append(sole_world)
             since = state.time_s - self.touchdown_time.get(side, -np.inf)
             ramp = min(max(since / g.touchdown_ramp_s, 0.0), 1.0)
             corners = sole_world + (self.corners[side] - sole) @ foot_rotation.T  # (4, 3) world
@@ -248,8 +251,7 @@ class ContactForceBalance:
         for k, side in enumerate(target.support):
             forces = magnitudes[k * per_foot : (k + 1) * per_foot]
             block = A[:, k * per_foot : (k + 1) * per_foot] @ forces  # the foot's wrench about the pelvis
-            sole_world = self.dynamics.sole_centre(side, q, position, orientation)
-            wrench = np.concatenate([block[:3], block[3:] - np.cross(sole_world - position, block[:3])])
+            wrench = np.concatenate([block[:3], block[3:] - np.cross(soles[k] - position, block[:3])])
             self.foot_wrenches[side] = wrench
             tau -= jacobians[k][:, 6:].T @ wrench
         self.wrench_torque = tau
@@ -280,10 +282,7 @@ class ContactForceBalance:
     def torques(self, state: SimState, target: BalanceTarget, q_ref: np.ndarray, dq_ref: np.ndarray) -> np.ndarray:
         """(n_joints,) N·m: the last contact-force torques plus PD towards ``q_ref``."""
         kp, kd = self.controller.gains(target.support)
-        if len(target.support) == 1:
-            scale = self._leg_pd_scale[target.support[0]]
-        else:
-            scale = np.minimum(self._leg_pd_scale["left"], self._leg_pd_scale["right"])
+        scale = self._leg_pd_scale[target.support]
         return self.wrench_torque + scale * (kp * (q_ref - state.q) + kd * (dq_ref - state.dq))
 
 
@@ -322,7 +321,7 @@ class WalkReflex:
         """Stand where the robot is: the feet as they stand, the centre of mass held."""
         balance = self.balance
         balance.reset(state)
-        com = balance.dynamics.center_of_mass(state.q, state.base_position, state.base_orientation)[:2]
+        com = balance.com[:2].copy()
         self.com_path = (state.time_s, 1.0, com, com)
         self.support, self.swing = SIDES, None
         self.step_width_m = float(abs(balance.anchors["left"][1] - balance.anchors["right"][1]))
@@ -379,7 +378,7 @@ class WalkReflex:
         if self.swing is None or self.swing[0] != side:
             return  # the foot is on the ground (no bending before): nothing to stretch
         bending = self.swing[2]
-        ground = bending.start[2]
+        ground = self.balance.anchors[side][2]  # a foot stands at its anchor's height
         start = bending.at(t0) if ankle is None else np.asarray(ankle, float).copy()
         lift = float(start[2] - ground)
         start[2] = ground
@@ -400,8 +399,8 @@ class WalkReflex:
         here = self.com_target(t)[0]
         self.com_path = (t, 1.0, here, here)
         if self.swing is not None and ankle is not None:
-            side, _, path = self.swing
-            ground = path.end[2] if path.lift_to_m == 0.0 else path.start[2]
+            side = self.swing[0]
+            ground = self.balance.anchors[side][2]
             foot = np.array([ankle[0], ankle[1], ground])
             lift = max(float(ankle[2] - ground), 0.0)
             self.swing = (side, "stretching", FootPath(t, 0.5, foot, foot.copy(), lift, 0.0, DESCENT_MPS))

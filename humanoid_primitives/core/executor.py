@@ -186,7 +186,6 @@ class ExecutorCore:
         self.torque_sums = {"learned": 0.0, "fallback": 0.0, "reflex": 0.0, "hold": 0.0}
         self._hold_torque = np.zeros(model.n_joints)
         self._hold_support: tuple[str, ...] = SIDES
-        self._last_q: np.ndarray | None = None
         self._last_state: SimState | None = None
         self._last_q_ref: np.ndarray | None = None
         self._reference_sources: dict[str, tuple] = {}
@@ -314,7 +313,6 @@ class ExecutorCore:
             self._restart()
         self.now = t = state.time_s
         q, dq = state.q, state.dq
-        self._last_q = q
         self._last_state = state
         if self.hold_posture is None:
             self.hold_posture = q.copy()
@@ -394,8 +392,7 @@ class ExecutorCore:
             swinging = walk.swing is not None and walk.swing[0] == run.command.side
             if run.started and run.learned and run.in_domain and swinging:
                 leg = balance.legs[run.command.side]
-                ankle = self.dynamics.link_pose(f"{run.command.side}_foot", state.q, state.base_position,
-                                                state.base_orientation)[0]  # fmt: skip
+                ankle = balance.ankle(run.command.side, state)
                 rotation = rotation_matrix(state.base_orientation)
                 flat = leg.solve(state.base_position, rotation, ankle, np.eye(3))
                 others = ~np.isin(leg.indices, run.joints)
@@ -430,7 +427,7 @@ class ExecutorCore:
         if primitive == "leg_bending":
             walk.bend(side, intensity, t, run.duration)
         elif primitive == "leg_stretching":
-            ankle = self.dynamics.link_pose(f"{side}_foot", state.q, state.base_position, state.base_orientation)[0]
+            ankle = walk.balance.ankle(side, state)
             walk.stretch(side, intensity, t, run.duration, ankle)
             if walk.swing is not None and walk.swing[0] == side:
                 self._planned_landing[side] = walk.swing[2].end.copy()
@@ -510,14 +507,11 @@ class ExecutorCore:
     def _end(self, run: _Run, status: str, **fields) -> None:
         if status == "aborted" and run.started and self.walk is not None and run.command.primitive in WALK_PRIMITIVES:
             swing = self.walk.swing
-            ankle = None
-            if swing is not None:
-                ankle = self.dynamics.link_pose(f"{swing[0]}_foot", self._last_state.q, self._last_state.base_position,
-                                                self._last_state.base_orientation)[0]  # fmt: skip
+            ankle = None if swing is None else self.walk.balance.ankle(swing[0], self._last_state)
             self.walk.halt(self.now, ankle)
         if status == "aborted" and run.started:
             if run.learned:
-                self.hold_posture[run.joints] = self._last_q[run.joints]
+                self.hold_posture[run.joints] = self._last_state.q[run.joints]
             else:
                 self.hold_posture += run.instance.contribution(self.now)[0]
         del self.runs[run.command.id]

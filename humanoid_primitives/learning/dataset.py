@@ -86,12 +86,12 @@ class Recipe:
             base = dict(recipes[body.pop("inherit")])
             base.update(body)
             body = base
-        fields_ = {f for f in cls.__dataclass_fields__ if f != "name"}
+        fields_ = {f for f in cls.__dataclass_fields__ if f not in ("name", "primitive")}  # those two: not in the file
         unknown = set(body) - fields_
-        missing = fields_ - set(body) - {"training", "primitive"}
+        missing = fields_ - set(body) - {"training"}
         if unknown or missing:
             raise ValueError(f"{path}: recipe {recipe}: unknown {sorted(unknown)}, missing {sorted(missing)}")
-        return cls(name=recipe, primitive=primitive, **{k: v for k, v in body.items() if k != "primitive"})
+        return cls(name=recipe, primitive=primitive, **body)
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
