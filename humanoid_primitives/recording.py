@@ -81,18 +81,29 @@ def message_definition(type_name: str) -> str:
     return "\n".join(parts) + "\n"
 
 
-def recorded_topics() -> dict[str, tuple[type, bool]]:
-    """Topic -> (message type, reliable): what a run's recording holds."""
+def recorded_topics():
+    """Topic -> (message type, subscription QoS): what a run's recording holds. State streams
+    are taken best-effort (whatever arrives), commands and diagnostics reliably, statuses
+    also from the publishers' history (transient local: none lost to late discovery)."""
     from nav_msgs.msg import Odometry
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, String
 
-    state = {"/joint_states": JointState, "/effort_commands": JointState, "/base_state": Odometry}
-    state["/foot_contacts"] = Float64MultiArray
-    documents = ("/primitive_commands", "/primitive_status", "/walk_commands", "/walk_status")
-    topics = {topic: (msg_type, False) for topic, msg_type in state.items()}
-    topics.update({topic: (String, True) for topic in documents})
-    topics.update({topic: (String, True) for topic in ("/executor_diagnostics", "/simulator_diagnostics")})
+    from humanoid_primitives.nodes.common import STATUS_QOS
+
+    def subscription_qos(reliability):
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=reliability, durability=DurabilityPolicy.VOLATILE
+        )
+
+    state, reliable = subscription_qos(ReliabilityPolicy.BEST_EFFORT), subscription_qos(ReliabilityPolicy.RELIABLE)
+    topics = {"/joint_states": (JointState, state), "/effort_commands": (JointState, state)}
+    topics["/base_state"] = (Odometry, state)
+    topics["/foot_contacts"] = (Float64MultiArray, state)
+    topics.update({topic: (String, reliable) for topic in ("/primitive_commands", "/walk_commands")})
+    topics.update({topic: (String, STATUS_QOS) for topic in ("/primitive_status", "/walk_status")})
+    topics.update({topic: (String, reliable) for topic in ("/executor_diagnostics", "/simulator_diagnostics")})
     return topics
 
 
@@ -108,7 +119,6 @@ class McapRecorder:
 
     def __init__(self, node, path: str | Path) -> None:
         from mcap.writer import CompressionType, Writer
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         self.path = Path(path)
         self._partial = self.path.with_name(self.path.name + ".partial")
@@ -119,19 +129,13 @@ class McapRecorder:
         self.counts: dict[str, int] = {}
         self._closed = False
         schemas: dict[str, int] = {}
-        for topic, (msg_type, reliable) in recorded_topics().items():
+        for topic, (msg_type, qos) in recorded_topics().items():
             name = type_name(msg_type)
             if name not in schemas:
                 schemas[name] = self._writer.register_schema(
                     name=name, encoding="ros2msg", data=message_definition(name).encode()
                 )
             channel = self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schemas[name])
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST,
-                depth=1000,
-                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.VOLATILE,
-            )
             node.create_subscription(msg_type, topic, self._writer_for(topic, channel), qos, raw=True)
 
     def _writer_for(self, topic: str, channel: int):

@@ -13,6 +13,7 @@ run are drawn from that file (``hp plot run`` draws them again).
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import threading
@@ -27,12 +28,13 @@ from std_msgs.msg import String
 
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
-from humanoid_primitives.nodes.common import COMMAND_QOS
+from humanoid_primitives.core.planner import NO_EXECUTOR_REASON
+from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 from humanoid_primitives.recording import McapRecorder
 
 STARTUP_TIMEOUT_S = 60.0
-COMMAND_ATTEMPTS = 5
 ANSWER_TIMEOUT_S = 2.0  # s of wall time for the planner's first /walk_status
+RETRY_PAUSE_S = 0.5  # s of wall time before asking again a planner not yet matched to the executor
 END_STATUSES = ("finished", "stopped", "aborted", "rejected")
 
 
@@ -47,8 +49,8 @@ class WalkObserver(Node):
         self.pelvis: list[tuple[float, float, float, float]] = []  # t, x, y, z
         self.diagnostics: dict[str, dict] = {}
         self.fallen = False
-        self.create_subscription(String, "/walk_status", self._on(self.walk_statuses), COMMAND_QOS)
-        self.create_subscription(String, "/primitive_status", self._on(self.primitive_statuses), COMMAND_QOS)
+        self.create_subscription(String, "/walk_status", self._on(self.walk_statuses), STATUS_QOS)
+        self.create_subscription(String, "/primitive_status", self._on(self.primitive_statuses), STATUS_QOS)
         for topic in ("/simulator_diagnostics", "/executor_diagnostics"):
             self.create_subscription(String, topic, self._on_diagnostics(topic), 10)
 
@@ -207,15 +209,21 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
         if args.duration is not None:
             command["duration"] = args.duration
         # A reliable, volatile topic can still lose the first message when the planner has
-        # not finished matching this publisher: send again until the planner answers.
-        for attempt in range(1, COMMAND_ATTEMPTS + 1):
+        # not finished matching this publisher, and the planner refuses a walk while it has
+        # not matched the executor: send again until the planner accepts or the time is up.
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        for attempt in itertools.count(1):
             observer.send(command)
             launcher.say("scenario", f"sent {json.dumps(command)}" + (f" (attempt {attempt})" if attempt > 1 else ""))
-            if _wait(executor, lambda: observer.walk_statuses, ANSWER_TIMEOUT_S, give_up):
+            answered = _wait(executor, lambda: observer.walk_statuses, ANSWER_TIMEOUT_S, give_up)
+            if answered and observer.walk_statuses[0].get("reason") != NO_EXECUTOR_REASON:
                 break
-        else:
-            launcher.say("scenario", f"the planner did not answer {COMMAND_ATTEMPTS} walk commands")
-            return 1
+            if answered:
+                observer.walk_statuses.clear()
+                _wait(executor, lambda: False, RETRY_PAUSE_S, give_up)
+            if stop.is_set() or launcher.failed is not None or time.monotonic() > deadline:
+                launcher.say("scenario", f"the planner did not accept the walk in {attempt} attempts")
+                return 1
         half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
         # lockstep runs at about a quarter of real time on this machine (the round trip per step)
         timeout = args.timeout or 60.0 + 10.0 * half_step * (args.walk + 1)

@@ -17,7 +17,7 @@ from rclpy.parameter import Parameter
 from rosutil import spin_until
 from std_msgs.msg import String
 
-from humanoid_primitives.nodes.common import COMMAND_QOS
+from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 from humanoid_primitives.nodes.executor_node import ExecutorNode
 from humanoid_primitives.nodes.simulator_node import SimulatorNode
 
@@ -127,6 +127,20 @@ def test_cancel_stops_the_movement_and_holds(graph):
     assert not graph.executor_node.core.runs
 
 
+def test_a_client_that_subscribes_late_still_gets_every_status(graph):
+    """Statuses are kept for late joiners: a transient-local subscriber created after a
+    primitive started and finished receives its accepted, started and finished."""
+    graph.send(bending(duration=0.3))
+    graph.wait_for("c1", "finished")
+    late: list[dict] = []
+    graph.client.create_subscription(
+        String, "/primitive_status", lambda msg: late.append(json.loads(msg.data)), STATUS_QOS
+    )
+    ours = lambda: [s["status"] for s in late if s["id"] == "c1"]  # noqa: E731
+    assert spin_until(graph.executor, lambda: "finished" in ours(), timeout=10.0), late
+    assert ours() == ["accepted", "started", "finished"]
+
+
 BAD_INPUT = [
     ("x" * 20_000, "", "longer than"),
     ("{not json", "", "invalid JSON"),
@@ -219,7 +233,38 @@ def test_fuzzed_commands_are_all_rejected_and_the_nodes_keep_running(ros_context
         assert graph.executor_node.loop_error is None and graph.sim.loop_error is None
         graph.send(bending("alive"))
         graph.wait_for("alive", "finished")
+        walk = exchange(walk_publisher, '{"v": 1, "op": "walk", "id": "real"}', walk_statuses)
+        assert walk["status"] == "accepted", "with the executor matched, a walk starts"
+        assert exchange(walk_publisher, '{"v": 1, "op": "stand"}', walk_statuses)["status"] == "accepted"
     finally:
         graph.executor.remove_node(planner)
         planner.destroy_node()
         graph.close()
+
+
+def test_the_planner_refuses_a_walk_while_no_executor_listens(ros_context):
+    from humanoid_primitives.core.planner import NO_EXECUTOR_REASON
+    from humanoid_primitives.nodes.planner_node import PlannerNode
+
+    planner = PlannerNode(context=ros_context)
+    client = Node("planner_test_client", context=ros_context)
+    walk_statuses: list[dict] = []
+    client.create_subscription(
+        String, "/walk_status", lambda msg: walk_statuses.append(json.loads(msg.data)), STATUS_QOS
+    )
+    walk_publisher = client.create_publisher(String, "/walk_commands", COMMAND_QOS)
+    # a recorder of the commands is no executor
+    client.create_subscription(String, "/primitive_commands", lambda msg: None, COMMAND_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (planner, client):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: walk_publisher.get_subscription_count() > 0, timeout=10.0)
+        walk_publisher.publish(String(data='{"v": 1, "op": "walk", "id": "early"}'))
+        assert spin_until(executor, lambda: walk_statuses, timeout=10.0)
+        assert walk_statuses[0]["status"] == "rejected" and walk_statuses[0]["reason"] == NO_EXECUTOR_REASON
+        assert not planner.planner.walking
+    finally:
+        executor.shutdown()
+        for node in (client, planner):
+            node.destroy_node()

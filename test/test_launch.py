@@ -21,8 +21,9 @@ from rosutil import spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from humanoid_primitives.core.planner import NO_EXECUTOR_REASON
 from humanoid_primitives.nodes import messages
-from humanoid_primitives.nodes.common import COMMAND_QOS
+from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 
 LAUNCH = [sys.executable, "-m", "humanoid_primitives.launch"]
 HELD_PELVIS = ["--param", "simulator:fixed_base:=true", "--param", "simulator:base_lift:=0.15",
@@ -44,8 +45,8 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
     walk_statuses: list[dict] = []
     client.create_subscription(JointState, "/joint_states", states.append, messages.LATEST_VALUE_QOS)
     client.create_subscription(String, "/primitive_status", lambda m: primitive_statuses.append(json.loads(m.data)),
-                               COMMAND_QOS)  # fmt: skip
-    client.create_subscription(String, "/walk_status", lambda m: walk_statuses.append(json.loads(m.data)), COMMAND_QOS)
+                               STATUS_QOS)  # fmt: skip
+    client.create_subscription(String, "/walk_status", lambda m: walk_statuses.append(json.loads(m.data)), STATUS_QOS)
     walk = client.create_publisher(String, "/walk_commands", COMMAND_QOS)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(client)
@@ -57,8 +58,14 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
             return len(states) > 100 and walk.get_subscription_count() > 0 and publishers
 
         assert spin_until(executor, ready, timeout=90.0), "the launched graph did not come up"
-        spin_until(executor, lambda: False, timeout=0.5)  # let the matched readers settle
-        walk.publish(String(data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0})))
+        command = String(data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0}))
+        for _ in range(20):  # as a user would: again while the planner has not matched the executor
+            walk_statuses.clear()
+            walk.publish(command)
+            if spin_until(executor, lambda: walk_statuses, timeout=5.0) and walk_statuses[0]["status"] == "accepted":
+                break
+            assert walk_statuses and walk_statuses[0]["reason"] == NO_EXECUTOR_REASON, walk_statuses
+            spin_until(executor, lambda: False, timeout=0.5)
         done = spin_until(executor, lambda: any(s["status"] == "finished" for s in walk_statuses), timeout=120.0)
         assert done, f"walk statuses: {walk_statuses}"
 

@@ -198,6 +198,17 @@ def test_the_planner_aborts_on_a_rejected_primitive_and_refuses_a_second_walk():
     assert statuses(planner.command('{"v": 1, "op": "stop"}', 0.3), "walk")[0]["status"] == "rejected"
 
 
+def test_the_planner_refuses_a_walk_while_no_executor_listens():
+    planner = WalkPlanner()
+    walk = '{"v": 1, "op": "walk", "id": "w"}'
+    out = planner.command(walk, 0.0, executor_listening=False)
+    assert statuses(out, "primitive") == [], "no command goes out to be lost"
+    (rejection,) = statuses(out, "walk")
+    assert rejection["status"] == "rejected" and rejection["id"] == "w" and rejection["field"] == "op"
+    assert "executor" in rejection["reason"] and not planner.walking
+    assert statuses(planner.command(walk, 0.5), "walk")[0]["status"] == "accepted"
+
+
 def test_the_planner_ignores_statuses_of_the_wrong_shape():
     planner = WalkPlanner()
     planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.0)

@@ -26,7 +26,7 @@ def test_a_recording_holds_what_was_published_and_reads_back(ros_context, tmp_pa
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
-    from humanoid_primitives.nodes.common import COMMAND_QOS
+    from humanoid_primitives.nodes.common import STATUS_QOS
     from humanoid_primitives.nodes.messages import LATEST_VALUE_QOS, STATE_PUBLISH_QOS
 
     recorder_node = Node("recorder", context=ros_context)
@@ -38,7 +38,7 @@ def test_a_recording_holds_what_was_published_and_reads_back(ros_context, tmp_pa
     joints = publisher.create_publisher(JointState, "/joint_states", STATE_PUBLISH_QOS)
     efforts = publisher.create_publisher(JointState, "/effort_commands", LATEST_VALUE_QOS)
     base = publisher.create_publisher(Odometry, "/base_state", STATE_PUBLISH_QOS)
-    status = publisher.create_publisher(String, "/primitive_status", COMMAND_QOS)
+    status = publisher.create_publisher(String, "/primitive_status", STATUS_QOS)
     assert spin_until(executor, lambda: joints.get_subscription_count() and status.get_subscription_count(), 10.0)
     names = list(reversed(robot_model.joint_names))  # any order: the reader sorts them
     sent = []

@@ -39,6 +39,7 @@ INCLINATION_INTENSITY = 0.35
 MIN_BENDING_INTENSITY = 0.2
 CANCEL_ALL = json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})
 BENDING_DURATION_RANGE_S = (0.4, 0.9)
+NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
 
 
 class WalkPlanner:
@@ -66,10 +67,14 @@ class WalkPlanner:
         return self.phase != "idle"
 
     # ---------------------------------------------------------------- commands
-    def command(self, text: str, now: float) -> list[tuple[str, str]]:
-        """Handle one /walk_commands message (JSON text)."""
+    def command(self, text: str, now: float, executor_listening: bool = True) -> list[tuple[str, str]]:
+        """Handle one /walk_commands message (JSON text). A walk is refused while no
+        executor listens for its primitives (``executor_listening`` false): its first
+        command would be lost and the walk would never start."""
         try:
             command = protocol.parse_walk_command(text)
+            if command.op == "walk" and not executor_listening and not self.walking:
+                raise protocol.ProtocolError("op", NO_EXECUTOR_REASON, command.id)
             return self._command(command, now)
         except protocol.ProtocolError as error:
             return [("walk", protocol.rejection(error, now))]

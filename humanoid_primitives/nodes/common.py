@@ -25,6 +25,17 @@ COMMAND_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+# Statuses (/primitive_status, /walk_status) are also kept for late joiners: a subscriber
+# that asks for transient-local durability gets the last STATUS_HISTORY statuses when it
+# matches, so a client whose discovery finishes after the first "started" still sees it.
+# Volatile subscribers (the planner, a user's script with COMMAND_QOS) match as well.
+STATUS_HISTORY = 1000
+STATUS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=STATUS_HISTORY,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 EXECUTORS = ("single_threaded", "events")
 LOG_THROTTLE_S = 1.0
 

@@ -41,7 +41,14 @@ from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
 from humanoid_primitives.core.svr_model import SvrModel
 from humanoid_primitives.nodes import messages
-from humanoid_primitives.nodes.common import COMMAND_QOS, FixedRateLoop, log_throttled, run_node, typed_parameter
+from humanoid_primitives.nodes.common import (
+    COMMAND_QOS,
+    STATUS_QOS,
+    FixedRateLoop,
+    log_throttled,
+    run_node,
+    typed_parameter,
+)
 
 
 class ExecutorNode(Node):
@@ -77,7 +84,7 @@ class ExecutorNode(Node):
         self._stale = False
         self.stats = {"states": 0, "commands": 0, "rejected": 0, "ticks_without_state": 0}
         self._effort_pub = self.create_publisher(JointState, "/effort_commands", messages.LATEST_VALUE_QOS)
-        self._status_pub = self.create_publisher(String, "/primitive_status", COMMAND_QOS)
+        self._status_pub = self.create_publisher(String, "/primitive_status", STATUS_QOS)
         self._diagnostics_pub = self.create_publisher(String, "/executor_diagnostics", 10)
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, messages.LATEST_VALUE_QOS)
         self.create_subscription(Odometry, "/base_state", self._on_base_state, messages.LATEST_VALUE_QOS)

@@ -12,11 +12,12 @@ from __future__ import annotations
 import json
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
 from std_msgs.msg import String
 
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.planner import WalkPlanner
-from humanoid_primitives.nodes.common import COMMAND_QOS, log_throttled, run_node, typed_parameter
+from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS, log_throttled, run_node, typed_parameter
 
 
 class PlannerNode(Node):
@@ -25,7 +26,7 @@ class PlannerNode(Node):
         first_swing = typed_parameter(self, "first_swing", "left", str)
         self.planner = WalkPlanner(first_swing)
         self._primitive_pub = self.create_publisher(String, "/primitive_commands", COMMAND_QOS)
-        self._walk_pub = self.create_publisher(String, "/walk_status", COMMAND_QOS)
+        self._walk_pub = self.create_publisher(String, "/walk_status", STATUS_QOS)
         self.create_subscription(String, "/walk_commands", self._on_walk_command, COMMAND_QOS)
         self.create_subscription(String, "/primitive_status", self._on_status, COMMAND_QOS)
         self.stats = {"walk_commands": 0, "rejected": 0}
@@ -44,7 +45,20 @@ class PlannerNode(Node):
 
     def _on_walk_command(self, msg: String) -> None:
         self.stats["walk_commands"] += 1
-        self._send(self.planner.command(msg.data, self._now()))
+        self._send(self.planner.command(msg.data, self._now(), executor_listening=self._executor_listening()))
+
+    def _executor_listening(self) -> bool:
+        """True once an executor (a node that subscribes to /primitive_commands and publishes
+        /primitive_status) is discovered and the command publisher has matched every
+        subscription it can match: a command sent now reaches the executor. (Discovery can
+        take seconds; a reliable, volatile publisher drops what it sends before matching.)"""
+        subscriptions = self.get_subscriptions_info_by_topic("/primitive_commands")
+        executors = {(p.node_namespace, p.node_name) for p in self.get_publishers_info_by_topic("/primitive_status")}
+        if not any((s.node_namespace, s.node_name) in executors for s in subscriptions):
+            return False
+        # a transient-local subscription never matches this volatile publisher
+        matchable = sum(s.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL for s in subscriptions)
+        return self._primitive_pub.get_subscription_count() >= matchable
 
     def _on_status(self, msg: String) -> None:
         try:
