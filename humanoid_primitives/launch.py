@@ -10,7 +10,8 @@ then SIGTERM, then SIGKILL after a grace period; if one node dies, the others ar
 and the launcher exits non-zero, naming it.
 
 Without a scenario it runs until stopped, for other processes (a user's rclpy script,
-``hp topic``) to drive over the topics. ``--walk N`` is a scenario: wait for the graph,
+``hp topic``) to drive over the topics; ``--record`` records the graph's topics meanwhile
+into ``OUTPUT/run.mcap`` (``hp plot run`` draws its figures). ``--walk N`` is a scenario: wait for the graph,
 send ``{"op": "walk", "steps": N}`` on /walk_commands, follow /walk_status and the pelvis
 until the walk ends, print a summary (``--report FILE`` writes it as JSON), stop the nodes,
 and exit 0 only if the walk finished without a fall.
@@ -26,6 +27,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from humanoid_primitives import paths
 
@@ -125,14 +127,18 @@ class Launcher:
                 return node.name, node.process.returncode
         return None
 
+    def node_died(self) -> bool:
+        """True once a node has exited (the first time: remember which and say so)."""
+        if self.failed is None:
+            self.failed = self.dead_node()
+            if self.failed is not None:
+                self.say("launch", f"{self.failed[0]} exited with code {self.failed[1]}; stopping the others")
+        return self.failed is not None
+
     def watch(self, stop: threading.Event) -> None:
         """Block until ``stop`` is set or a node dies (then remember which)."""
-        while not stop.wait(0.1):
-            dead = self.dead_node()
-            if dead is not None:
-                self.failed = dead
-                self.say("launch", f"{dead[0]} exited with code {dead[1]}; stopping the others")
-                return
+        while not stop.wait(0.1) and not self.node_died():
+            pass
 
     def stop(self) -> None:
         """SIGINT to every running node, then SIGTERM and SIGKILL for those that linger."""
@@ -188,9 +194,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--output",
         metavar="DIR",
         default="walk_output",
-        help="--walk: directory for the run's recording (run.mcap) and figures (default walk_output)",
+        help="directory for the run's recording (run.mcap) and the --walk figures (default walk_output)",
     )
     parser.add_argument("--no-figures", action="store_true", help="--walk: record, but draw no figures")
+    parser.add_argument(
+        "--record",
+        action="store_true",
+        help="without --walk: record the graph's topics into OUTPUT/run.mcap until stopped (--walk always records)",
+    )
     parser.add_argument(
         "--timeout",
         type=float,
@@ -229,7 +240,12 @@ def run(args: argparse.Namespace, out=None) -> int:
         launcher.start()
         if args.walk is None:
             launcher.say("launch", "running; Ctrl-C stops")
-            launcher.watch(stop)
+            if args.record:
+                from humanoid_primitives.scenario import record_until_stopped
+
+                record_until_stopped(launcher, Path(args.output) / "run.mcap", stop)
+            else:
+                launcher.watch(stop)
         else:
             from humanoid_primitives.scenario import walk_scenario
 

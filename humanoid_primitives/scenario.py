@@ -9,6 +9,8 @@ until the walk finishes, stops, aborts, the robot falls, a node dies, or the tim
 passes. Meanwhile every message of the graph's topics goes, still serialized, into
 ``OUTPUT/run.mcap`` (:mod:`humanoid_primitives.recording`); afterwards the figures of the
 run are drawn from that file (``hp plot run`` draws them again).
+
+Without a scenario, ``hp launch --record`` only records (:func:`record_until_stopped`).
 """
 
 from __future__ import annotations
@@ -170,14 +172,41 @@ def _wait(executor, predicate, timeout_s: float, give_up) -> bool:
     return True
 
 
-def walk_scenario(launcher, args, stop: threading.Event) -> int:
-    """Run the walk of ``args.walk`` half-steps on the launched graph; 0 if it finished
-    without a fall."""
+def client_context(launcher) -> rclpy.Context:
+    """An rclpy context of the launcher's process on the launched graph's domain."""
     for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
         if name in launcher.env:
             os.environ[name] = launcher.env[name]
     context = rclpy.Context()
     rclpy.init(args=[], context=context)  # not the launcher's argv: rcl would read NODE:NAME:=VALUE as a remap
+    return context
+
+
+def record_until_stopped(launcher, path: Path, stop: threading.Event) -> None:
+    """Without a scenario (``hp launch --record``): record the graph's topics into ``path``
+    until ``stop`` is set or a node dies (then remember which)."""
+    context = client_context(launcher)
+    node = Node("launch_recorder", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    recorder = McapRecorder(node, path)
+    launcher.say("record", f"recording to {path}")
+    try:
+        while not stop.is_set() and not launcher.node_died():
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        recorder.close()
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+    counts = ", ".join(f"{topic} {count}" for topic, count in sorted(recorder.counts.items()))
+    launcher.say("record", f"wrote {path} ({counts or 'no messages'})")
+
+
+def walk_scenario(launcher, args, stop: threading.Event) -> int:
+    """Run the walk of ``args.walk`` half-steps on the launched graph; 0 if it finished
+    without a fall."""
+    context = client_context(launcher)
     observer = WalkObserver(context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(observer)
@@ -185,10 +214,7 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
     recorder = McapRecorder(observer, output / "run.mcap")
 
     def give_up() -> bool:
-        dead = launcher.dead_node()
-        if dead is not None:
-            launcher.failed = dead
-        return stop.is_set() or dead is not None
+        return stop.is_set() or launcher.node_died()
 
     try:
         ready = _wait(
@@ -221,7 +247,7 @@ def walk_scenario(launcher, args, stop: threading.Event) -> int:
             if answered:
                 observer.walk_statuses.clear()
                 _wait(executor, lambda: False, RETRY_PAUSE_S, give_up)
-            if stop.is_set() or launcher.failed is not None or time.monotonic() > deadline:
+            if give_up() or time.monotonic() > deadline:
                 launcher.say("scenario", f"the planner did not accept the walk in {attempt} attempts")
                 return 1
         half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S

@@ -37,8 +37,10 @@ def start_launcher(*args: str) -> subprocess.Popen:
     )
 
 
-def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros_context):
-    launcher = start_launcher(*HELD_PELVIS)
+def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros_context, tmp_path):
+    from humanoid_primitives.recording import read_recording
+
+    launcher = start_launcher(*HELD_PELVIS, "--record", "--output", str(tmp_path))
     client = Node("launch_test_client", context=ros_context)
     states: list[JointState] = []
     primitive_statuses: list[dict] = []
@@ -91,6 +93,10 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
     for name in ("simulator", "primitive_executor", "planner"):
         assert f"[launch] started {name}" in output
         assert f"[{name}]" in output
+    run = read_recording(tmp_path / "run.mcap")  # --record: the whole session, until Ctrl-C
+    assert run.t[-1] - run.t[0] > 2.0 and run.q.shape[1] == 32
+    assert {s["id"] for s in run.statuses if s["status"] == "started"} == ids("started")
+    assert [s["status"] for s in run.walk_statuses if s["id"] == "e2e"][-1] == "finished"
 
 
 def test_the_launcher_stops_everything_and_fails_when_a_node_dies():
