@@ -150,3 +150,24 @@ def test_torque_control_resumes_after_the_position_servo(sim):
 def test_bad_physics_settings_are_refused(settings, message):
     with pytest.raises(ValueError, match=message):
         SimConfig.from_parameters(settings)
+
+
+@pytest.mark.parametrize("module_name", ["simulator", "dynamics"])
+def test_a_failed_start_leaves_no_physics_server_behind(monkeypatch, module_name):
+    import importlib
+
+    module = importlib.import_module(f"humanoid_primitives.core.{module_name}")
+    clients, real_connect = [], pybullet.connect
+
+    def connect(*args, **kwargs):
+        clients.append(real_connect(*args, **kwargs))
+        return clients[-1]
+
+    def broken_robot(*args, **kwargs):
+        raise ValueError("the URDF does not load")
+
+    monkeypatch.setattr(module.pybullet, "connect", connect)
+    monkeypatch.setattr(module, "load_robot", broken_robot)
+    with pytest.raises(ValueError, match="does not load"):
+        HumanoidSim() if module_name == "simulator" else module.RigidBodyDynamics()
+    assert len(clients) == 1 and not pybullet.getConnectionInfo(clients[0])["isConnected"]

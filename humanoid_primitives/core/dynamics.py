@@ -41,8 +41,12 @@ class RigidBodyDynamics:
         self._client = pybullet.connect(pybullet.DIRECT)
         self._pb = _ClientBound(self._client)
         self._pb.setGravity(0, 0, -GRAVITY_MPS2)
-        self.robot_id = load_robot(self._pb, self.model, fixed_base)
-        self._joint_ids, self._link_index = robot_indices(self._pb, self.robot_id, self.model)
+        try:
+            self.robot_id = load_robot(self._pb, self.model, fixed_base)
+            self._joint_ids, self._link_index = robot_indices(self._pb, self.robot_id, self.model)
+        except BaseException:
+            pybullet.disconnect(self._client)  # no physics server left behind by a failed start
+            raise
         self._joint_id_list = [int(j) for j in self._joint_ids]
         self._all_links = list(range(self._pb.getNumJoints(self.robot_id)))
         self._link_masses = np.array([self._pb.getDynamicsInfo(self.robot_id, i)[0] for i in [-1, *self._all_links]])

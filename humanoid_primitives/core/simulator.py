@@ -152,12 +152,16 @@ class HumanoidSim:
         if self._client < 0:
             raise RuntimeError("pybullet could not connect (GUI needs a display)")
         self._pb = _ClientBound(self._client)
-        self._load_world()
         self._n = self.model.n_joints
         self._tau = np.zeros(self._n)
         self._steps = 0
         self._kinematics_stale = True
-        self.reset()
+        try:
+            self._load_world()
+            self.reset()
+        except BaseException:
+            pybullet.disconnect(self._client)  # no physics server left behind by a failed start
+            raise
 
     # ----------------------------------------------------------------- set-up
     def _load_world(self) -> None:
