@@ -289,7 +289,7 @@ class ContactForceBalance:
 STEP_LENGTH_PER_INTENSITY_M = 0.15  # leg_stretching: the foot lands this far ahead of the support foot at intensity 1
 LIFT_PER_INTENSITY_M = 0.05  # leg_bending: the foot rises this high at intensity 1
 INWARD_MARGIN_M = 0.015  # a weight transfer stops this far inside the support foot's sole centre
-TOUCHDOWN_LOAD_N = 30.0  # a stretching swing foot with more normal force has landed
+SUPPORT_LOAD_N = 30.0  # N: a foot with more normal force carries the robot (a stretching swing foot: has landed)
 DESCENT_MPS = 0.05  # a swing foot still in the air after stretching keeps going down at this speed
 
 
@@ -306,7 +306,7 @@ class WalkReflex:
     * ``leg_stretching`` (side, I): the foot goes forward to ``I`` times
       :data:`STEP_LENGTH_PER_INTENSITY_M` ahead of the support foot, at the step width the
       feet had at the start, and down to the ground; touchdown (more than
-      :data:`TOUCHDOWN_LOAD_N` on it) ends the swing and the foot stands where it landed.
+      :data:`SUPPORT_LOAD_N` on it) ends the swing and the foot stands where it landed.
     """
 
     def __init__(self, balance: ContactForceBalance) -> None:
@@ -410,7 +410,7 @@ class WalkReflex:
         if self.swing is None or self.swing[1] != "stretching":
             return None
         side = self.swing[0]
-        if state.foot_loads[SIDES.index(side)] <= TOUCHDOWN_LOAD_N:
+        if state.foot_loads[SIDES.index(side)] <= SUPPORT_LOAD_N:
             return None
         self.balance.touchdown(side, state)
         self.support, self.swing = SIDES, None
