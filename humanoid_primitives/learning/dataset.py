@@ -41,7 +41,7 @@ import yaml
 from humanoid_primitives import paths
 from humanoid_primitives.core.leg import LEG_JOINTS, SwingLeg, primitive_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed, s_profile
-from humanoid_primitives.core.robot_model import RobotModel
+from humanoid_primitives.core.robot_model import SIDES, RobotModel
 
 INPUT_NAMES = ("intensity", "speed", "v_ankle_x", "v_ankle_y", "v_ankle_z", "q_hip_x", "q_hip_y", "q_knee",
                "dq_hip_x", "dq_hip_y", "dq_knee")  # fmt: skip
@@ -51,6 +51,7 @@ ATTRACTOR_SETTLING = 5.83  # ω·duration: a critically damped approach is withi
 MAX_DURATION_FACTOR = 4.0  # a movement that has not settled after 4 durations is rejected
 SETTLED_DISTANCE_M = 0.002
 SETTLED_SPEED_MPS = 0.01
+ANKLE_MOTIONS = ("attractor", "min_jerk")
 MAX_ATTEMPTS = 100  # rejected movements in a row before a recipe is declared unusable
 
 
@@ -74,6 +75,41 @@ class Recipe:
     min_knee: float
     training: dict = field(default_factory=dict)
     primitive: str = "leg_bending"  # the section of config/learning.yaml the recipe is in
+
+    def __post_init__(self) -> None:
+        """Refuse a recipe that cannot make a dataset, naming the field."""
+
+        def check(ok: bool, name: str, wanted: str) -> None:
+            if not ok:
+                raise ValueError(f"recipe {self.name}: {name} must be {wanted}, got {getattr(self, name)!r}")
+
+        def is_range(value, low=-np.inf, high=np.inf) -> bool:
+            return (
+                isinstance(value, list | tuple)
+                and len(value) == 2
+                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+                and low <= value[0] <= value[1] <= high
+            )
+
+        check(self.side in SIDES, "side", f"one of {SIDES}")
+        check(isinstance(self.movements, int) and self.movements >= 1, "movements", "a whole number >= 1")
+        check(self.sample_period > 0, "sample_period", "> 0 s")
+        check(
+            isinstance(self.start_ranges, dict)
+            and set(self.start_ranges) == set(LEG_JOINTS)
+            and all(is_range(r) for r in self.start_ranges.values()),
+            "start_ranges",
+            f"[low, high] rad for each of {LEG_JOINTS}",
+        )
+        check(is_range(self.intensity_range, 0.0, 1.0) and self.intensity_range[0] > 0, "intensity_range", "in (0, 1]")
+        check(is_range(self.speed_range, 0.0, 1.0), "speed_range", "[low, high] in [0, 1]")
+        check(len(self.target_reference) == 3 and np.all(np.isfinite(self.target_reference)), "target_reference",
+              "3 finite angles (rad)")  # fmt: skip
+        check(self.hold >= 0, "hold", ">= 0 s")
+        check(self.start_speed_spread >= 0, "start_speed_spread", ">= 0 rad/s")
+        check(self.ankle_motion in ANKLE_MOTIONS, "ankle_motion", f"one of {ANKLE_MOTIONS}")
+        check(self.ik_gain > 0, "ik_gain", "> 0 1/s")
+        check(self.min_knee >= 0, "min_knee", ">= 0 rad")
 
     @classmethod
     def load(cls, recipe: str = "default", primitive: str = "leg_bending", path: str | Path | None = None) -> Recipe:
@@ -125,10 +161,8 @@ def _movement(leg: SwingLeg, library: PrimitiveLibrary, recipe: Recipe, rng: np.
         return None
     if recipe.ankle_motion == "min_jerk":
         desired = _min_jerk_line(start, target, duration, recipe.ik_gain)
-    elif recipe.ankle_motion == "attractor":
+    else:  # attractor (the recipe checked it is one of the two)
         desired = _attractor(target, ATTRACTOR_SETTLING / duration)
-    else:
-        raise ValueError(f"recipe {recipe.name}: ankle_motion {recipe.ankle_motion!r} is not min_jerk or attractor")
     dt = recipe.sample_period
     rows, taus = [], []
     settled_for = 0.0
