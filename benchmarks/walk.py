@@ -3,7 +3,7 @@ N half-steps with a change of the step parameters half-way, then the figures bes
 paper's (two half-steps in 2.3 s, Fig. 8). Prints figures; exits 1 if the walk did not
 finish without a fall.
 
-Usage: python benchmarks/walk.py [--steps 20] [--intensity 1.0] [--duration 3.4]
+Usage: python benchmarks/walk.py [--steps 20] [--intensity 1.0] [--duration 2.5]
        [--new-intensity 0.8] [--new-duration 3.0] [--output walk_benchmark]
 
 A "step" here is a half-step of the paper: one swing of one leg, ended by its touchdown.
@@ -24,7 +24,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--intensity", type=float, default=1.0)
-    parser.add_argument("--duration", type=float, default=3.4)
+    parser.add_argument("--duration", type=float, default=2.5)
     parser.add_argument("--new-intensity", type=float, default=0.8)
     parser.add_argument("--new-duration", type=float, default=3.0)
     parser.add_argument("--output", default="walk_benchmark")

@@ -120,7 +120,7 @@ def test_standing_still_is_not_disturbed():
 def test_two_half_steps_of_the_planner_walk_on_the_ground():
     """The paper's walk (two half-steps) through planner and executor, no ROS: no fall, the
     feet land where they were sent, one after the other, and the pelvis moves forward."""
-    walk = {"op": "walk", "steps": 2}  # the default step: intensity 1, 3.4 s per half-step
+    walk = {"op": "walk", "steps": 2}  # the default step: intensity 1, 2.5 s per half-step
     fell, state, statuses, core = run({1000: walk}, 12.0, planner=WalkPlanner("left"))
     assert not fell
     assert any(s.get("status") == "finished" and s.get("id") == "walk1" for s in statuses)
@@ -139,7 +139,7 @@ def test_two_half_steps_of_the_planner_walk_on_the_ground():
 def test_stand_in_the_middle_of_a_swing_puts_the_foot_down_and_keeps_the_robot_up(tick, swinging):
     """``stand`` cancels everything at once, here in single support: the swing foot goes
     down where it is and the robot stands on both feet."""
-    commands = {1000: {"op": "walk"}, tick: {"op": "stand"}}
+    commands = {1000: {"op": "walk", "duration": 3.4}, tick: {"op": "stand"}}  # the ticks fit 3.4 s half-steps
     fell, state, statuses, core = run(commands, tick / 1000 + 4.0, planner=WalkPlanner("left"))
     aborted = [s["id"] for s in statuses if s.get("status") == "aborted"]
     assert any(a.endswith(swinging) for a in aborted), f"the stand came during {swinging}: {aborted}"

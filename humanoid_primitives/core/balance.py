@@ -45,7 +45,7 @@ from humanoid_primitives.core.simulator import SimState
 class BalanceGains:
     """Gains of :class:`ContactForceBalance` (SI units)."""
 
-    com_frequency: float = 4.0  # rad/s, ω of the centre-of-mass servo
+    com_frequency: float = 5.0  # rad/s, ω of the centre-of-mass servo
     com_damping_ratio: float = 1.0
     friction: float = 0.6  # friction coefficient the force split assumes (the ground's is 0.9)
     max_horizontal_share: float = 0.15  # |F_xy| ≤ this · m g
@@ -56,7 +56,7 @@ class BalanceGains:
     regularization: float = 0.01  # on the corner forces (N²)
     touchdown_ramp_s: float = 0.3  # a foot's load share grows over this after touchdown
     velocity_filter: float = 0.1  # low-pass factor per refresh of the centre-of-mass velocity
-    support_pd_share: float = 0.3  # of the posture PD on a support leg's knee and ankle
+    support_pd_share: float = 0.15  # of the posture PD on a support leg's knee and ankle
     foot_press_m: float = 0.003  # a support foot's reference is this far below where it stands
     pelvis_filter: float = 0.05  # low-pass factor per tick of the pelvis position the support legs follow
 

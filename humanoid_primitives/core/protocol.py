@@ -329,7 +329,7 @@ def parse_primitive_command(text: str | bytes) -> PrimitiveCommand:
 
 # ------------------------------------------------------------ walk commands
 DEFAULT_STEP_INTENSITY = 1.0
-DEFAULT_HALF_STEP_DURATION_S = 3.4
+DEFAULT_HALF_STEP_DURATION_S = 2.5
 MIN_HALF_STEP_DURATION_S = 1.0
 MAX_WALK_STEPS = 10_000
 
