@@ -86,6 +86,21 @@ def test_learned_leg_bending_on_one_foot_with_the_balance_reflex(stance):
     assert core.learned_torque_share > 0
 
 
+def test_a_stretching_foot_that_never_lands_is_aborted_not_finished(monkeypatch):
+    """A swing that finds no ground (here: no load ever counts as a landing) must not pass
+    for a finished step: the planner would go on and shift the weight onto a foot in the air."""
+    from humanoid_primitives.core import balance
+
+    monkeypatch.setattr(balance, "SUPPORT_LOAD_N", 1e9)
+    commands = one_leg("right")
+    commands[3300] = {"id": "s", "primitive": "leg_stretching", "side": "left", "intensity": 0.6, "duration": 0.5}
+    _, _, statuses, core = run(commands, 5.2)
+    ends = [s for s in statuses if s["id"] == "s" and s["status"] in ("finished", "aborted")]
+    assert [s["status"] for s in ends] == ["aborted"] and "no touchdown" in ends[0]["reason"]
+    assert 4.75 <= ends[0]["t"] < 4.9, "after three times its duration (from 3.3 s)"
+    assert not core.runs
+
+
 def test_without_the_reflex_the_robot_falls_from_one_foot():
     fell, _, _, _ = run(one_leg("right"), 5.0, balance=False)
     assert fell

@@ -15,8 +15,9 @@ Torque laws:
   towards a posture whose legs come from inverse kinematics. The walk primitives set its
   targets (:class:`WalkReflex`): ``weight_transfer`` moves the centre of mass over a foot,
   ``leg_bending`` lifts the other foot (single support), ``leg_stretching`` places it
-  ahead and ends at **touchdown** (the foot carrying more than 30 N; or, if it never lands,
-  after three times its duration). At the start the reflex crouches to
+  ahead and ends at **touchdown** (the foot carrying more than 30 N); if the foot has not
+  landed after three times its duration it is ``aborted`` (the foot goes straight down,
+  the centre of mass is held, and the planner stops the walk). At the start the reflex crouches to
   :data:`WALK_KNEE_FLEXION_RAD` of knee flexion over one second. The legs' part of other
   kinematic primitives (weight acceptance, support stretching, inclination) is subsumed by
   the reflex, which places the legs itself; their other joints (trunk, arms) follow them.
@@ -359,6 +360,9 @@ class ExecutorCore:
                 else:
                     learned_sum += float(np.abs(torques).sum())
             elif t >= run.instance.activation.end and not self._awaits_touchdown(run, t):
+                if self._still_swinging(run):  # waited three durations: no touchdown will come
+                    self._end(run, "aborted", reason=f"no touchdown within {LEARNED_TIMEOUT_FACTOR:g} × its duration")
+                    continue
                 self.hold_posture += run.instance.contribution(t)[0]
                 self._end(run, "finished", result=self._kinematic_result(run, state, q_ref))
         total = float(np.abs(tau).sum())
@@ -456,11 +460,15 @@ class ExecutorCore:
         error = float(np.abs(q_ref - state.q)[joints].max()) if len(joints) else 0.0
         return {"joint_error_rad": round(error, 5)}
 
+    def _still_swinging(self, run: _Run) -> bool:
+        """On the ground: ``run`` is a leg stretching whose foot is still in the air."""
+        swing = None if self.walk is None else self.walk.swing
+        return run.command.primitive == "leg_stretching" and swing is not None and swing[0] == run.command.side
+
     def _awaits_touchdown(self, run: _Run, t: float) -> bool:
-        """A stretching swing leg ends at touchdown (or after three times its duration)."""
-        if self.walk is None or run.command.primitive != "leg_stretching" or self.walk.swing is None:
-            return False
-        return self.walk.swing[0] == run.command.side and t < run.start + LEARNED_TIMEOUT_FACTOR * run.duration
+        """A stretching swing leg ends at touchdown; after three times its duration it is
+        aborted (the foot then goes straight down and the walk stops)."""
+        return self._still_swinging(run) and t < run.start + LEARNED_TIMEOUT_FACTOR * run.duration
 
     def _support(self, state: SimState) -> tuple[str, ...]:
         if self.fixed_base:
