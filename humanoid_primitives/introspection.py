@@ -86,13 +86,17 @@ def _yaml_fields(msg, indent: int, no_arr: bool, lines: list[str]) -> None:
             lines.append(f"{pad}{field}: {_scalar(value)}")
 
 
-def compatible_qos(node: Node, topic: str, depth: int = 10) -> QoSProfile:
+def compatible_qos(node: Node, topic: str, depth: int = 10, history: bool = True) -> QoSProfile:
     """A subscription QoS that matches every current publisher of ``topic`` (as ros2cli
-    chooses it): reliable only if all publishers are reliable, transient-local only if all
-    are."""
+    chooses it): reliable only if all publishers are reliable, transient-local (the
+    publishers' stored messages are delivered first) only if all are and ``history``."""
     publishers = node.get_publishers_info_by_topic(topic)
     reliable = bool(publishers) and all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
-    latched = bool(publishers) and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+    latched = (
+        history
+        and bool(publishers)
+        and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+    )
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
@@ -184,7 +188,10 @@ def topic_hz(node: Node, topic: str, window: int, duration: float | None, timeou
     msg_type = message_class(wait_for_topic(node, topic, timeout))
     arrivals: deque[float] = deque(maxlen=window + 1)
     node.create_subscription(
-        msg_type, topic, lambda _msg: arrivals.append(time.monotonic()), compatible_qos(node, topic, depth=100)
+        msg_type,
+        topic,
+        lambda _msg: arrivals.append(time.monotonic()),
+        compatible_qos(node, topic, depth=100, history=False),  # a stored burst is no rate
     )
     start = time.monotonic()
     next_report = start + 1.0

@@ -235,21 +235,12 @@ def run(args: argparse.Namespace, out=None) -> int:
     launcher = Launcher(options, out)
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    code = 0
     try:
         launcher.start()
-        if args.walk is None:
-            launcher.say("launch", "running; Ctrl-C stops")
-            if args.record:
-                from humanoid_primitives.scenario import record_until_stopped
-
-                record_until_stopped(launcher, Path(args.output) / "run.mcap", stop)
-            else:
-                launcher.watch(stop)
-        else:
-            from humanoid_primitives.scenario import walk_scenario
-
-            code = walk_scenario(launcher, args, stop)
+        code = _run_mode(launcher, args, stop)
+    except OSError as error:  # the output cannot be written, a node cannot be started
+        launcher.say("launch", f"failed: {error}")
+        code = 1
     finally:
         launcher.stop()
         for sig, handler in previous.items():
@@ -259,6 +250,22 @@ def run(args: argparse.Namespace, out=None) -> int:
         launcher.say("launch", f"failed: {name} exited with code {returncode}")
         return 1
     return code
+
+
+def _run_mode(launcher: Launcher, args: argparse.Namespace, stop: threading.Event) -> int:
+    """Until stopped (recording with ``--record``), or the ``--walk`` scenario; the exit code."""
+    if args.walk is not None:
+        from humanoid_primitives.scenario import walk_scenario
+
+        return walk_scenario(launcher, args, stop)
+    launcher.say("launch", "running; Ctrl-C stops")
+    if args.record:
+        from humanoid_primitives.scenario import record_until_stopped
+
+        record_until_stopped(launcher, Path(args.output) / "run.mcap", stop)
+    else:
+        launcher.watch(stop)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

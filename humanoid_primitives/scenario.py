@@ -15,6 +15,7 @@ Without a scenario, ``hp launch --record`` only records (:func:`record_until_sto
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import os
@@ -182,23 +183,32 @@ def client_context(launcher) -> rclpy.Context:
     return context
 
 
+@contextlib.contextmanager
+def recording_client(launcher, make_node, path: Path):
+    """(node, executor, recorder): a node of ``make_node(context)`` in the launcher's
+    process, spun by its own executor, recording the graph into ``path``; all of it torn
+    down on leaving (also when a part of it could not be made)."""
+    with contextlib.ExitStack() as cleanup:
+        context = client_context(launcher)
+        cleanup.callback(context.try_shutdown)
+        node = make_node(context)
+        cleanup.callback(node.destroy_node)
+        executor = SingleThreadedExecutor(context=context)
+        cleanup.callback(executor.shutdown)
+        executor.add_node(node)
+        recorder = McapRecorder(node, path)
+        cleanup.callback(recorder.close)
+        yield node, executor, recorder
+
+
 def record_until_stopped(launcher, path: Path, stop: threading.Event) -> None:
     """Without a scenario (``hp launch --record``): record the graph's topics into ``path``
     until ``stop`` is set or a node dies (then remember which)."""
-    context = client_context(launcher)
-    node = Node("launch_recorder", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    recorder = McapRecorder(node, path)
-    launcher.say("record", f"recording to {path}")
-    try:
+    with recording_client(launcher, lambda context: Node("launch_recorder", context=context), path) as client:
+        _, executor, recorder = client
+        launcher.say("record", f"recording to {path}")
         while not stop.is_set() and not launcher.node_died():
             executor.spin_once(timeout_sec=0.05)
-    finally:
-        recorder.close()
-        executor.shutdown()
-        node.destroy_node()
-        context.try_shutdown()
     counts = ", ".join(f"{topic} {count}" for topic, count in sorted(recorder.counts.items()))
     launcher.say("record", f"wrote {path} ({counts or 'no messages'})")
 
@@ -206,89 +216,86 @@ def record_until_stopped(launcher, path: Path, stop: threading.Event) -> None:
 def walk_scenario(launcher, args, stop: threading.Event) -> int:
     """Run the walk of ``args.walk`` half-steps on the launched graph; 0 if it finished
     without a fall."""
-    context = client_context(launcher)
-    observer = WalkObserver(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(observer)
     output = Path(args.output)
-    recorder = McapRecorder(observer, output / "run.mcap")
+    with recording_client(launcher, lambda context: WalkObserver(context=context), output / "run.mcap") as client:
+        return _walk(launcher, args, stop, client, output)
+
+
+def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
+    """The scenario on a ``(observer, executor, recorder)`` client (see :func:`walk_scenario`)."""
+    observer, executor, recorder = client
 
     def give_up() -> bool:
         return stop.is_set() or launcher.node_died()
 
-    try:
-        ready = _wait(
-            executor,
-            lambda: observer.pelvis
-            and observer.walk_pub.get_subscription_count() > 0
-            and observer.count_publishers("/primitive_status") > 0
-            and observer.count_publishers("/walk_status") > 0,
-            STARTUP_TIMEOUT_S,
-            give_up,
-        )  # fmt: skip
-        if not ready:
-            launcher.say("scenario", "the nodes did not come up" if not stop.is_set() else "stopped")
+    ready = _wait(
+        executor,
+        lambda: observer.pelvis
+        and observer.walk_pub.get_subscription_count() > 0
+        and observer.count_publishers("/primitive_status") > 0
+        and observer.count_publishers("/walk_status") > 0,
+        STARTUP_TIMEOUT_S,
+        give_up,
+    )  # fmt: skip
+    if not ready:
+        launcher.say("scenario", "the nodes did not come up" if not stop.is_set() else "stopped")
+        return 1
+    command = {"v": protocol.PROTOCOL_VERSION, "op": "walk", "id": "scenario", "steps": args.walk}
+    if args.intensity is not None:
+        command["intensity"] = args.intensity
+    if args.duration is not None:
+        command["duration"] = args.duration
+    # A reliable, volatile topic can still lose the first message when the planner has
+    # not finished matching this publisher, and the planner refuses a walk while it has
+    # not matched the executor: send again until the planner accepts or the time is up.
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    for attempt in itertools.count(1):
+        observer.send(command)
+        launcher.say("scenario", f"sent {json.dumps(command)}" + (f" (attempt {attempt})" if attempt > 1 else ""))
+        answered = _wait(executor, lambda: observer.walk_statuses, ANSWER_TIMEOUT_S, give_up)
+        # forget "not yet" answers only: an acceptance may come together with them
+        observer.walk_statuses[:] = [s for s in observer.walk_statuses if s.get("reason") != NO_EXECUTOR_REASON]
+        if observer.walk_statuses:
+            break
+        if answered:
+            _wait(executor, lambda: False, RETRY_PAUSE_S, give_up)
+        if give_up() or time.monotonic() > deadline:
+            launcher.say("scenario", f"the planner did not accept the walk in {attempt} attempts")
             return 1
-        command = {"v": protocol.PROTOCOL_VERSION, "op": "walk", "id": "scenario", "steps": args.walk}
-        if args.intensity is not None:
-            command["intensity"] = args.intensity
-        if args.duration is not None:
-            command["duration"] = args.duration
-        # A reliable, volatile topic can still lose the first message when the planner has
-        # not finished matching this publisher, and the planner refuses a walk while it has
-        # not matched the executor: send again until the planner accepts or the time is up.
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        for attempt in itertools.count(1):
-            observer.send(command)
-            launcher.say("scenario", f"sent {json.dumps(command)}" + (f" (attempt {attempt})" if attempt > 1 else ""))
-            answered = _wait(executor, lambda: observer.walk_statuses, ANSWER_TIMEOUT_S, give_up)
-            if answered and observer.walk_statuses[0].get("reason") != NO_EXECUTOR_REASON:
-                break
-            if answered:
-                observer.walk_statuses.clear()
-                _wait(executor, lambda: False, RETRY_PAUSE_S, give_up)
-            if give_up() or time.monotonic() > deadline:
-                launcher.say("scenario", f"the planner did not accept the walk in {attempt} attempts")
-                return 1
-        half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
-        # lockstep runs at about a quarter of real time on this machine (the round trip per step)
-        timeout = args.timeout or 60.0 + 10.0 * half_step * (args.walk + 1)
-        fall_height = 0.6
-        change = None
-        if getattr(args, "change_after", None) is not None:
-            change = {"v": protocol.PROTOCOL_VERSION, "op": "set", "id": "scenario"}
-            for key, value in (("intensity", args.new_intensity), ("duration", args.new_duration)):
-                if value is not None:
-                    change[key] = value
+    half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
+    # lockstep runs at about a quarter of real time on this machine (the round trip per step)
+    timeout = args.timeout or 60.0 + 10.0 * half_step * (args.walk + 1)
+    fall_height = 0.6
+    change = None
+    if getattr(args, "change_after", None) is not None:
+        change = {"v": protocol.PROTOCOL_VERSION, "op": "set", "id": "scenario"}
+        for key, value in (("intensity", args.new_intensity), ("duration", args.new_duration)):
+            if value is not None:
+                change[key] = value
 
-        def ended() -> bool:
-            nonlocal change
-            if change is not None and observer.steps_completed() >= args.change_after:
-                observer.send(change)
-                launcher.say("scenario", f"sent {json.dumps(change)}")
-                change = None
-            return observer.walk_end() is not None or observer.fallen
+    def ended() -> bool:
+        nonlocal change
+        if change is not None and observer.steps_completed() >= args.change_after:
+            observer.send(change)
+            launcher.say("scenario", f"sent {json.dumps(change)}")
+            change = None
+        return observer.walk_end() is not None or observer.fallen
 
-        _wait(executor, ended, timeout, give_up)
-        _wait(executor, lambda: False, 1.2, give_up)  # one more round of diagnostics
-        summary = summarize(observer, args.walk, fall_height)
-        summary["recording"] = str(recorder.close())
-        for key, value in summary.items():
-            launcher.say("summary", f"{key}: {json.dumps(value)}")
-        if args.report:
-            paths.write_atomically(args.report, (json.dumps(summary, indent=2) + "\n").encode())
-            launcher.say("summary", f"wrote {args.report}")
-        if not args.no_figures:
-            from humanoid_primitives import plots  # matplotlib: only when drawing
+    _wait(executor, ended, timeout, give_up)
+    _wait(executor, lambda: False, 1.2, give_up)  # one more round of diagnostics
+    summary = summarize(observer, args.walk, fall_height)
+    summary["recording"] = str(recorder.close())
+    for key, value in summary.items():
+        launcher.say("summary", f"{key}: {json.dumps(value)}")
+    if args.report:
+        paths.write_atomically(args.report, (json.dumps(summary, indent=2) + "\n").encode())
+        launcher.say("summary", f"wrote {args.report}")
+    if not args.no_figures:
+        from humanoid_primitives import plots  # matplotlib: only when drawing
 
-            try:
-                for path in plots.figures_from_recording(recorder.path, output):
-                    launcher.say("figures", f"wrote {path}")
-            except (OSError, ValueError) as error:
-                launcher.say("figures", f"failed: {error}")
-        return 0 if summary["outcome"] == "finished" and not summary["fell"] else 1
-    finally:
-        recorder.close()
-        executor.shutdown()
-        observer.destroy_node()
-        context.try_shutdown()
+        try:
+            for path in plots.figures_from_recording(recorder.path, output):
+                launcher.say("figures", f"wrote {path}")
+        except (OSError, ValueError) as error:
+            launcher.say("figures", f"failed: {error}")
+    return 0 if summary["outcome"] == "finished" and not summary["fell"] else 1

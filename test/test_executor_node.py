@@ -233,7 +233,23 @@ def test_fuzzed_commands_are_all_rejected_and_the_nodes_keep_running(ros_context
         assert graph.executor_node.loop_error is None and graph.sim.loop_error is None
         graph.send(bending("alive"))
         graph.wait_for("alive", "finished")
-        walk = exchange(walk_publisher, '{"v": 1, "op": "walk", "id": "real"}', walk_statuses)
+        import rclpy
+        from std_msgs.msg import Int32
+
+        # a subscriber of another type (another participant) never matches the planner's
+        # publisher: the planner must not wait for it
+        foreign_context = rclpy.Context()
+        rclpy.init(context=foreign_context)
+        foreign = Node("foreign_type_subscriber", context=foreign_context)
+        foreign.create_subscription(Int32, "/primitive_commands", lambda msg: None, 10)
+        try:
+            spin_until(
+                graph.executor, lambda: len(planner.get_subscriptions_info_by_topic("/primitive_commands")) > 1, 5.0
+            )
+            walk = exchange(walk_publisher, '{"v": 1, "op": "walk", "id": "real"}', walk_statuses)
+        finally:
+            foreign.destroy_node()
+            foreign_context.try_shutdown()
         assert walk["status"] == "accepted", "with the executor matched, a walk starts"
         assert exchange(walk_publisher, '{"v": 1, "op": "stand"}', walk_statuses)["status"] == "accepted"
     finally:

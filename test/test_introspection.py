@@ -91,3 +91,21 @@ def test_echo_of_a_missing_topic_fails_clearly():
     result = hp("topic", "echo", "/no_such_topic", "--once", "--timeout", "1")
     assert result.returncode == 1
     assert "has no publisher" in result.stderr
+
+
+def test_the_subscription_qos_follows_the_publishers_and_hz_takes_no_history(ros_context):
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from humanoid_primitives.introspection import compatible_qos
+    from humanoid_primitives.nodes.common import STATUS_QOS
+
+    node = Node("qos_probe", context=ros_context)
+    try:
+        node.create_publisher(String, "/qos_probe_status", STATUS_QOS)
+        echo, hz = compatible_qos(node, "/qos_probe_status"), compatible_qos(node, "/qos_probe_status", history=False)
+        assert echo.durability == DurabilityPolicy.TRANSIENT_LOCAL and echo.reliability == ReliabilityPolicy.RELIABLE
+        assert hz.durability == DurabilityPolicy.VOLATILE, "stored statuses would arrive as one burst"
+    finally:
+        node.destroy_node()

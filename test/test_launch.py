@@ -62,11 +62,12 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
         assert spin_until(executor, ready, timeout=90.0), "the launched graph did not come up"
         command = String(data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0}))
         for _ in range(20):  # as a user would: again while the planner has not matched the executor
-            walk_statuses.clear()
             walk.publish(command)
-            if spin_until(executor, lambda: walk_statuses, timeout=5.0) and walk_statuses[0]["status"] == "accepted":
+            spin_until(executor, lambda: walk_statuses, timeout=5.0)
+            walk_statuses[:] = [s for s in walk_statuses if s.get("reason") != NO_EXECUTOR_REASON]
+            if walk_statuses:
+                assert walk_statuses[0]["status"] == "accepted", walk_statuses
                 break
-            assert walk_statuses and walk_statuses[0]["reason"] == NO_EXECUTOR_REASON, walk_statuses
             spin_until(executor, lambda: False, timeout=0.5)
         done = spin_until(executor, lambda: any(s["status"] == "finished" for s in walk_statuses), timeout=120.0)
         assert done, f"walk statuses: {walk_statuses}"
@@ -105,6 +106,21 @@ def test_the_launcher_stops_everything_and_fails_when_a_node_dies():
     assert launcher.returncode == 1
     assert "simulator exited with code 1" in output
     assert "time_step" in output, "the node's reason reaches the user"
+
+
+def test_an_output_that_cannot_be_written_fails_clearly_and_stops_the_nodes(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory")
+    launcher = start_launcher("--walk", "1", "--output", str(blocker / "run"), *HELD_PELVIS)
+    output, _ = launcher.communicate(timeout=90)
+    assert launcher.returncode == 1
+    own = [
+        line
+        for line in output.splitlines()
+        if not line.startswith(("[simulator]", "[primitive_executor]", "[planner]"))
+    ]
+    assert any(line.startswith("[launch] failed:") and "a_file" in line for line in own), output[-2000:]
+    assert not any("Traceback" in line for line in own), "the launcher says why, without a traceback of its own"
 
 
 def test_bad_launcher_options_are_refused():

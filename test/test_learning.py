@@ -71,7 +71,7 @@ def test_the_stretching_recipe_runs_through_the_same_pipeline(leg, robot_model):
     [("side", "middle"), ("movements", 0), ("sample_period", 0.0), ("start_ranges", {"knee": [0.1, 0.8]}),
      ("intensity_range", [0.8, 0.2]), ("intensity_range", [0.0, 1.0]), ("speed_range", [0.2, 1.5]),
      ("target_reference", [0.0, float("nan"), 0.5]), ("hold", -1.0), ("ankle_motion", "teleport"),
-     ("ik_gain", 0.0), ("min_knee", -0.1)],
+     ("ik_gain", 0.0), ("min_knee", -0.1), ("sample_period", "1e-3"), ("hold", None), ("target_reference", 0.5)],
 )  # fmt: skip
 def test_a_recipe_that_cannot_make_a_dataset_is_refused_naming_the_field(field, value):
     with pytest.raises(ValueError, match=f"recipe quick: {field} must be"):

@@ -83,14 +83,19 @@ class Recipe:
             if not ok:
                 raise ValueError(f"recipe {self.name}: {name} must be {wanted}, got {getattr(self, name)!r}")
 
+        def is_number(value) -> bool:
+            return isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
+
         def is_range(value, low=-np.inf, high=np.inf) -> bool:
             return (
                 isinstance(value, list | tuple)
                 and len(value) == 2
-                and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+                and all(is_number(v) for v in value)
                 and low <= value[0] <= value[1] <= high
             )
 
+        for name in ("sample_period", "hold", "start_speed_spread", "ik_gain", "min_knee"):
+            check(is_number(getattr(self, name)), name, "a finite number")
         check(self.side in SIDES, "side", f"one of {SIDES}")
         check(isinstance(self.movements, int) and self.movements >= 1, "movements", "a whole number >= 1")
         check(self.sample_period > 0, "sample_period", "> 0 s")
@@ -103,8 +108,9 @@ class Recipe:
         )
         check(is_range(self.intensity_range, 0.0, 1.0) and self.intensity_range[0] > 0, "intensity_range", "in (0, 1]")
         check(is_range(self.speed_range, 0.0, 1.0), "speed_range", "[low, high] in [0, 1]")
-        check(len(self.target_reference) == 3 and np.all(np.isfinite(self.target_reference)), "target_reference",
-              "3 finite angles (rad)")  # fmt: skip
+        reference = self.target_reference
+        check(isinstance(reference, list | tuple) and len(reference) == 3 and all(map(is_number, reference)),
+              "target_reference", "3 finite angles (rad)")  # fmt: skip
         check(self.hold >= 0, "hold", ">= 0 s")
         check(self.start_speed_spread >= 0, "start_speed_spread", ">= 0 rad/s")
         check(self.ankle_motion in ANKLE_MOTIONS, "ankle_motion", f"one of {ANKLE_MOTIONS}")

@@ -19,6 +19,8 @@ from humanoid_primitives.core import protocol
 from humanoid_primitives.core.planner import WalkPlanner
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS, log_throttled, run_node, typed_parameter
 
+COMMAND_TYPE = "std_msgs/msg/String"
+
 
 class PlannerNode(Node):
     def __init__(self, **node_kwargs) -> None:
@@ -52,13 +54,17 @@ class PlannerNode(Node):
         /primitive_status) is discovered and the command publisher has matched every
         subscription it can match: a command sent now reaches the executor. (Discovery can
         take seconds; a reliable, volatile publisher drops what it sends before matching.)"""
-        subscriptions = self.get_subscriptions_info_by_topic("/primitive_commands")
+        # the subscriptions this publisher can match: of its type, and not transient-local
+        subscriptions = [
+            s
+            for s in self.get_subscriptions_info_by_topic("/primitive_commands")
+            if s.topic_type == COMMAND_TYPE and s.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL
+        ]
         executors = {(p.node_namespace, p.node_name) for p in self.get_publishers_info_by_topic("/primitive_status")}
         if not any((s.node_namespace, s.node_name) in executors for s in subscriptions):
             return False
-        # a transient-local subscription never matches this volatile publisher
-        matchable = sum(s.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL for s in subscriptions)
-        return self._primitive_pub.get_subscription_count() >= matchable
+        # a reader enters the graph before the publisher pairs with it: all counted, all paired
+        return self._primitive_pub.get_subscription_count() >= len(subscriptions)
 
     def _on_status(self, msg: String) -> None:
         try:
