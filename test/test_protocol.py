@@ -209,6 +209,22 @@ def test_the_planner_refuses_a_walk_while_no_executor_listens():
     assert statuses(planner.command(walk, 0.5), "walk")[0]["status"] == "accepted"
 
 
+def test_the_planner_aborts_a_walk_whose_command_the_executor_never_answers():
+    from humanoid_primitives.core.planner import ANSWER_TIMEOUT_S
+
+    planner = WalkPlanner()
+    first = statuses(planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.0), "primitive")[0]
+    assert planner.check_answers(0.1) == []  # first checked now
+    planner.on_status({"id": first["id"], "status": "accepted"}, 0.2)
+    assert planner.check_answers(0.2 + 2 * ANSWER_TIMEOUT_S) == [], "an answered command is no loss"
+    out = finish(planner, [("primitive", json.dumps(first))], "transfer", 3.0)  # the swing's commands
+    assert planner.check_answers(3.1) == []
+    out = planner.check_answers(3.1 + ANSWER_TIMEOUT_S + 0.01)
+    end = statuses(out, "walk")[-1]
+    assert end["status"] == "aborted" and "did not answer" in end["reason"] and not planner.walking
+    assert statuses(out, "primitive") == [{"v": 1, "op": "cancel", "all": True}]
+
+
 def test_the_planner_ignores_statuses_of_the_wrong_shape():
     planner = WalkPlanner()
     planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.0)

@@ -39,6 +39,8 @@ INCLINATION_INTENSITY = 0.35
 MIN_BENDING_INTENSITY = 0.2
 CANCEL_ALL = json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})
 BENDING_DURATION_RANGE_S = (0.4, 0.9)
+ANSWER_TIMEOUT_S = 1.0  # s (sim time): a primitive command with no status by then was lost
+ANSWER_CHECK_PERIOD_S = 0.25
 NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
 
 
@@ -59,6 +61,7 @@ class WalkPlanner:
         self.stop_requested = False
         self._walks = 0
         self._pending: dict[str, str] = {}  # primitive command id -> its role, until it ends
+        self._unanswered: dict[str, float | None] = {}  # id -> when first checked, until the executor answers
         self._phase_ids: set[str] = set()  # the ids issued in the current phase, until they finish
         self._stretching = False
 
@@ -117,6 +120,7 @@ class WalkPlanner:
         out = [("walk", self._status(status, now, steps_planned=self.steps_planned, **fields))]
         self.phase = "idle"
         self._pending.clear()
+        self._unanswered.clear()
         return out
 
     # ------------------------------------------------------------------ phases
@@ -124,6 +128,7 @@ class WalkPlanner:
         # the walk's number keeps the ids of a walk apart from a former one of the same name
         identifier = f"{self.walk_id[:32]}.{self._walks}-{self.steps_completed}-{role}"
         self._pending[identifier] = role
+        self._unanswered[identifier] = None
         self._phase_ids.add(identifier)
         document = {"v": protocol.PROTOCOL_VERSION, "id": identifier, "primitive": primitive, "intensity": intensity,
                     "duration": round(duration, 4)}  # fmt: skip
@@ -192,6 +197,7 @@ class WalkPlanner:
             return self._on_contact(feet, now) if isinstance(feet, list) else []
         if not self.walking or not isinstance(identifier, str) or identifier not in self._pending:
             return []
+        self._unanswered.pop(identifier, None)  # any status of a command answers it
         kind = status.get("status")
         if kind in ("rejected", "aborted"):
             reason = f"{identifier} {kind}: {status.get('field', '')} {status.get('reason', '')}".strip()
@@ -209,6 +215,18 @@ class WalkPlanner:
             return self._half_step_done(now)
         if self.phase == "closing" and not self._phase_ids:
             return self._end("stopped" if self.stop_requested else "finished", now)
+        return []
+
+    def check_answers(self, now: float) -> list[tuple[str, str]]:
+        """Call now and then (the node: every :data:`ANSWER_CHECK_PERIOD_S`): a primitive
+        command that the executor has not answered :data:`ANSWER_TIMEOUT_S` after it was
+        first checked was lost; the walk is aborted rather than left waiting for ever."""
+        for identifier, since in list(self._unanswered.items()):
+            if since is None:
+                self._unanswered[identifier] = now
+            elif now - since > ANSWER_TIMEOUT_S:
+                reason = f"the executor did not answer {identifier} within {ANSWER_TIMEOUT_S:g} s"
+                return [("primitive", CANCEL_ALL), *self._end("aborted", now, reason=reason)]
         return []
 
     def _on_contact(self, feet: list[str], now: float) -> list[tuple[str, str]]:

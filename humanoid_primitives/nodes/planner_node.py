@@ -16,7 +16,7 @@ from rclpy.qos import DurabilityPolicy
 from std_msgs.msg import String
 
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.planner import WalkPlanner
+from humanoid_primitives.core.planner import ANSWER_CHECK_PERIOD_S, WalkPlanner
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS, log_throttled, run_node, typed_parameter
 
 COMMAND_TYPE = "std_msgs/msg/String"
@@ -32,6 +32,7 @@ class PlannerNode(Node):
         self.create_subscription(String, "/walk_commands", self._on_walk_command, COMMAND_QOS)
         self.create_subscription(String, "/primitive_status", self._on_status, COMMAND_QOS)
         self.stats = {"walk_commands": 0, "rejected": 0}
+        self.create_timer(ANSWER_CHECK_PERIOD_S, lambda: self._send(self.planner.check_answers(self._now())))
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
