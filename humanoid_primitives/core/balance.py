@@ -34,7 +34,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 from humanoid_primitives.core.control import PostureController
-from humanoid_primitives.core.dynamics import GRAVITY_MPS2, RigidBodyDynamics, rotation_matrix
+from humanoid_primitives.core.dynamics import GRAVITY_MPS2, RigidBodyDynamics, rotation_matrix, skew
 from humanoid_primitives.core.leg import LegKinematics
 from humanoid_primitives.core.primitives import s_profile
 from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
@@ -132,6 +132,10 @@ class ContactForceBalance:
         mu = self.gains.friction
         edges = [(mu, 0), (-mu, 0), (0, mu), (0, -mu)]
         self._edges = np.array([[ex, ey, 1.0] for ex, ey in edges]) / np.sqrt(1 + mu * mu)  # (4, 3)
+        # a corner's lever r (row) times this is r × e for every edge e, side by side: (3, 12)
+        self._edge_moments = np.hstack([skew(edge) for edge in self._edges])
+        self._corner_directions = np.tile(self._edges, (4, 1))  # (16, 3): each corner's edges
+        self._soles = {side: self.dynamics.sole_point(side) for side in SIDES}  # foot link, sole point
         self.anchors: dict[str, np.ndarray] = {}  # side -> (3,) m, ankle position of a foot on the ground
         self.touchdown_time: dict[str, float] = {}
         self.com = np.zeros(3)
@@ -222,23 +226,21 @@ class ContactForceBalance:
         weights = np.array([1.0, 1.0, g.yaw_share])
         moment = weights * (g.attitude_stiffness * attitude_error - g.attitude_damping * state.base_angular_velocity)
         gravity = self.dynamics.generalized_gravity(q, position, orientation)
-        wanted = gravity[:6] + np.concatenate([force, np.cross(com - position, force) + moment])
+        wanted = gravity[:6] + np.concatenate([force, skew(com - position) @ force + moment])
 
         columns, regularization, jacobians, soles = [], [], [], []
-        n_edges = len(self._edges)
+        directions = self._corner_directions
         for side in target.support:
-            link, sole = self.dynamics.sole_point(side)
-            jacobian = self.dynamics.point_jacobian(link, q, sole, position, orientation)
-            jacobians.append(jacobian)
-            foot_rotation = rotation_matrix(self.dynamics.link_pose(link, q, position, orientation)[1])
-            sole_world = self.dynamics.sole_centre(side, q, position, orientation)
-            soles.append(sole_world)
+            link, sole = self._soles[side]
+            jacobians.append(self.dynamics.point_jacobian(link, q, sole, position, orientation))
+            foot_position, foot_orientation = self.dynamics.link_pose(link, q, position, orientation)
+            foot_rotation = rotation_matrix(foot_orientation)
+            soles.append(foot_position + foot_rotation @ sole)
             since = state.time_s - self.touchdown_time.get(side, -np.inf)
             ramp = min(max(since / g.touchdown_ramp_s, 0.0), 1.0)
-            corners = sole_world + (self.corners[side] - sole) @ foot_rotation.T  # (4, 3) world
-            directions = np.tile(self._edges, (len(corners), 1))  # (4 n_edges, 3): each corner's cone edges
-            levers = np.repeat(corners - position, n_edges, axis=0)
-            columns.append(np.hstack([directions, np.cross(levers, directions)]))
+            levers = foot_position + self.corners[side] @ foot_rotation.T - position  # (4, 3) corners from the pelvis
+            moments = (levers @ self._edge_moments).reshape(-1, 3)  # (16, 3): lever × edge, corner by corner
+            columns.append(np.hstack([directions, moments]))
             regularization += [g.regularization * (1.0 + 100.0 * (1.0 - ramp))] * len(directions)
         A = np.vstack(columns).T  # (6, k): the base wrench of a unit force along each cone edge
         row_weights = np.array([1, 1, 1, g.moment_weight, g.moment_weight, g.moment_weight], float)
@@ -251,7 +253,7 @@ class ContactForceBalance:
         for k, side in enumerate(target.support):
             forces = magnitudes[k * per_foot : (k + 1) * per_foot]
             block = A[:, k * per_foot : (k + 1) * per_foot] @ forces  # the foot's wrench about the pelvis
-            wrench = np.concatenate([block[:3], block[3:] - np.cross(soles[k] - position, block[:3])])
+            wrench = np.concatenate([block[:3], block[3:] - skew(soles[k] - position) @ block[:3]])
             self.foot_wrenches[side] = wrench
             tau -= jacobians[k][:, 6:].T @ wrench
         self.wrench_torque = tau
