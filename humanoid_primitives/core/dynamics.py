@@ -44,12 +44,13 @@ class RigidBodyDynamics:
         try:
             self.robot_id = load_robot(self._pb, self.model, fixed_base)
             self._joint_ids, self._link_index = robot_indices(self._pb, self.robot_id, self.model)
+            self._all_links = list(range(self._pb.getNumJoints(self.robot_id)))
+            masses = [self._pb.getDynamicsInfo(self.robot_id, i)[0] for i in [-1, *self._all_links]]
         except BaseException:
             pybullet.disconnect(self._client)  # no physics server left behind by a failed start
             raise
+        self._link_masses = np.array(masses)
         self._joint_id_list = [int(j) for j in self._joint_ids]
-        self._all_links = list(range(self._pb.getNumJoints(self.robot_id)))
-        self._link_masses = np.array([self._pb.getDynamicsInfo(self.robot_id, i)[0] for i in [-1, *self._all_links]])
         self.n = self.model.n_joints
         self._pose_key: tuple | None = None
 
