@@ -123,6 +123,10 @@ class WalkPlanner:
         self._unanswered.clear()
         return out
 
+    def _abort(self, now: float, reason: str) -> list[tuple[str, str]]:
+        """Everything the executor runs is cancelled and the walk ends ``aborted``."""
+        return [("primitive", CANCEL_ALL), *self._end("aborted", now, reason=reason)]
+
     # ------------------------------------------------------------------ phases
     def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float):
         # the walk's number keeps the ids of a walk apart from a former one of the same name
@@ -201,7 +205,7 @@ class WalkPlanner:
         kind = status.get("status")
         if kind in ("rejected", "aborted"):
             reason = f"{identifier} {kind}: {status.get('field', '')} {status.get('reason', '')}".strip()
-            return [("primitive", CANCEL_ALL), *self._end("aborted", now, reason=reason)]
+            return self._abort(now, reason)
         if kind != "finished":
             return []
         role = self._pending.pop(identifier)
@@ -226,7 +230,7 @@ class WalkPlanner:
                 self._unanswered[identifier] = now
             elif now - since > ANSWER_TIMEOUT_S:
                 reason = f"the executor did not answer {identifier} within {ANSWER_TIMEOUT_S:g} s"
-                return [("primitive", CANCEL_ALL), *self._end("aborted", now, reason=reason)]
+                return self._abort(now, reason)
         return []
 
     def _on_contact(self, feet: list[str], now: float) -> list[tuple[str, str]]:
