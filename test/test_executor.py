@@ -115,6 +115,32 @@ def test_a_weight_transfer_from_the_very_first_tick_moves_the_centre_of_mass():
     assert core.walk.balance.com[1] < -0.06, "over the right foot"
 
 
+def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point():
+    """Lifting a foot while the body still moves sideways tips the robot over: a transfer
+    ends only once the capture point has arrived, later than planned if need be."""
+    from humanoid_primitives.core.executor import COM_ARRIVAL_M
+
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.7}
+    fell, _, statuses, _ = run({300: transfer}, 2.2)
+    assert not fell
+    finished = next(s for s in statuses if s["id"] == "w" and s["status"] == "finished")
+    assert finished["result"]["overrun_s"] > 0.1, "the body lagged its path: the transfer ran over"
+    assert finished["t"] == pytest.approx(0.3 + 0.7 + finished["result"]["overrun_s"], abs=2e-3)
+    assert finished["result"]["capture_point_error_m"] <= COM_ARRIVAL_M
+
+
+def test_a_weight_transfer_whose_capture_point_never_arrives_is_aborted(monkeypatch):
+    from humanoid_primitives.core import executor
+
+    monkeypatch.setattr(executor, "COM_ARRIVAL_M", 0.0)
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.5}
+    fell, _, statuses, core = run({0: transfer}, 1.7)
+    ends = [s for s in statuses if s["id"] == "w" and s["status"] in ("finished", "aborted")]
+    assert [s["status"] for s in ends] == ["aborted"] and "capture point" in ends[0]["reason"]
+    assert ends[0]["t"] == pytest.approx(1.5, abs=2e-3), "after three times its duration"
+    assert not fell and not core.runs
+
+
 def test_an_update_retargets_a_running_weight_transfer():
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "right", "intensity": 0.5, "duration": 1.0}
     update = {"op": "update", "id": "w", "intensity": 0.25}

@@ -197,6 +197,13 @@ class ContactForceBalance:
         _, point = self.dynamics.sole_point(side)
         return self.anchors[side] + point
 
+    def capture_point(self) -> np.ndarray:
+        """(2,) m: where the centre of mass would come to rest over a point foot, from the
+        last refresh: ``c + ċ/ω₀`` with ``ω₀ = √(g/h)`` and ``h`` its height above the soles."""
+        ground = min(self.sole_centre(side)[2] for side in self.anchors)
+        height = max(float(self.com[2]) - ground, 0.1)
+        return self.com[:2] + self.com_velocity / np.sqrt(GRAVITY_MPS2 / height)
+
     # ------------------------------------------------------------ wrenches
     def update_wrenches(self, state: SimState, target: BalanceTarget) -> np.ndarray:
         """Refresh the contact-force torques (n_joints,) N·m for ``target`` (the costly part:

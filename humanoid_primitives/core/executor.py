@@ -17,7 +17,11 @@ Torque laws:
   ``leg_bending`` lifts the other foot (single support), ``leg_stretching`` places it
   ahead and ends at **touchdown** (the foot carrying more than 30 N); if the foot has not
   landed after three times its duration it is ``aborted`` (the foot goes straight down,
-  the centre of mass is held, and the planner stops the walk). At the start the reflex crouches to
+  the centre of mass is held, and the planner stops the walk). A weight transfer ends
+  only once the **capture point** (:meth:`ContactForceBalance.capture_point`) is within
+  :data:`COM_ARRIVAL_M` of its target, so that no foot lifts off while the body still
+  moves towards the other one (``overrun_s`` in ``finished`` says how long that took
+  beyond its duration); after three times its duration it is ``aborted``. At the start the reflex crouches to
   :data:`WALK_KNEE_FLEXION_RAD` of knee flexion over one second. The legs' part of other
   kinematic primitives (weight acceptance, support stretching, inclination) is subsumed by
   the reflex, which places the legs itself; their other joints (trunk, arms) follow them.
@@ -68,6 +72,7 @@ from humanoid_primitives.core.svr_model import SvrModel
 
 SETTLED_ANKLE_SPEED_MPS = 0.02
 LEARNED_TIMEOUT_FACTOR = 3.0
+COM_ARRIVAL_M = 0.03  # a weight transfer ends once the centre of mass is this close to its target
 WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the walk reflex's targets on the ground
 MAX_REFERENCE_SPEED_RAD_S = 10.0  # the reference velocity (a finite difference) is clipped to this
 WALK_KNEE_FLEXION_RAD = 0.5  # the walk reflex crouches to this knee flexion (a stretched knee cannot step)
@@ -359,9 +364,14 @@ class ExecutorCore:
                     fallback_sum += float(np.abs(torques).sum())
                 else:
                     learned_sum += float(np.abs(torques).sum())
-            elif t >= run.instance.activation.end and not self._awaits_touchdown(run, t):
+            elif t >= run.instance.activation.end and not self._awaits_completion(run, t):
                 if self._still_swinging(run):  # waited three durations: no touchdown will come
                     self._end(run, "aborted", reason=f"no touchdown within {LEARNED_TIMEOUT_FACTOR:g} × its duration")
+                    continue
+                if self._com_away(run):
+                    error = self._capture_error_m()
+                    self._end(run, "aborted", reason=f"capture point still {error:.3f} m from its target "
+                                                     f"after {LEARNED_TIMEOUT_FACTOR:g} × its duration")  # fmt: skip
                     continue
                 self.hold_posture += run.instance.contribution(t)[0]
                 self._end(run, "finished", result=self._kinematic_result(run, state, q_ref))
@@ -451,7 +461,9 @@ class ExecutorCore:
         the centre-of-mass target, otherwise its joints their reference."""
         if self.walk is not None and run.command.primitive == "weight_transfer":
             error = np.linalg.norm(self.walk.balance.com[:2] - self.walk.com_path[3])
-            return {"com_error_m": round(float(error), 5)}
+            overrun = max(state.time_s - run.instance.activation.end, 0.0)  # waiting for the capture point
+            return {"com_error_m": round(float(error), 5), "capture_point_error_m": round(self._capture_error_m(), 5),
+                    "overrun_s": round(overrun, 3)}  # fmt: skip
         if self.walk is not None and run.command.primitive == "leg_stretching":
             return {"touched_down": False}
         joints = run.joints if self.walk is None else np.setdiff1d(run.joints, self._leg_joints)
@@ -465,10 +477,25 @@ class ExecutorCore:
         swing = None if self.walk is None else self.walk.swing
         return run.command.primitive == "leg_stretching" and swing is not None and swing[0] == run.command.side
 
-    def _awaits_touchdown(self, run: _Run, t: float) -> bool:
-        """A stretching swing leg ends at touchdown; after three times its duration it is
-        aborted (the foot then goes straight down and the walk stops)."""
-        return self._still_swinging(run) and t < run.start + LEARNED_TIMEOUT_FACTOR * run.duration
+    def _capture_error_m(self) -> float:
+        """m: the capture point from the end of the weight transfer's path."""
+        return float(np.linalg.norm(self.walk.balance.capture_point() - self.walk.com_path[3]))
+
+    def _com_away(self, run: _Run) -> bool:
+        """On the ground: ``run`` is a weight transfer whose centre of mass has not reached
+        its target yet (within :data:`COM_ARRIVAL_M`)."""
+        return (
+            self.walk is not None
+            and run.command.primitive == "weight_transfer"
+            and self._capture_error_m() > COM_ARRIVAL_M
+        )
+
+    def _awaits_completion(self, run: _Run, t: float) -> bool:
+        """A stretching swing leg ends at touchdown, a weight transfer when the centre of
+        mass has arrived; after three times its duration either is aborted (a foot in the
+        air then goes straight down, and the walk stops)."""
+        waiting = self._still_swinging(run) or self._com_away(run)
+        return waiting and t < run.start + LEARNED_TIMEOUT_FACTOR * run.duration
 
     def _support(self, state: SimState) -> tuple[str, ...]:
         if self.fixed_base:
