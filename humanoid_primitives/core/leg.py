@@ -9,6 +9,8 @@ bending intensity. Every other joint keeps the posture it is given. The pelvis i
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
@@ -88,16 +90,6 @@ def primitive_target(
 WHOLE_LEG_JOINTS = ("hip_z", "hip_x", "hip_y", "knee", "ankle_y", "ankle_x")
 
 
-def rotation_x(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rotation_y(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
 class LegKinematics:
     """Closed-form inverse kinematics of one six-joint leg (hip yaw-roll-pitch about one
     point, knee pitch, ankle pitch-roll about one point), as for the HRP legs in Kajita et
@@ -131,27 +123,34 @@ class LegKinematics:
         self.thigh_m = float(-thigh[2])
         self.shank_m = float(-shank[2])
         self.knee_lower = float(model.lower_limits[self.indices[3]])
+        a, b = self.thigh_m, self.shank_m
+        self._shortest_reach = abs(a - b) + 1e-6  # m, hip to ankle
+        self._longest_reach = math.sqrt(a * a + b * b + 2 * a * b * math.cos(self.knee_lower))
 
     def solve(
         self, pelvis_position, pelvis_rotation: np.ndarray, ankle_position, foot_rotation: np.ndarray
     ) -> np.ndarray:
         """(6,) rad that put the ankle at ``ankle_position`` with the foot turned
-        ``foot_rotation``, the pelvis at ``pelvis_position`` turned ``pelvis_rotation``."""
+        ``foot_rotation``, the pelvis at ``pelvis_position`` turned ``pelvis_rotation``.
+        (Scalar work in :mod:`math`: the balance reflex solves two legs every tick.)"""
         hip = np.asarray(pelvis_position, float) + pelvis_rotation @ self.hip_offset
-        r = foot_rotation.T @ (hip - np.asarray(ankle_position, float))  # the hip seen from the ankle
+        rx, ry, rz = (foot_rotation.T @ (hip - np.asarray(ankle_position, float))).tolist()  # hip from the ankle
         a, b = self.thigh_m, self.shank_m
-        reach = float(np.linalg.norm(r))
-        longest = np.sqrt(a * a + b * b + 2 * a * b * np.cos(self.knee_lower))
-        reach = min(max(reach, abs(a - b) + 1e-6), longest)
-        cos_knee = (reach * reach - a * a - b * b) / (2 * a * b)
-        knee = float(np.arccos(np.clip(cos_knee, -1.0, 1.0)))
-        alpha = float(np.arcsin(np.clip(a * np.sin(knee) / reach, -1.0, 1.0)))
-        ankle_x = float(np.arctan2(r[1], r[2]))
-        ankle_y = float(-np.arctan2(r[0], np.sign(r[2]) * np.hypot(r[1], r[2])) - alpha)
-        hip_rotation = pelvis_rotation.T @ foot_rotation @ rotation_x(-ankle_x) @ rotation_y(-(knee + ankle_y))
-        hip_z = float(np.arctan2(-hip_rotation[0, 1], hip_rotation[1, 1]))
-        hip_x = float(
-            np.arctan2(hip_rotation[2, 1], -hip_rotation[0, 1] * np.sin(hip_z) + hip_rotation[1, 1] * np.cos(hip_z))
-        )
-        hip_y = float(np.arctan2(-hip_rotation[2, 0], hip_rotation[2, 2]))
+        reach = min(max(math.sqrt(rx * rx + ry * ry + rz * rz), self._shortest_reach), self._longest_reach)
+        knee = math.acos(min(max((reach * reach - a * a - b * b) / (2 * a * b), -1.0), 1.0))
+        alpha = math.asin(min(max(a * math.sin(knee) / reach, -1.0), 1.0))
+        ankle_x = math.atan2(ry, rz)
+        ankle_y = -math.atan2(rx, ((rz > 0) - (rz < 0)) * math.hypot(ry, rz)) - alpha
+        # The hip's rotation is (pelvis⁻¹ · foot) · Rx(φ) · Ry(θ); only five of its entries are needed.
+        m = (pelvis_rotation.T @ foot_rotation).tolist()
+        phi, theta = -ankle_x, -(knee + ankle_y)
+        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+        h01 = m[0][1] * cf + m[0][2] * sf
+        h11 = m[1][1] * cf + m[1][2] * sf
+        h21 = m[2][1] * cf + m[2][2] * sf
+        h20 = m[2][0] * ct + (m[2][1] * sf - m[2][2] * cf) * st
+        h22 = m[2][0] * st - (m[2][1] * sf - m[2][2] * cf) * ct
+        hip_z = math.atan2(-h01, h11)
+        hip_x = math.atan2(h21, -h01 * math.sin(hip_z) + h11 * math.cos(hip_z))
+        hip_y = math.atan2(-h20, h22)
         return np.array([hip_z, hip_x, hip_y, knee, ankle_y, ankle_x])

@@ -50,9 +50,13 @@ def speed_from_duration(duration: float) -> float:
     return (SLOWEST_DURATION_S - duration) / (SLOWEST_DURATION_S - FASTEST_DURATION_S)
 
 
-def s_profile(tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Minimum-jerk "s" curve on normalized time τ (clipped to [0, 1]): s, ds/dτ, d²s/dτ²."""
-    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+def s_profile(tau: np.ndarray | float) -> tuple:
+    """Minimum-jerk "s" curve on normalized time τ (clipped to [0, 1]): s, ds/dτ, d²s/dτ²,
+    arrays for an array τ and floats for a float (the balance reflex's per-tick case)."""
+    if isinstance(tau, float):
+        tau = min(max(tau, 0.0), 1.0)
+    else:
+        tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
     s = tau**3 * (10 + tau * (-15 + 6 * tau))
     ds = 30 * tau**2 * (1 - tau) ** 2
     dds = 60 * tau * (1 - tau) * (1 - 2 * tau)
