@@ -4,7 +4,9 @@ the robot standing, for each of rclpy's SingleThreadedExecutor and EventsExecuto
 Prints, side by side: the executor loop's achieved rate and share of periods over 2 ms
 (counted over the measured span), its per-tick compute p50/p99/max (last 10 s, from
 /executor_diagnostics), the simulator loop's rate, and the sim -> executor -> sim round
-trip (from publishing a state to receiving the command stamped with it; last 10 s).
+trip (from publishing a state to receiving the command stamped with it; last 10 s), the
+longest executor period, the simulator watchdog's expiries (20 ms of sim time without a
+valid command: safe damping) and when the robot fell, if it did.
 
 Usage: python benchmarks/loop.py [--seconds 30] [--warmup 5] [--clock-mode realtime]
 Goals (issue 5): rate >= 999 Hz, <= 0.1 % of periods over 2 ms, compute p99 <= 200 us.
@@ -89,7 +91,9 @@ def measure(kind: str, args, domain_id: int) -> dict:
         "sim steps per s": (sim_b["steps"] - sim_a["steps"]) / (sim_wall_b - sim_wall_a),
         "round trip p50 (ms)": sim_b["round_trip_p50_ms"],
         "round trip p99 (ms)": sim_b["round_trip_p99_ms"],
-        "robot fell": sim_b["fallen"],
+        "executor period max (ms)": loop_b["period_max_ms"],
+        "sim watchdog expiries": sim_b["watchdog_expiries"] - sim_a["watchdog_expiries"],
+        "robot fell at (sim s)": sim_b["fallen_at_s"] if sim_b["fallen"] else "no",
     }
 
 

@@ -38,10 +38,6 @@ NODES = (
     ("planner", "humanoid_primitives.nodes.planner_node", True),
 )
 STOP_GRACE_S = 10.0
-# The executor needs the pelvis and the foot contacts only for its slower terms (static
-# equilibrium, support feet, balance: every 10 ms); at 1 kHz each stream costs every Python
-# subscriber a good part of a core.
-BASE_STATE_PERIOD_S = 0.005
 
 
 @dataclass
@@ -69,7 +65,7 @@ def node_command(name: str, module: str, sim_time: bool, options: LaunchOptions)
         parameters.append("use_sim_time:=true")
     if name == "simulator":
         parameters += [f"clock_mode:={options.clock_mode}", f"gui:={'true' if options.gui else 'false'}"]
-        parameters += [f"base_state_period:={BASE_STATE_PERIOD_S}", "wait_for_first_command:=true"]
+        parameters.append("wait_for_first_command:=true")
     parameters += options.overrides.get(name, [])
     for parameter in parameters:
         command += ["-p", parameter]

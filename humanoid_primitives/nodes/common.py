@@ -64,8 +64,8 @@ class FixedRateLoop:
     """The fixed-rate loop of a node (simulator realtime stepping, executor ticks), run
     either on a thread of its own (:meth:`start`: a node built in-process) or in the
     calling thread with an rclpy executor's ready callbacks run between ticks until the
-    next deadline (:meth:`run`: a node in its own process, where no second Python thread
-    then competes for the interpreter).
+    next deadline, and at least one after every tick however late (:meth:`run`: a node in
+    its own process, where no second Python thread then competes for the interpreter).
 
     ``tick()`` does one tick's work and returns False to skip the timing of that round
     (e.g. while waiting for input). An exception in it is logged as fatal, kept in
@@ -110,6 +110,10 @@ class FixedRateLoop:
                 self.timer.sleep()
                 continue
             deadline = self.timer.next_deadline()
+            # At least one ready callback every tick, even a late one: a loop catching up on
+            # its deadlines must not starve its inputs (the simulator went 20 ms without
+            # taking a command, the executor without taking a state).
+            executor.spin_once(timeout_sec=max(deadline - time.perf_counter(), 0.0))
             while (remaining := deadline - time.perf_counter()) > 0 and context.ok():
                 executor.spin_once(timeout_sec=remaining)
 

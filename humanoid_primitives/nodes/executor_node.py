@@ -1,10 +1,10 @@
 """The primitive-executor node: a thin rclpy shell over :class:`ExecutorCore`.
 
 Subscribes ``/joint_states``, ``/base_state`` and ``/foot_contacts``: one state per
-/joint_states message, with the newest base state and foot contacts (which the launcher
-has the simulator publish every 5 ms, see :class:`LatestBaseSynchronizer`; they feed the
-slower terms: static equilibrium, support feet and the balance reflex, all refreshed every
-10 ticks) and ``/primitive_commands``
+/joint_states message, with the newest base state and foot contacts (the simulator
+publishes them every step unless its ``base_state_period`` says otherwise, see
+:class:`LatestBaseSynchronizer`; a pelvis seen only every 5 ms made the robot's feet
+chatter and fall in realtime) and ``/primitive_commands``
 (std_msgs/String, JSON, see :mod:`humanoid_primitives.core.protocol`); publishes
 ``/effort_commands`` (stamped with the time of the state they were computed from),
 ``/primitive_status`` and, every ``diagnostics_period`` s, ``/executor_diagnostics`` (JSON:

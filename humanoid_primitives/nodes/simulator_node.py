@@ -118,6 +118,7 @@ class SimulatorNode(Node):
         )
         self.stats = {"steps": 0, "rejected": 0, "clamped": 0, "watchdog_expiries": 0, "dropped_s": 0.0}
         self.fallen = False
+        self.fallen_at_s: float | None = None
 
         self._joint_pub = self.create_publisher(JointState, "/joint_states", messages.STATE_PUBLISH_QOS)
         self._clock_pub = self.create_publisher(Clock, "/clock", messages.STATE_PUBLISH_QOS)
@@ -201,7 +202,7 @@ class SimulatorNode(Node):
         self._last_state = self.sim.reset(self._standing_posture)
         self._latest_tau = None
         self.watchdog = CommandWatchdog(self.watchdog.timeout)
-        self.fallen = False
+        self.fallen, self.fallen_at_s = False, None
         self._next_clock_s = self._next_base_s = 0.0
         self._publish(self._last_state, every_topic=True)
         self.get_logger().info("reset to standing")
@@ -213,7 +214,7 @@ class SimulatorNode(Node):
         state = self._last_state = self.sim.read_state()
         self._publish(state)
         if not self.fallen and self.sim.has_fallen(state):
-            self.fallen = True
+            self.fallen, self.fallen_at_s = True, state.time_s
             self.get_logger().warning(
                 f"robot has fallen at t={state.time_s:.3f} s (pelvis {state.base_position[2]:.3f} m, "
                 f"ground contact: {', '.join(state.foreign_ground_contacts) or 'none'})"
@@ -271,6 +272,7 @@ class SimulatorNode(Node):
             "round_trip_p50_ms": round(float(np.percentile(trips, 50)), 3) if len(trips) else None,
             "round_trip_p99_ms": round(float(np.percentile(trips, 99)), 3) if len(trips) else None,
             "fallen": self.fallen,
+            "fallen_at_s": self.fallen_at_s,
             "pelvis_m": [round(float(v), 4) for v in self._last_state.base_position],
         }
         self._diagnostics_pub.publish(String(data=json.dumps(document)))
