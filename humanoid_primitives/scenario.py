@@ -118,17 +118,22 @@ def touchdowns(statuses: list[dict]) -> list[tuple[str, float]]:
 def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float = 0.6) -> dict:
     """The walk's figures (JSON-ready): distance and drift of the pelvis from the walk's
     start to its end (the first 1 Hz pelvis sample at or after it: the robot stands still
-    then), falls, timing of the executor, primitive counts."""
+    then), or, after a fall, to the last sample before the fall (the fall itself is no
+    distance walked); falls, timing of the executor, primitive counts."""
     started = next((s for s in observer.walk_statuses if s["status"] == "started"), None)
     end = observer.walk_end()
-    t0 = started["t"] if started else (observer.pelvis[0][0] if observer.pelvis else 0.0)
-    t1 = end["t"] if end and end.get("t") is not None else (observer.pelvis[-1][0] if observer.pelvis else t0)
-    # pelvis samples (1 Hz) from the walk's start up to the first one at or after its end
-    samples = [p for p in observer.pelvis if p[0] >= t0]
-    after_end = next((k for k, p in enumerate(samples) if p[0] >= t1), len(samples) - 1)
-    pelvis = np.array(samples[: after_end + 1]).reshape(-1, 4)
     simulator = observer.diagnostics.get("/simulator_diagnostics", {})
     executor = observer.diagnostics.get("/executor_diagnostics", {})
+    t0 = started["t"] if started else (observer.pelvis[0][0] if observer.pelvis else 0.0)
+    t1 = end["t"] if end and end.get("t") is not None else (observer.pelvis[-1][0] if observer.pelvis else t0)
+    samples = [p for p in observer.pelvis if p[0] >= t0]
+    fallen_at = simulator.get("fallen_at_s")
+    if isinstance(fallen_at, int | float) and not isinstance(fallen_at, bool) and fallen_at >= t0:
+        t1 = min(t1, fallen_at)
+        pelvis = np.array([p for p in samples if p[0] <= fallen_at]).reshape(-1, 4)
+    else:  # pelvis samples (1 Hz) from the walk's start up to the first one at or after its end
+        after_end = next((k for k, p in enumerate(samples) if p[0] >= t1), len(samples) - 1)
+        pelvis = np.array(samples[: after_end + 1]).reshape(-1, 4)
     fell = observer.fallen or (len(pelvis) > 0 and float(pelvis[:, 3].min()) < fall_height_m)
     distance = float(pelvis[-1, 1] - pelvis[0, 1]) if len(pelvis) else 0.0
     duration = max(float(t1 - t0), 0.0)

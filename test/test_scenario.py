@@ -1,0 +1,44 @@
+"""The walk summary of ``hp launch --walk`` from what the scenario observed (no ROS)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from humanoid_primitives.scenario import WalkObserver, summarize
+
+
+class Observed(SimpleNamespace):
+    walk_end = WalkObserver.walk_end
+    steps_completed = WalkObserver.steps_completed
+
+
+def observed(pelvis, simulator=None, walk_statuses=None) -> Observed:
+    return Observed(
+        walk_statuses=walk_statuses or [{"status": "started", "t": 0.0}],
+        primitive_statuses=[],
+        pelvis=pelvis,
+        diagnostics={"/simulator_diagnostics": simulator or {}},
+        fallen=bool(simulator and simulator.get("fallen")),
+    )
+
+
+def test_a_finished_walk_counts_the_pelvis_from_start_to_end():
+    pelvis = [(t, 0.05 * t, 0.0, 0.9) for t in range(7)]
+    ends = [{"status": "started", "t": 0.0}, {"status": "finished", "t": 5.5}]
+    summary = summarize(observed(pelvis, walk_statuses=ends), steps_planned=2)
+    assert not summary["fell"] and summary["outcome"] == "finished"
+    assert summary["distance_m"] == pytest.approx(0.30), "to the first sample at or after the end"
+    assert summary["duration_s"] == pytest.approx(5.5)
+
+
+def test_a_fall_is_no_distance_walked():
+    """The pelvis flies forward as the robot falls: distance and speed stop at the last
+    sample before the fall."""
+    pelvis = [(t, 0.05 * t, 0.0, 0.9) for t in range(6)] + [(6.0, 0.9, 0.1, 0.2)]
+    summary = summarize(observed(pelvis, {"fallen": True, "fallen_at_s": 5.5}), steps_planned=4)
+    assert summary["fell"] and summary["outcome"] == "fell"
+    assert summary["distance_m"] == pytest.approx(0.25)
+    assert summary["duration_s"] == pytest.approx(5.5)
+    assert summary["speed_mps"] == pytest.approx(0.25 / 5.5, abs=1e-4)
