@@ -58,6 +58,7 @@ from humanoid_primitives.core import protocol
 from humanoid_primitives.core.balance import SUPPORT_LOAD_N, ContactForceBalance, WalkReflex
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
+from humanoid_primitives.core.gait import WALK_KNEE_FLEXION_RAD  # the walk reflex crouches to this
 from humanoid_primitives.core.leg import SwingLeg
 from humanoid_primitives.core.primitives import (
     Activation,
@@ -75,7 +76,6 @@ LEARNED_TIMEOUT_FACTOR = 3.0
 COM_ARRIVAL_M = 0.03  # a weight transfer ends once the centre of mass is this close to its target
 WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the walk reflex's targets on the ground
 MAX_REFERENCE_SPEED_RAD_S = 10.0  # the reference velocity (a finite difference) is clipped to this
-WALK_KNEE_FLEXION_RAD = 0.5  # the walk reflex crouches to this knee flexion (a stretched knee cannot step)
 MAX_START_AHEAD_S = 600.0
 MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
 

@@ -1,0 +1,59 @@
+"""The dynamic (linear-inverted-pendulum) walk in-process, no ROS: 20 half-steps for each
+of a few step lengths and single-support times on the balance reflex
+(:mod:`humanoid_primitives.core.lipm`). Prints one row per walk, beside the issue's goal
+(0.3 m/s) and the paper's pace (two half-steps in 2.3 s). Not yet the node graph: the
+planner does not issue this walk (see the README).
+
+Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 0.3:0.8:0.2 ...]
+(each walk as step length m : single support s : double support s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from multiprocessing import Pool
+
+from humanoid_primitives.core import lipm
+from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+
+DEFAULT_WALKS = ("0.3:0.8:0.2", "0.15:0.8:0.2", "0.2:0.8:0.2", "0.25:0.8:0.2", "0.35:0.8:0.2", "0.4:0.8:0.2",
+                 "0.3:0.7:0.2", "0.3:0.9:0.2", "0.3:0.8:0.3")  # fmt: skip
+GOAL_MPS = 0.3
+
+
+def walk(job: tuple[int, str]) -> tuple[str, lipm.WalkRun, float]:
+    steps, spec = job
+    length, single, double = (float(v) for v in spec.split(":"))
+    sim = HumanoidSim(SimConfig.from_yaml())
+    started = time.perf_counter()
+    try:
+        run = lipm.walk_in_simulator(sim, steps, length, single, double)
+    finally:
+        sim.close()
+    return spec, run, time.perf_counter() - started
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--walks", nargs="+", default=list(DEFAULT_WALKS))
+    args = parser.parse_args()
+    with Pool(2) as pool:
+        results = pool.map(walk, [(args.steps, spec) for spec in args.walks])
+    print(f"LIPM walk in-process, {args.steps} half-steps each (goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")
+    print(f"{'step m':>7} {'single s':>9} {'double s':>9} {'half-steps':>11} {'fell at s':>10} {'distance m':>11} "
+          f"{'drift m':>8} {'speed m/s':>10} {'stride m/s':>11} {'wall s':>7}")  # fmt: skip
+    for spec, run, wall in results:
+        length, single, double = spec.split(":")
+        fell = f"{run.fell_at:.2f}" if run.fell else "no"
+        stride = f"{run.stride_speed_mps:.3f}" if run.stride_speed_mps is not None else "-"
+        done = f"{len(run.touchdowns)} of {run.steps_planned}"
+        print(f"{length:>7} {single:>9} {double:>9} {done:>11} {fell:>10} {run.distance_m:11.3f} "
+              f"{run.lateral_drift_m:8.3f} {run.speed_mps:10.3f} {stride:>11} {wall:7.1f}")  # fmt: skip
+    print("speed: pelvis distance over the time from the walk's start to rest (or to the last touchdown before a "
+          "fall); stride: between the first and the last touchdown")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

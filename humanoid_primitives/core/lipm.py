@@ -1,0 +1,319 @@
+"""A dynamic walk on the balance reflex: the centre of mass planned by the linear inverted
+pendulum from the footholds (no rclpy here; **in-process only so far**, not yet issued by
+the planner through the node graph).
+
+The quasi-static walk of :mod:`humanoid_primitives.core.gait` stops the centre of mass over
+every support foot, and stopping it is what bounds its pace: a transfer of ``d`` metres in
+``T`` seconds along a minimum-jerk path needs ``5.77 d / T²`` of deceleration at its end,
+that is a centre of pressure ``5.77 d h / (g T²)`` beyond the centre of mass (``h`` its
+height) — 5 cm for the walk's 0.2 m in 1.2 s, 60 cm in 0.35 s, while the sole is 7.6 cm
+wide. Here the centre of mass never stops: the centre of pressure (ZMP) is planned to
+stay at the support foot's sole centre in single support and to move to the next foot's
+in double support, and the centre of mass is the bounded solution of the pendulum
+``c̈ = ω² (c − p)``, ``ω = √(g/h)``, computed through its divergent component of motion
+(DCM, Englsberger et al., "Three-dimensional bipedal walking control based on divergent
+component of motion", IEEE T-RO 31(2), 2015) ``ξ = c + ċ/ω``, which obeys
+``ξ̇ = ω (ξ − p)``: ``ξ`` backwards in time from its rest at the end, then ``c`` forwards
+from the start (``ċ = ω (ξ − c)``, stable that way). :class:`ContactForceBalance` tracks
+that reference (its acceleration as the feed-forward term) with the contact forces.
+
+:class:`LipmWalk` runs such a walk tick by tick: the swing foot lifts and goes to its
+foothold along two :class:`FootPath` segments, touchdown (load over
+:data:`SUPPORT_LOAD_N` in the second half of the swing) or the end of the single support
+starts the double support.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from humanoid_primitives.core.balance import (
+    DESCENT_MPS,
+    SUPPORT_LOAD_N,
+    BalanceGains,
+    BalanceTarget,
+    ContactForceBalance,
+    FootPath,
+)
+from humanoid_primitives.core.dynamics import GRAVITY_MPS2, RigidBodyDynamics
+from humanoid_primitives.core.executor import MAX_REFERENCE_SPEED_RAD_S
+from humanoid_primitives.core.gait import WALK_KNEE_FLEXION_RAD
+from humanoid_primitives.core.robot_model import SIDES, other_side
+from humanoid_primitives.core.simulator import HumanoidSim, SimState
+
+SWING_LIFT_M = 0.04  # the swing foot's height at mid-swing
+# The quasi-static walk's gains but the full attitude gains about the vertical: the faster
+# swing twists the pelvis (up to 0.3 rad of yaw with 0.3 of them, and falls).
+LIPM_GAINS = BalanceGains(yaw_share=1.0)
+FEEDBACK_DELAY_S = 0.008  # the PD gains are bounded for the time step plus this, as the executor's
+
+
+@dataclass(frozen=True)
+class Phase:
+    """From ``start`` to ``end`` (s): single support on ``support`` with ``swing`` going to
+    ``foothold`` ((2,) m, its sole centre), or double support (``swing`` None)."""
+
+    start: float
+    end: float
+    support: tuple[str, ...]
+    swing: str | None = None
+    foothold: np.ndarray | None = None
+
+
+class LipmPattern:
+    """The centre-of-mass reference of a walk of ``n_steps`` half-steps (see the module text).
+
+    ``soles``: side -> (2,) m, the sole centres where the feet stand at ``start`` (s);
+    ``com``: (2,) m, the centre of mass then, at rest, ``com_height_m`` above the soles.
+    Each half-step's swing foot lands ``step_length_m`` ahead of the support foot, at its
+    own side; the first swing is ``first_swing``. ``first_transfer_s`` of double support
+    shift the pressure onto the first support foot; each half-step is ``single_support_s``
+    of swing then ``double_support_s`` of transfer; after the last one the pressure goes to
+    the middle of the feet in ``settle_s``. Sampled every ``time_step`` s.
+    """
+
+    def __init__(
+        self,
+        soles: dict[str, np.ndarray],
+        com: np.ndarray,
+        com_height_m: float,
+        start: float,
+        n_steps: int,
+        step_length_m: float,
+        single_support_s: float,
+        double_support_s: float,
+        first_swing: str = "left",
+        first_transfer_s: float = 1.0,
+        settle_s: float = 0.8,
+        time_step: float = 0.001,
+    ) -> None:
+        if not (isinstance(n_steps, int) and n_steps >= 1):
+            raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
+        for name, value in (("com_height_m", com_height_m), ("single_support_s", single_support_s),
+                            ("double_support_s", double_support_s), ("first_transfer_s", first_transfer_s),
+                            ("settle_s", settle_s), ("time_step", time_step)):  # fmt: skip
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if first_swing not in SIDES:
+            raise ValueError(f"first_swing must be one of {SIDES}, got {first_swing!r}")
+        self.omega = math.sqrt(GRAVITY_MPS2 / com_height_m)
+        self.start = float(start)
+        feet = {side: np.asarray(soles[side], float)[:2].copy() for side in SIDES}
+        self.phases: list[Phase] = [Phase(start, start + first_transfer_s, SIDES)]
+        t, swing = start + first_transfer_s, first_swing
+        keys = [(start, (feet["left"] + feet["right"]) / 2), (t, feet[other_side(swing)].copy())]
+        for _ in range(n_steps):
+            support = other_side(swing)
+            foothold = np.array([feet[support][0] + step_length_m, feet[swing][1]])
+            self.phases.append(Phase(t, t + single_support_s, (support,), swing, foothold))
+            t += single_support_s
+            keys.append((t, feet[support].copy()))
+            feet[swing] = foothold
+            self.phases.append(Phase(t, t + double_support_s, SIDES))
+            t += double_support_s
+            keys.append((t, foothold.copy()))
+            swing = support
+        self.end = t + settle_s
+        keys.append((self.end, (feet["left"] + feet["right"]) / 2))
+        self.phases.append(Phase(t, self.end, SIDES))
+        # The ZMP reference on a grid, ξ backwards from rest, c forwards from the start.
+        self.time_step = float(time_step)
+        grid = np.arange(start, self.end + 3.0 / self.omega + 1.0, time_step)
+        key_t = np.array([k[0] for k in keys])
+        key_p = np.array([k[1] for k in keys])
+        self.zmp = np.stack([np.interp(grid, key_t, key_p[:, i]) for i in range(2)], axis=1)
+        decay = math.exp(-self.omega * time_step)
+        dcm = np.empty_like(self.zmp)
+        dcm[-1] = self.zmp[-1]
+        for i in range(len(grid) - 2, -1, -1):  # exact for a ZMP held over each sample
+            dcm[i] = self.zmp[i] + (dcm[i + 1] - self.zmp[i]) * decay
+        position = np.empty_like(self.zmp)
+        position[0] = np.asarray(com, float)[:2]
+        for i in range(len(grid) - 1):  # ξ taken at the middle of each sample
+            middle = 0.5 * (dcm[i] + dcm[i + 1])
+            position[i + 1] = middle + (position[i] - middle) * decay
+        self.dcm = dcm
+        self.com = position
+        self.com_velocity = self.omega * (dcm - position)
+        self.com_acceleration = self.omega**2 * (position - self.zmp)
+        self.footholds = {side: feet[side].copy() for side in SIDES}  # where the feet end
+
+    def _row(self, t: float) -> int:
+        return min(max(int(round((t - self.start) / self.time_step)), 0), len(self.zmp) - 1)
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Centre-of-mass position (2,) m, velocity m/s, acceleration m/s² at ``t`` (s)."""
+        row = self._row(t)
+        return self.com[row].copy(), self.com_velocity[row].copy(), self.com_acceleration[row].copy()
+
+    def zmp_at(self, t: float) -> np.ndarray:
+        """(2,) m: the planned centre of pressure at ``t``."""
+        return self.zmp[self._row(t)].copy()
+
+    def phase_at(self, t: float) -> Phase | None:
+        """The phase that holds ``t`` (None before the start and after the end)."""
+        return next((phase for phase in self.phases if phase.start <= t < phase.end), None)
+
+
+class LipmWalk:
+    """A :class:`LipmPattern` walk on ``balance`` (a :class:`ContactForceBalance` whose
+    :meth:`~ContactForceBalance.reset` has been called), tick by tick (:meth:`torques`):
+    before :meth:`begin` it holds the centre of mass where it is."""
+
+    def __init__(self, balance: ContactForceBalance, refresh_ticks: int = 10) -> None:
+        self.balance, self.refresh_ticks = balance, refresh_ticks
+        self.pattern: LipmPattern | None = None
+        self.support: tuple[str, ...] = SIDES
+        self.touchdowns: list[tuple[str, float]] = []  # (side, time s) of every landing
+        self._held: np.ndarray | None = None
+        self._swing: tuple[str, FootPath, FootPath] | None = None  # side, lift, set down
+        self._phase: Phase | None = None
+        self._last_q_ref: np.ndarray | None = None
+        self._ticks = 0
+
+    def begin(self, pattern: LipmPattern) -> None:
+        self.pattern = pattern
+
+    def _enter(self, phase: Phase | None, state: SimState) -> None:
+        """Start ``phase``: a swing's paths from where the foot stands to its foothold."""
+        if self._swing is not None:  # the single support ended before touchdown: it stands there
+            self._land(self._swing[0], state)
+        self._phase = phase
+        if phase is None or phase.swing is None:
+            return
+        balance, side = self.balance, phase.swing
+        start = balance.anchors[side].copy()
+        end = start.copy()
+        end[:2] = phase.foothold - (balance.sole_centre(side)[:2] - start[:2])  # the ankle over that sole centre
+        middle, half = (start + end) / 2, (phase.end - phase.start) / 2
+        lift = FootPath(phase.start, half, start, middle, 0.0, SWING_LIFT_M)
+        set_down = FootPath(phase.start + half, half, middle, end, SWING_LIFT_M, 0.0, DESCENT_MPS)
+        self._swing = (side, lift, set_down)
+        self.support = phase.support
+
+    def _land(self, side: str, state: SimState) -> None:
+        self.balance.touchdown(side, state)
+        self.touchdowns.append((side, state.time_s))
+        self._swing, self.support = None, SIDES
+
+    def target(self, state: SimState) -> BalanceTarget:
+        """What the balance holds now; phases change and the swing foot lands here."""
+        if self.pattern is None:
+            if self._held is None:
+                self._held = self.balance.com[:2].copy()
+            return BalanceTarget(self._held.copy())
+        t = state.time_s
+        phase = self.pattern.phase_at(t)
+        if phase is not self._phase:
+            self._enter(phase, state)
+        swing = None
+        if self._swing is not None:
+            side, lift, set_down = self._swing
+            lowering = t >= set_down.t0
+            if lowering and state.foot_loads[SIDES.index(side)] > SUPPORT_LOAD_N:
+                self._land(side, state)
+            else:
+                swing = (side, set_down if lowering else lift)
+        position, velocity, acceleration = self.pattern.at(t)
+        return BalanceTarget(position, velocity, acceleration, self.support, swing)
+
+    def torques(self, state: SimState, time_step: float) -> np.ndarray:
+        """(n_joints,) N·m for ``state``: contact forces (refreshed every ``refresh_ticks``
+        ticks and when the support changes) plus PD towards the leg postures."""
+        support = self.support
+        target = self.target(state)
+        balance = self.balance
+        if self._ticks % self.refresh_ticks == 0 or target.support != support:
+            balance.update_wrenches(state, target)
+        self._ticks += 1
+        q_ref = balance.reference(state, target)
+        previous, self._last_q_ref = self._last_q_ref, q_ref
+        dq_ref = np.zeros_like(q_ref) if previous is None else (q_ref - previous) / time_step
+        np.clip(dq_ref, -MAX_REFERENCE_SPEED_RAD_S, MAX_REFERENCE_SPEED_RAD_S, out=dq_ref)
+        return balance.torques(state, target, q_ref, dq_ref)
+
+
+@dataclass(frozen=True)
+class WalkRun:
+    """What :func:`walk_in_simulator` measured (pelvis displacements in m, x forward, y to
+    the left; times in s of sim time). ``distance_m`` and ``lateral_drift_m``: from the
+    pattern's start to the end of the run, or to the last touchdown before a fall (the fall
+    itself is no distance walked); ``duration_s`` over the same span; ``stride_speed_mps``:
+    the pelvis between the first and the last touchdown, over that time (None for fewer than
+    two touchdowns)."""
+
+    steps_planned: int
+    touchdowns: list[tuple[str, float]]
+    fell_at: float | None
+    distance_m: float
+    lateral_drift_m: float
+    duration_s: float
+    stride_speed_mps: float | None
+
+    @property
+    def fell(self) -> bool:
+        return self.fell_at is not None
+
+    @property
+    def speed_mps(self) -> float:
+        return self.distance_m / self.duration_s if self.duration_s > 0 else 0.0
+
+
+def walk_in_simulator(
+    sim: HumanoidSim,
+    n_steps: int,
+    step_length_m: float,
+    single_support_s: float,
+    double_support_s: float,
+    gains: BalanceGains = LIPM_GAINS,
+    stand_s: float = 1.5,
+    after_s: float = 2.0,
+) -> WalkRun:
+    """Reset ``sim``, stand (and crouch to :data:`WALK_KNEE_FLEXION_RAD`) for ``stand_s``,
+    walk a :class:`LipmPattern` of ``n_steps`` half-steps from the posture reached on a
+    :class:`ContactForceBalance` with ``gains``, stand ``after_s`` more (or stop at a fall)."""
+    dynamics = RigidBodyDynamics(sim.model)
+    try:
+        posture = sim.model.standing_posture(WALK_KNEE_FLEXION_RAD)
+        balance = ContactForceBalance(dynamics, posture, sim.time_step, FEEDBACK_DELAY_S, gains)
+        return _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s)
+    finally:
+        dynamics.close()
+
+
+def _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s) -> WalkRun:
+    state = sim.reset(sim.model.standing_posture())
+    balance.reset(state)
+    walk = LipmWalk(balance)
+    while state.time_s < stand_s:
+        sim.step(walk.torques(state, sim.time_step))
+        state = sim.read_state()
+    soles = {side: balance.sole_centre(side)[:2] for side in SIDES}
+    height = float(balance.com[2] - min(balance.sole_centre(side)[2] for side in SIDES))
+    pattern = LipmPattern(soles, balance.com[:2], height, state.time_s, n_steps, step_length_m,
+                          single_support_s, double_support_s, time_step=sim.time_step)  # fmt: skip
+    walk.begin(pattern)
+    start, t0 = state.base_position.copy(), state.time_s
+    at_touchdown: list[tuple[float, np.ndarray]] = []  # (time, pelvis) at each landing
+    fell_at = None
+    while state.time_s < pattern.end + after_s:
+        sim.step(walk.torques(state, sim.time_step))
+        state = sim.read_state()
+        if len(walk.touchdowns) > len(at_touchdown):
+            at_touchdown.append((state.time_s, state.base_position.copy()))
+        if sim.has_fallen(state):
+            fell_at = state.time_s
+            break
+    if fell_at is None:
+        end_t, end = state.time_s, state.base_position
+    else:
+        end_t, end = at_touchdown[-1] if at_touchdown else (t0, start)
+    stride = None
+    if len(at_touchdown) >= 2:
+        (first_t, first), (last_t, last) = at_touchdown[0], at_touchdown[-1]
+        stride = float(last[0] - first[0]) / (last_t - first_t)
+    return WalkRun(n_steps, walk.touchdowns, fell_at, float(end[0] - start[0]), float(end[1] - start[1]),
+                   end_t - t0, stride)  # fmt: skip
