@@ -91,7 +91,7 @@ def measure(kind: str, args, domain_id: int) -> dict:
         "sim steps per s": (sim_b["steps"] - sim_a["steps"]) / (sim_wall_b - sim_wall_a),
         "round trip p50 (ms)": sim_b["round_trip_p50_ms"],
         "round trip p99 (ms)": sim_b["round_trip_p99_ms"],
-        "executor period max (ms)": loop_b["period_max_ms"],
+        "executor period max, whole run (ms)": loop_b["period_max_ms"],
         "sim watchdog expiries": sim_b["watchdog_expiries"] - sim_a["watchdog_expiries"],
         "robot fell at (sim s)": sim_b["fallen_at_s"] if sim_b["fallen"] else "no",
     }

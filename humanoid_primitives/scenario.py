@@ -128,9 +128,9 @@ def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float =
     t1 = end["t"] if end and end.get("t") is not None else (observer.pelvis[-1][0] if observer.pelvis else t0)
     samples = [p for p in observer.pelvis if p[0] >= t0]
     fallen_at = simulator.get("fallen_at_s")
-    if isinstance(fallen_at, int | float) and not isinstance(fallen_at, bool) and fallen_at >= t0:
-        t1 = min(t1, fallen_at)
+    if isinstance(fallen_at, int | float) and not isinstance(fallen_at, bool) and t0 <= fallen_at < t1:
         pelvis = np.array([p for p in samples if p[0] <= fallen_at]).reshape(-1, 4)
+        t1 = float(pelvis[-1, 0]) if len(pelvis) else t0  # distance and time up to the same sample
     else:  # pelvis samples (1 Hz) from the walk's start up to the first one at or after its end
         after_end = next((k for k, p in enumerate(samples) if p[0] >= t1), len(samples) - 1)
         pelvis = np.array(samples[: after_end + 1]).reshape(-1, 4)

@@ -46,7 +46,10 @@ def run(commands: dict[int, dict], seconds: float, balance: bool = True, planner
             if k in commands and commands[k].get("op") in WALK_OPS:
                 route(planner.command(json.dumps({"v": 1, **commands[k]}), state.time_s))
             elif k in commands:
-                core.submit(protocol.parse_primitive_command(json.dumps({"v": 1, **commands[k]})))
+                try:
+                    core.submit(protocol.parse_primitive_command(json.dumps({"v": 1, **commands[k]})))
+                except protocol.ProtocolError as error:  # as the node answers it
+                    statuses.append(json.loads(protocol.rejection(error, state.time_s)))
             tau = core.step(state)
             for text in core.take_statuses():
                 status = json.loads(text)
@@ -118,7 +121,7 @@ def test_a_weight_transfer_from_the_very_first_tick_moves_the_centre_of_mass():
 def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point():
     """Lifting a foot while the body still moves sideways tips the robot over: a transfer
     ends only once the capture point has arrived, later than planned if need be."""
-    from humanoid_primitives.core.executor import COM_ARRIVAL_M
+    from humanoid_primitives.core.executor import CAPTURE_POINT_ARRIVAL_M
 
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.7}
     fell, _, statuses, _ = run({300: transfer}, 2.2)
@@ -126,13 +129,21 @@ def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point():
     finished = next(s for s in statuses if s["id"] == "w" and s["status"] == "finished")
     assert finished["result"]["overrun_s"] > 0.1, "the body lagged its path: the transfer ran over"
     assert finished["t"] == pytest.approx(0.3 + 0.7 + finished["result"]["overrun_s"], abs=2e-3)
-    assert finished["result"]["capture_point_error_m"] <= COM_ARRIVAL_M
+    assert finished["result"]["capture_point_error_m"] <= CAPTURE_POINT_ARRIVAL_M
+
+
+def test_a_weight_transfer_waiting_for_its_capture_point_cannot_be_updated():
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.7}
+    update = {"op": "update", "id": "w", "intensity": 0.25}
+    _, _, statuses, _ = run({300: transfer, 1100: update}, 1.3)
+    rejected = [s for s in statuses if s["status"] == "rejected"]
+    assert len(rejected) == 1 and rejected[0]["field"] == "id" and "duration" in rejected[0]["reason"]
 
 
 def test_a_weight_transfer_whose_capture_point_never_arrives_is_aborted(monkeypatch):
     from humanoid_primitives.core import executor
 
-    monkeypatch.setattr(executor, "COM_ARRIVAL_M", 0.0)
+    monkeypatch.setattr(executor, "CAPTURE_POINT_ARRIVAL_M", 0.0)
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.5}
     fell, _, statuses, core = run({0: transfer}, 1.7)
     ends = [s for s in statuses if s["id"] == "w" and s["status"] in ("finished", "aborted")]

@@ -31,3 +31,39 @@ def test_a_pause_starts_a_fresh_deadline_and_is_not_counted():
     timer.tick_started()
     assert timer.periods == 0 and timer.late_periods == 0
     assert timer.next_deadline() > time.perf_counter() - 1e-4, "no backlog after a pause"
+
+
+def test_a_late_loop_still_takes_its_input_every_tick(ros_context):
+    """Every tick over its period (always behind its deadlines): each one must still run a
+    ready callback, or a catching-up simulator never hears a command."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import String
+
+    from humanoid_primitives.nodes.common import FixedRateLoop
+
+    node = Node("late_loop", context=ros_context)
+    received: list[str] = []
+    node.create_subscription(String, "/late_loop", lambda msg: received.append(msg.data), 10)
+    publisher = node.create_publisher(String, "/late_loop", 10)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    ticks = 0
+
+    def tick() -> bool:
+        nonlocal ticks
+        ticks += 1
+        publisher.publish(String(data=str(ticks)))
+        time.sleep(0.003)  # three periods
+        if ticks == 40:
+            loop.running = False
+        return True
+
+    loop = FixedRateLoop(node, LoopTimer(0.001), tick, "late loop")
+    try:
+        loop.run(executor)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    assert ticks == 40 and loop.error is None
+    assert len(received) >= 38, f"{len(received)} of 40 messages taken by a loop always late"

@@ -40,5 +40,13 @@ def test_a_fall_is_no_distance_walked():
     summary = summarize(observed(pelvis, {"fallen": True, "fallen_at_s": 5.5}), steps_planned=4)
     assert summary["fell"] and summary["outcome"] == "fell"
     assert summary["distance_m"] == pytest.approx(0.25)
-    assert summary["duration_s"] == pytest.approx(5.5)
-    assert summary["speed_mps"] == pytest.approx(0.25 / 5.5, abs=1e-4)
+    assert summary["duration_s"] == pytest.approx(5.0), "to the same sample"
+    assert summary["speed_mps"] == pytest.approx(0.05)
+
+
+def test_a_fall_after_the_walk_leaves_the_walk_as_it_was():
+    pelvis = [(t, 0.05 * min(t, 5), 0.0, 0.9) for t in range(7)] + [(7.0, 0.9, 0.1, 0.2)]
+    ends = [{"status": "started", "t": 0.0}, {"status": "finished", "t": 5.5}]
+    summary = summarize(observed(pelvis, {"fallen": True, "fallen_at_s": 6.5}, ends), steps_planned=2)
+    assert summary["fell"], "a fall is a fall"
+    assert summary["distance_m"] == pytest.approx(0.25) and summary["duration_s"] == pytest.approx(5.5)

@@ -199,7 +199,10 @@ class ContactForceBalance:
 
     def capture_point(self) -> np.ndarray:
         """(2,) m: where the centre of mass would come to rest over a point foot, from the
-        last refresh: ``c + ċ/ω₀`` with ``ω₀ = √(g/h)`` and ``h`` its height above the soles."""
+        last refresh: ``c + ċ/ω₀`` with ``ω₀ = √(g/h)`` and ``h`` its height above the soles
+        (ċ is low-passed, :attr:`BalanceGains.velocity_filter`: it lags by about 0.1 s)."""
+        if not self.anchors:
+            raise RuntimeError("no capture point before reset(): no foot stands anywhere yet")
         ground = min(self.sole_centre(side)[2] for side in self.anchors)
         height = max(float(self.com[2]) - ground, 0.1)
         return self.com[:2] + self.com_velocity / np.sqrt(GRAVITY_MPS2 / height)

@@ -19,7 +19,7 @@ Torque laws:
   landed after three times its duration it is ``aborted`` (the foot goes straight down,
   the centre of mass is held, and the planner stops the walk). A weight transfer ends
   only once the **capture point** (:meth:`ContactForceBalance.capture_point`) is within
-  :data:`COM_ARRIVAL_M` of its target, so that no foot lifts off while the body still
+  :data:`CAPTURE_POINT_ARRIVAL_M` of its target, so that no foot lifts off while the body still
   moves towards the other one (``overrun_s`` in ``finished`` says how long that took
   beyond its duration); after three times its duration it is ``aborted``. At the start the reflex crouches to
   :data:`WALK_KNEE_FLEXION_RAD` of knee flexion over one second. The legs' part of other
@@ -73,7 +73,7 @@ from humanoid_primitives.core.svr_model import SvrModel
 
 SETTLED_ANKLE_SPEED_MPS = 0.02
 LEARNED_TIMEOUT_FACTOR = 3.0
-COM_ARRIVAL_M = 0.03  # a weight transfer ends once the centre of mass is this close to its target
+CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
 WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the walk reflex's targets on the ground
 MAX_REFERENCE_SPEED_RAD_S = 10.0  # the reference velocity (a finite difference) is clipped to this
 MAX_START_AHEAD_S = 600.0
@@ -298,6 +298,9 @@ class ExecutorCore:
             run.intensity, run.duration = intensity, duration
         else:
             activation = run.instance.activation
+            if run.started and now >= activation.end:  # a weight transfer waiting for its capture point
+                raise protocol.ProtocolError("id", f"{command.id} has run its duration: nothing left to change",
+                                             command.id)  # fmt: skip
             activation.retarget(max(now, 0.0), command.intensity, command.duration)
             run.duration = activation.duration
             if self.walk is not None and run.started and run.command.primitive == "weight_transfer":
@@ -368,7 +371,7 @@ class ExecutorCore:
                 if self._still_swinging(run):  # waited three durations: no touchdown will come
                     self._end(run, "aborted", reason=f"no touchdown within {LEARNED_TIMEOUT_FACTOR:g} × its duration")
                     continue
-                if self._com_away(run):
+                if self._capture_point_away(run):
                     error = self._capture_error_m()
                     self._end(run, "aborted", reason=f"capture point still {error:.3f} m from its target "
                                                      f"after {LEARNED_TIMEOUT_FACTOR:g} × its duration")  # fmt: skip
@@ -481,20 +484,20 @@ class ExecutorCore:
         """m: the capture point from the end of the weight transfer's path."""
         return float(np.linalg.norm(self.walk.balance.capture_point() - self.walk.com_path[3]))
 
-    def _com_away(self, run: _Run) -> bool:
-        """On the ground: ``run`` is a weight transfer whose centre of mass has not reached
-        its target yet (within :data:`COM_ARRIVAL_M`)."""
+    def _capture_point_away(self, run: _Run) -> bool:
+        """On the ground: ``run`` is a weight transfer whose capture point has not reached
+        its target yet (within :data:`CAPTURE_POINT_ARRIVAL_M`)."""
         return (
             self.walk is not None
             and run.command.primitive == "weight_transfer"
-            and self._capture_error_m() > COM_ARRIVAL_M
+            and self._capture_error_m() > CAPTURE_POINT_ARRIVAL_M
         )
 
     def _awaits_completion(self, run: _Run, t: float) -> bool:
-        """A stretching swing leg ends at touchdown, a weight transfer when the centre of
-        mass has arrived; after three times its duration either is aborted (a foot in the
+        """A stretching swing leg ends at touchdown, a weight transfer when its capture
+        point has arrived; after three times its duration either is aborted (a foot in the
         air then goes straight down, and the walk stops)."""
-        waiting = self._still_swinging(run) or self._com_away(run)
+        waiting = self._still_swinging(run) or self._capture_point_away(run)
         return waiting and t < run.start + LEARNED_TIMEOUT_FACTOR * run.duration
 
     def _support(self, state: SimState) -> tuple[str, ...]:

@@ -50,9 +50,10 @@ def speed_from_duration(duration: float) -> float:
     return (SLOWEST_DURATION_S - duration) / (SLOWEST_DURATION_S - FASTEST_DURATION_S)
 
 
-def s_profile(tau: np.ndarray | float) -> tuple:
-    """Minimum-jerk "s" curve on normalized time τ (clipped to [0, 1]): s, ds/dτ, d²s/dτ²,
-    arrays for an array τ and floats for a float (the balance reflex's per-tick case)."""
+def s_profile(tau: np.ndarray | float) -> tuple[np.ndarray | float, np.ndarray | float, np.ndarray | float]:
+    """Minimum-jerk "s" curve on normalized time τ (clipped to [0, 1]): s, ds/dτ, d²s/dτ²;
+    Python floats for a float τ (the balance reflex's per-tick case, without numpy),
+    numpy values of τ's shape otherwise."""
     if isinstance(tau, float):
         tau = min(max(tau, 0.0), 1.0)
     else:

@@ -110,12 +110,27 @@ class FixedRateLoop:
                 self.timer.sleep()
                 continue
             deadline = self.timer.next_deadline()
-            # At least one ready callback every tick, even a late one: a loop catching up on
-            # its deadlines must not starve its inputs (the simulator went 20 ms without
-            # taking a command, the executor without taking a state).
-            executor.spin_once(timeout_sec=max(deadline - time.perf_counter(), 0.0))
-            while (remaining := deadline - time.perf_counter()) > 0 and context.ok():
-                executor.spin_once(timeout_sec=remaining)
+            try:
+                self._run_callbacks(executor, deadline)
+            except (RCLError, ExternalShutdownException):
+                if context.ok():
+                    raise
+                return  # shut down (SIGTERM, Ctrl-C) while waiting
+
+    def _run_callbacks(self, executor, deadline: float) -> None:
+        """Ready callbacks until ``deadline``, and one even when it has passed: a loop
+        catching up on its deadlines must not starve its inputs (the simulator went 20 ms
+        without taking a command, the executor without taking a state). rclpy's
+        SingleThreadedExecutor, called again with the same zero timeout, first finishes the
+        work of its previous wait and times out without running anything; the second call
+        then waits anew."""
+        context = self.node.context
+        if deadline <= time.perf_counter():
+            for _ in range(2):
+                if context.ok():
+                    executor.spin_once(timeout_sec=0.0)
+        while (remaining := deadline - time.perf_counter()) > 0 and context.ok():
+            executor.spin_once(timeout_sec=remaining)
 
     def stop(self) -> None:
         """Stop the loop and wait for its thread (never close what a running tick uses)."""
