@@ -6,10 +6,11 @@ The quasi-static walk of :mod:`humanoid_primitives.core.gait` stops the centre o
 every support foot, and stopping it is what bounds its pace: a transfer of ``d`` metres in
 ``T`` seconds along a minimum-jerk path needs ``5.77 d / T²`` of deceleration at its end,
 that is a centre of pressure ``5.77 d h / (g T²)`` beyond the centre of mass (``h`` its
-height) — 5 cm for the walk's 0.2 m in 1.2 s, 60 cm in 0.35 s, while the sole is 7.6 cm
-wide. Here the centre of mass never stops: the centre of pressure (ZMP) is planned to
-stay at the support foot's sole centre in single support and to move to the next foot's
-in double support, and the centre of mass is the bounded solution of the pendulum
+height, 0.96 m): for the transfer's 0.15 m sideways 3.8 cm in 1.5 s, 5.9 cm in 1.2 s and
+0.9 m in 0.3 s, while the sole's outer edge is 5.3 cm beyond the transfer's target.
+Here the centre of mass never stops: the centre of pressure (ZMP) is planned to stay at
+the support foot's sole centre in single support and to move to the next foot's in double
+support, and the centre of mass is the bounded solution of the pendulum
 ``c̈ = ω² (c − p)``, ``ω = √(g/h)``, computed through its divergent component of motion
 (DCM, Englsberger et al., "Three-dimensional bipedal walking control based on divergent
 component of motion", IEEE T-RO 31(2), 2015) ``ξ = c + ċ/ω``, which obeys
