@@ -179,12 +179,14 @@ class LipmWalk:
         self.pattern = pattern
 
     def _enter(self, phase: Phase | None, state: SimState) -> None:
-        """Start ``phase``: a swing's paths from where the foot stands to its foothold."""
-        if self._swing is not None:  # the single support ended before touchdown: it stands there
-            self._land(self._swing[0], state)
+        """Start ``phase``: a swing's paths from where the foot stands to its foothold. A
+        foot still in the air when its single support ends goes on down until it lands;
+        only the next swing makes it stand where it is."""
         self._phase = phase
         if phase is None or phase.swing is None:
             return
+        if self._swing is not None:
+            self._land(self._swing[0], state)
         balance, side = self.balance, phase.swing
         start = balance.anchors[side].copy()
         end = start.copy()
