@@ -5,7 +5,10 @@ of a few step lengths and single-support times on the balance reflex
 planner does not issue this walk (see the README).
 
 Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 0.3:0.8:0.2 ...]
-(each walk as step length m : single support s : double support s).
+       [--figures DIR [--figure-steps 8]]
+(each walk as step length m : single support s : double support s; ``--figures`` also
+walks the first one ``--figure-steps`` half-steps and draws DIR/dynamic_walk_stick.png and
+DIR/dynamic_walk.gif from it).
 """
 
 from __future__ import annotations
@@ -13,9 +16,12 @@ from __future__ import annotations
 import argparse
 import time
 from multiprocessing import Pool
+from pathlib import Path
 
+from humanoid_primitives import plots
 from humanoid_primitives.core import lipm
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+from humanoid_primitives.recording import RecordedRun
 
 DEFAULT_WALKS = ("0.3:0.8:0.2", "0.15:0.8:0.2", "0.2:0.8:0.2", "0.25:0.8:0.2", "0.35:0.8:0.2", "0.4:0.8:0.2",
                  "0.3:0.7:0.2", "0.3:0.9:0.2", "0.3:0.8:0.3")  # fmt: skip
@@ -34,10 +40,27 @@ def walk(job: tuple[int, str]) -> tuple[str, lipm.WalkRun, float]:
     return spec, run, time.perf_counter() - started
 
 
+def draw(directory: Path, steps: int, spec: str) -> None:
+    """Stick diagram and animation of one walk (sampled every 10 ms)."""
+    length, single, double = (float(v) for v in spec.split(":"))
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        run = lipm.walk_in_simulator(sim, steps, length, single, double, sample_every=10)
+        names = sim.model.joint_names
+    t, q, position, orientation = (run.samples[k] for k in ("t", "q", "base_position", "base_orientation"))
+    directory.mkdir(parents=True, exist_ok=True)
+    title = (f"LIPM walk in-process: {len(run.touchdowns)} half-steps of {length} m, {single} + {double} s, "
+             f"{'fell' if run.fell else 'no fall'}, {run.distance_m:.2f} m")  # fmt: skip
+    print(plots.plot_stick(directory / "dynamic_walk_stick.png", t, q, position, orientation, 0.5, title))
+    recorded = RecordedRun(tuple(names), t, q, t, position, orientation)
+    print(plots.write_animation(directory / "dynamic_walk.gif", recorded, fps=10.0, width=400, height=300))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--walks", nargs="+", default=list(DEFAULT_WALKS))
+    parser.add_argument("--figures", type=Path, help="directory for a stick diagram and a GIF of the first walk")
+    parser.add_argument("--figure-steps", type=int, default=8)
     args = parser.parse_args()
     with Pool(2) as pool:
         results = pool.map(walk, [(args.steps, spec) for spec in args.walks])
@@ -53,6 +76,8 @@ def main() -> None:
               f"{run.lateral_drift_m:8.3f} {run.speed_mps:10.3f} {stride:>11} {wall:7.1f}")  # fmt: skip
     print("speed: pelvis distance over the time from the walk's start to rest (or to the last touchdown before a "
           "fall); stride: between the first and the last touchdown")  # fmt: skip
+    if args.figures is not None:
+        draw(args.figures, args.figure_steps, args.walks[0])
 
 
 if __name__ == "__main__":

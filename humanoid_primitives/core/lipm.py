@@ -27,7 +27,7 @@ starts the double support.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -246,7 +246,9 @@ class WalkRun:
     pattern's start to the end of the run, or to the last touchdown before a fall (the fall
     itself is no distance walked); ``duration_s`` over the same span; ``stride_speed_mps``:
     the pelvis between the first and the last touchdown, over that time (None for fewer than
-    two touchdowns)."""
+    two touchdowns). With ``sample_every`` ticks, ``samples`` holds the motion from the
+    reset on: t (k,) s, q (k, n_joints) rad, base_position (k, 3) m, base_orientation (k, 4)
+    xyzw."""
 
     steps_planned: int
     touchdowns: list[tuple[str, float]]
@@ -255,6 +257,7 @@ class WalkRun:
     lateral_drift_m: float
     duration_s: float
     stride_speed_mps: float | None
+    samples: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def fell(self) -> bool:
@@ -274,26 +277,40 @@ def walk_in_simulator(
     gains: BalanceGains = LIPM_GAINS,
     stand_s: float = 1.5,
     after_s: float = 2.0,
+    sample_every: int = 0,
 ) -> WalkRun:
     """Reset ``sim``, stand (and crouch to :data:`WALK_KNEE_FLEXION_RAD`) for ``stand_s``,
     walk a :class:`LipmPattern` of ``n_steps`` half-steps from the posture reached on a
-    :class:`ContactForceBalance` with ``gains``, stand ``after_s`` more (or stop at a fall)."""
+    :class:`ContactForceBalance` with ``gains``, stand ``after_s`` more (or stop at a fall);
+    ``sample_every`` > 0 keeps every so many ticks' state (:attr:`WalkRun.samples`)."""
     dynamics = RigidBodyDynamics(sim.model)
     try:
         posture = sim.model.standing_posture(WALK_KNEE_FLEXION_RAD)
         balance = ContactForceBalance(dynamics, posture, sim.time_step, FEEDBACK_DELAY_S, gains)
-        return _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s)
+        return _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s,
+                     sample_every)  # fmt: skip
     finally:
         dynamics.close()
 
 
-def _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s) -> WalkRun:
+def _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s,
+          sample_every) -> WalkRun:  # fmt: skip
     state = sim.reset(sim.model.standing_posture())
     balance.reset(state)
     walk = LipmWalk(balance)
-    while state.time_s < stand_s:
+    samples: list[tuple] = []
+    ticks = 0
+
+    def step(state: SimState) -> SimState:
+        nonlocal ticks
+        if sample_every and ticks % sample_every == 0:
+            samples.append((state.time_s, state.q, state.base_position, state.base_orientation))
+        ticks += 1
         sim.step(walk.torques(state, sim.time_step))
-        state = sim.read_state()
+        return sim.read_state()
+
+    while state.time_s < stand_s:
+        state = step(state)
     soles = {side: balance.sole_centre(side)[:2] for side in SIDES}
     height = float(balance.com[2] - min(balance.sole_centre(side)[2] for side in SIDES))
     pattern = LipmPattern(soles, balance.com[:2], height, state.time_s, n_steps, step_length_m,
@@ -303,8 +320,7 @@ def _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support
     at_touchdown: list[tuple[float, np.ndarray]] = []  # (time, pelvis) at each landing
     fell_at = None
     while state.time_s < pattern.end + after_s:
-        sim.step(walk.torques(state, sim.time_step))
-        state = sim.read_state()
+        state = step(state)
         if len(walk.touchdowns) > len(at_touchdown):
             at_touchdown.append((state.time_s, state.base_position.copy()))
         if sim.has_fallen(state):
@@ -318,5 +334,9 @@ def _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support
     if len(at_touchdown) >= 2:
         (first_t, first), (last_t, last) = at_touchdown[0], at_touchdown[-1]
         stride = float(last[0] - first[0]) / (last_t - first_t)
+    recorded = {}
+    if samples:
+        names = ("t", "q", "base_position", "base_orientation")
+        recorded = {name: np.array(column) for name, column in zip(names, zip(*samples))}
     return WalkRun(n_steps, walk.touchdowns, fell_at, float(end[0] - start[0]), float(end[1] - start[1]),
-                   end_t - t0, stride)  # fmt: skip
+                   end_t - t0, stride, recorded)  # fmt: skip
