@@ -24,7 +24,7 @@ from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.recording import RecordedRun
 
 DEFAULT_WALKS = ("0.3:0.8:0.2", "0.15:0.8:0.2", "0.2:0.8:0.2", "0.25:0.8:0.2", "0.35:0.8:0.2", "0.4:0.8:0.2",
-                 "0.3:0.7:0.2", "0.3:0.9:0.2", "0.3:0.8:0.3")  # fmt: skip
+                 "0.3:0.7:0.2", "0.3:0.9:0.2", "0.3:0.8:0.3", "0.3:0.6:0.2", "0.3:1.0:0.2")  # fmt: skip
 GOAL_MPS = 0.3
 
 

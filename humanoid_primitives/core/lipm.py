@@ -46,9 +46,11 @@ from humanoid_primitives.core.robot_model import SIDES, other_side
 from humanoid_primitives.core.simulator import HumanoidSim, SimState
 
 SWING_LIFT_M = 0.04  # the swing foot's height at mid-swing
-# The quasi-static walk's gains but the full attitude gains about the vertical: the faster
-# swing twists the pelvis (up to 0.3 rad of yaw with 0.3 of them, and falls).
-LIPM_GAINS = BalanceGains(yaw_share=1.0)
+# The quasi-static walk's gains but the full attitude gains about the vertical (the faster
+# swing twisted the pelvis up to 0.3 rad with 0.3 of them, and the robot fell) and a landed
+# foot loaded within 50 ms (0.3 s outlast the 0.2 s double support: the other foot lifts
+# before the new one carries; more of the benchmark's walks hold with 50 ms).
+LIPM_GAINS = BalanceGains(yaw_share=1.0, touchdown_ramp_s=0.05)
 FEEDBACK_DELAY_S = 0.008  # the PD gains are bounded for the time step plus this, as the executor's
 
 
