@@ -28,7 +28,6 @@ def test_the_reference_obeys_the_pendulum_and_ends_at_rest_between_the_feet():
     middle = (plan.footholds["left"] + plan.footholds["right"]) / 2
     position, velocity, _ = plan.at(plan.end + 2.0)
     assert np.allclose(position, middle, atol=0.005) and np.linalg.norm(velocity) < 0.01
-    assert plan.at(0.0)[0] == pytest.approx([0.03, 0.0]), "before the start: where the robot is"
 
 
 def test_the_pressure_stays_on_the_support_feet():
@@ -52,14 +51,35 @@ def test_a_bad_pattern_is_refused_by_name(field, value):
         pattern(**{field: value})
 
 
+def test_the_reference_starts_at_rest():
+    plan = pattern()
+    position, velocity, _ = plan.at(plan.start)
+    assert np.allclose(position, [0.03, 0.0]) and np.linalg.norm(velocity) < 1e-9
+
+
 def test_the_balance_reflex_walks_the_pattern_at_0_3_m_per_half_step():
     sim = HumanoidSim(SimConfig.from_yaml())
     try:
         run = lipm.walk_in_simulator(sim, 4, 0.3, 0.8, 0.2)
     finally:
         sim.close()
-    assert not run.fell
-    assert [side for side, _ in run.touchdowns] == ["left", "right", "left", "right"]
+    assert not run.failed, run.failure
+    assert [side for side, _, _ in run.touchdowns] == ["left", "right", "left", "right"]
+    assert max(error for _, _, error in run.touchdowns) < 0.06, "each foot lands near its foothold (a little short)"
     assert run.distance_m > 0.9, "four half-steps of 0.3 m, less the first one's half"
     assert abs(run.lateral_drift_m) < 0.05
     assert run.stride_speed_mps > 0.25
+
+
+def test_a_foot_that_never_lands_fails_the_walk_at_the_next_swing(monkeypatch):
+    """No load ever counts as a landing here: the walk must not take the foot in the air
+    for a support foot (it did: the robot fell, and that counted as a half-step)."""
+    monkeypatch.setattr(lipm, "SUPPORT_LOAD_N", 1e9)
+    sim = HumanoidSim(SimConfig.from_yaml())
+    try:
+        run = lipm.walk_in_simulator(sim, 4, 0.3, 0.8, 0.2)
+    finally:
+        sim.close()
+    assert run.failure == "the left foot had not landed when the next swing was due"
+    assert run.failed_at == pytest.approx(1.5 + 1.0 + 0.8 + 0.2, abs=2e-3), "when the second swing is due"
+    assert run.touchdowns == () and run.distance_m == 0.0

@@ -51,7 +51,9 @@ SWING_LIFT_M = 0.04  # the swing foot's height at mid-swing
 # foot loaded within 50 ms (0.3 s outlast the 0.2 s double support: the other foot lifts
 # before the new one carries; more of the benchmark's walks hold with 50 ms).
 LIPM_GAINS = BalanceGains(yaw_share=1.0, touchdown_ramp_s=0.05)
-FEEDBACK_DELAY_S = 0.008  # the PD gains are bounded for the time step plus this, as the executor's
+FEEDBACK_DELAY_S = 0.008  # the PD gains are bounded for the time step plus this (the executor node's default)
+LANDING_TOLERANCE_M = 0.08  # a touchdown farther than this from its foothold is no step: the walk failed
+# (at 0.3 m steps feet land 1-6 cm short: touchdown comes before the end of the path)
 
 
 @dataclass(frozen=True)
@@ -93,13 +95,17 @@ class LipmPattern:
         settle_s: float = 0.8,
         time_step: float = 0.001,
     ) -> None:
-        if not (isinstance(n_steps, int) and n_steps >= 1):
+        if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 1:
             raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
-        for name, value in (("com_height_m", com_height_m), ("single_support_s", single_support_s),
-                            ("double_support_s", double_support_s), ("first_transfer_s", first_transfer_s),
-                            ("settle_s", settle_s), ("time_step", time_step)):  # fmt: skip
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        n_steps = int(n_steps)
+        for name, value in (("com_height_m", com_height_m), ("step_length_m", step_length_m),
+                            ("single_support_s", single_support_s), ("double_support_s", double_support_s),
+                            ("first_transfer_s", first_transfer_s), ("settle_s", settle_s),
+                            ("time_step", time_step)):  # fmt: skip
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (isinstance(start, int | float) and math.isfinite(start)):
+            raise ValueError(f"start must be a finite time, got {start!r}")
         if first_swing not in SIDES:
             raise ValueError(f"first_swing must be one of {SIDES}, got {first_swing!r}")
         self.omega = math.sqrt(GRAVITY_MPS2 / com_height_m)
@@ -107,7 +113,7 @@ class LipmPattern:
         feet = {side: np.asarray(soles[side], float)[:2].copy() for side in SIDES}
         self.phases: list[Phase] = [Phase(start, start + first_transfer_s, SIDES)]
         t, swing = start + first_transfer_s, first_swing
-        keys = [(start, (feet["left"] + feet["right"]) / 2), (t, feet[other_side(swing)].copy())]
+        keys = [(start, np.asarray(com, float)[:2].copy()), (t, feet[other_side(swing)].copy())]
         for _ in range(n_steps):
             support = other_side(swing)
             foothold = np.array([feet[support][0] + step_length_m, feet[swing][1]])
@@ -122,17 +128,22 @@ class LipmPattern:
         self.end = t + settle_s
         keys.append((self.end, (feet["left"] + feet["right"]) / 2))
         self.phases.append(Phase(t, self.end, SIDES))
-        # The ZMP reference on a grid, ξ backwards from rest, c forwards from the start.
+        # The ZMP reference on a grid, ξ backwards from rest, c forwards from the start. ξ is
+        # linear in the first ZMP key; that key is moved so that ξ starts at the centre of
+        # mass: the reference starts at rest (a small shift of the pressure away from the
+        # first support foot, as people do).
         self.time_step = float(time_step)
         grid = np.arange(start, self.end + 3.0 / self.omega + 1.0, time_step)
         key_t = np.array([k[0] for k in keys])
         key_p = np.array([k[1] for k in keys])
+        dcm = self._dcm(grid, key_t, key_p)
+        unit = key_p.copy()
+        unit[0] += 1.0
+        weight = float(self._dcm(grid, key_t, unit)[0, 0] - dcm[0, 0])  # ∂ξ(start)/∂(first key)
+        key_p[0] += (key_p[0] - dcm[0]) / weight
+        dcm = self._dcm(grid, key_t, key_p)
         self.zmp = np.stack([np.interp(grid, key_t, key_p[:, i]) for i in range(2)], axis=1)
         decay = math.exp(-self.omega * time_step)
-        dcm = np.empty_like(self.zmp)
-        dcm[-1] = self.zmp[-1]
-        for i in range(len(grid) - 2, -1, -1):  # exact for a ZMP held over each sample
-            dcm[i] = self.zmp[i] + (dcm[i + 1] - self.zmp[i]) * decay
         position = np.empty_like(self.zmp)
         position[0] = np.asarray(com, float)[:2]
         for i in range(len(grid) - 1):  # ξ taken at the middle of each sample
@@ -144,11 +155,23 @@ class LipmPattern:
         self.com_acceleration = self.omega**2 * (position - self.zmp)
         self.footholds = {side: feet[side].copy() for side in SIDES}  # where the feet end
 
+    def _dcm(self, grid: np.ndarray, key_t: np.ndarray, key_p: np.ndarray) -> np.ndarray:
+        """(len(grid), 2) m: ξ backwards from rest for the ZMP keys, exact for a ZMP held
+        over each sample."""
+        zmp = np.stack([np.interp(grid, key_t, key_p[:, i]) for i in range(2)], axis=1)
+        decay = math.exp(-self.omega * self.time_step)
+        dcm = np.empty_like(zmp)
+        dcm[-1] = zmp[-1]
+        for i in range(len(grid) - 2, -1, -1):
+            dcm[i] = zmp[i] + (dcm[i + 1] - zmp[i]) * decay
+        return dcm
+
     def _row(self, t: float) -> int:
         return min(max(int(round((t - self.start) / self.time_step)), 0), len(self.zmp) - 1)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Centre-of-mass position (2,) m, velocity m/s, acceleration m/s² at ``t`` (s)."""
+        """Centre-of-mass position (2,) m, velocity m/s, acceleration m/s² at ``t`` (s);
+        before the start as at the start (at rest), after the grid as at its end."""
         row = self._row(t)
         return self.com[row].copy(), self.com_velocity[row].copy(), self.com_acceleration[row].copy()
 
@@ -164,31 +187,38 @@ class LipmPattern:
 class LipmWalk:
     """A :class:`LipmPattern` walk on ``balance`` (a :class:`ContactForceBalance` whose
     :meth:`~ContactForceBalance.reset` has been called), tick by tick (:meth:`torques`):
-    before :meth:`begin` it holds the centre of mass where it is."""
+    before :meth:`begin` it holds the centre of mass where it is. ``failure`` becomes
+    (time s, reason) when the walk cannot go on: a swing foot still in the air when the next
+    swing is due, or a touchdown more than :data:`LANDING_TOLERANCE_M` from its foothold."""
 
     def __init__(self, balance: ContactForceBalance, refresh_ticks: int = 10) -> None:
+        if isinstance(refresh_ticks, bool) or not isinstance(refresh_ticks, int) or refresh_ticks < 1:
+            raise ValueError(f"refresh_ticks must be a positive integer, got {refresh_ticks!r}")
         self.balance, self.refresh_ticks = balance, refresh_ticks
         self.pattern: LipmPattern | None = None
         self.support: tuple[str, ...] = SIDES
-        self.touchdowns: list[tuple[str, float]] = []  # (side, time s) of every landing
+        self.touchdowns: list[tuple[str, float, float]] = []  # (side, time s, m from its foothold)
+        self.failure: tuple[float, str] | None = None
         self._held: np.ndarray | None = None
-        self._swing: tuple[str, FootPath, FootPath] | None = None  # side, lift, set down
+        self._swing: tuple[str, FootPath, FootPath, np.ndarray] | None = None  # side, lift, set down, foothold
         self._phase: Phase | None = None
         self._last_q_ref: np.ndarray | None = None
         self._ticks = 0
 
     def begin(self, pattern: LipmPattern) -> None:
+        """Walk ``pattern`` from now on (its start should be now or later)."""
         self.pattern = pattern
 
     def _enter(self, phase: Phase | None, state: SimState) -> None:
         """Start ``phase``: a swing's paths from where the foot stands to its foothold. A
-        foot still in the air when its single support ends goes on down until it lands;
-        only the next swing makes it stand where it is."""
+        foot still in the air when its single support ends goes on down until it lands; if
+        it has not landed when the next swing is due, the walk has failed."""
         self._phase = phase
         if phase is None or phase.swing is None:
             return
         if self._swing is not None:
-            self._land(self._swing[0], state)
+            self.failure = (state.time_s, f"the {self._swing[0]} foot had not landed when the next swing was due")
+            return
         balance, side = self.balance, phase.swing
         start = balance.anchors[side].copy()
         end = start.copy()
@@ -196,12 +226,16 @@ class LipmWalk:
         middle, half = (start + end) / 2, (phase.end - phase.start) / 2
         lift = FootPath(phase.start, half, start, middle, 0.0, SWING_LIFT_M)
         set_down = FootPath(phase.start + half, half, middle, end, SWING_LIFT_M, 0.0, DESCENT_MPS)
-        self._swing = (side, lift, set_down)
+        self._swing = (side, lift, set_down, phase.foothold)
         self.support = phase.support
 
-    def _land(self, side: str, state: SimState) -> None:
-        self.balance.touchdown(side, state)
-        self.touchdowns.append((side, state.time_s))
+    def _land(self, side: str, foothold: np.ndarray, state: SimState) -> None:
+        balance = self.balance
+        balance.touchdown(side, state)
+        error = float(np.linalg.norm(balance.sole_centre(side)[:2] - foothold))
+        self.touchdowns.append((side, state.time_s, error))
+        if error > LANDING_TOLERANCE_M:
+            self.failure = (state.time_s, f"the {side} foot landed {error:.2f} m from its foothold")
         self._swing, self.support = None, SIDES
 
     def target(self, state: SimState) -> BalanceTarget:
@@ -216,10 +250,10 @@ class LipmWalk:
             self._enter(phase, state)
         swing = None
         if self._swing is not None:
-            side, lift, set_down = self._swing
+            side, lift, set_down, foothold = self._swing
             lowering = t >= set_down.t0
             if lowering and state.foot_loads[SIDES.index(side)] > SUPPORT_LOAD_N:
-                self._land(side, state)
+                self._land(side, foothold, state)
             else:
                 swing = (side, set_down if lowering else lift)
         position, velocity, acceleration = self.pattern.at(t)
@@ -244,17 +278,21 @@ class LipmWalk:
 @dataclass(frozen=True)
 class WalkRun:
     """What :func:`walk_in_simulator` measured (pelvis displacements in m, x forward, y to
-    the left; times in s of sim time). ``distance_m`` and ``lateral_drift_m``: from the
-    pattern's start to the end of the run, or to the last touchdown before a fall (the fall
-    itself is no distance walked); ``duration_s`` over the same span; ``stride_speed_mps``:
-    the pelvis between the first and the last touchdown, over that time (None for fewer than
-    two touchdowns). With ``sample_every`` ticks, ``samples`` holds the motion from the
-    reset on: t (k,) s, q (k, n_joints) rad, base_position (k, 3) m, base_orientation (k, 4)
-    xyzw."""
+    the left; times in s of sim time).
+
+    ``touchdowns``: (side, time, m between the landed sole centre and its foothold) of every
+    landing. ``failed_at``, ``failure``: when and why the run ended early ("fell", or the
+    :attr:`LipmWalk.failure` reason), else None. ``distance_m``, ``lateral_drift_m``,
+    ``duration_s``: from the pattern's start to its end, or after a failure to the last
+    landing before it (the fall itself is no distance walked). ``stride_speed_mps``: the
+    pelvis between the first and the last landing over that time (None for fewer than two).
+    With ``sample_every`` ticks, ``samples`` holds the motion from the reset on: t (k,) s,
+    q (k, n_joints) rad, base_position (k, 3) m, base_orientation (k, 4) xyzw."""
 
     steps_planned: int
-    touchdowns: list[tuple[str, float]]
-    fell_at: float | None
+    touchdowns: tuple[tuple[str, float, float], ...]
+    failed_at: float | None
+    failure: str | None
     distance_m: float
     lateral_drift_m: float
     duration_s: float
@@ -262,11 +300,12 @@ class WalkRun:
     samples: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
-    def fell(self) -> bool:
-        return self.fell_at is not None
+    def failed(self) -> bool:
+        return self.failure is not None
 
     @property
     def speed_mps(self) -> float:
+        """m/s: ``distance_m`` over ``duration_s``."""
         return self.distance_m / self.duration_s if self.duration_s > 0 else 0.0
 
 
@@ -283,23 +322,35 @@ def walk_in_simulator(
 ) -> WalkRun:
     """Reset ``sim``, stand (and crouch to :data:`WALK_KNEE_FLEXION_RAD`) for ``stand_s``,
     walk a :class:`LipmPattern` of ``n_steps`` half-steps from the posture reached on a
-    :class:`ContactForceBalance` with ``gains``, stand ``after_s`` more (or stop at a fall);
-    ``sample_every`` > 0 keeps every so many ticks' state (:attr:`WalkRun.samples`)."""
+    :class:`ContactForceBalance` with ``gains``, then stand ``after_s`` more (a fall then is
+    a failure too); the run stops at a failure. ``sample_every`` > 0 keeps every so many
+    ticks' state (:attr:`WalkRun.samples`)."""
     dynamics = RigidBodyDynamics(sim.model)
     try:
         posture = sim.model.standing_posture(WALK_KNEE_FLEXION_RAD)
         balance = ContactForceBalance(dynamics, posture, sim.time_step, FEEDBACK_DELAY_S, gains)
-        return _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s,
+        walk = LipmWalk(balance)
+        return _walk(sim, walk, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s,
                      sample_every)  # fmt: skip
     finally:
         dynamics.close()
 
 
-def _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s,
-          sample_every) -> WalkRun:  # fmt: skip
+def _walk(
+    sim: HumanoidSim,
+    walk: LipmWalk,
+    n_steps: int,
+    step_length_m: float,
+    single_support_s: float,
+    double_support_s: float,
+    stand_s: float,
+    after_s: float,
+    sample_every: int,
+) -> WalkRun:
+    """:func:`walk_in_simulator` on a fresh ``walk``."""
+    balance = walk.balance
     state = sim.reset(sim.model.standing_posture())
     balance.reset(state)
-    walk = LipmWalk(balance)
     samples: list[tuple] = []
     ticks = 0
 
@@ -320,25 +371,29 @@ def _walk(sim, balance, n_steps, step_length_m, single_support_s, double_support
     walk.begin(pattern)
     start, t0 = state.base_position.copy(), state.time_s
     at_touchdown: list[tuple[float, np.ndarray]] = []  # (time, pelvis) at each landing
-    fell_at = None
+    at_end: tuple[float, np.ndarray] | None = None
+    failed_at, failure = None, None
     while state.time_s < pattern.end + after_s:
         state = step(state)
         if len(walk.touchdowns) > len(at_touchdown):
             at_touchdown.append((state.time_s, state.base_position.copy()))
-        if sim.has_fallen(state):
-            fell_at = state.time_s
+        if at_end is None and state.time_s >= pattern.end:
+            at_end = (state.time_s, state.base_position.copy())
+        if walk.failure is not None or sim.has_fallen(state):
+            failed_at, failure = walk.failure if walk.failure is not None else (state.time_s, "fell")
             break
-    if fell_at is None:
-        end_t, end = state.time_s, state.base_position
+    landings = at_touchdown[:-1] if walk.failure is not None and "landed" in walk.failure[1] else at_touchdown
+    if failure is None:
+        end_t, end = at_end
     else:
-        end_t, end = at_touchdown[-1] if at_touchdown else (t0, start)
+        end_t, end = landings[-1] if landings else (t0, start)
     stride = None
-    if len(at_touchdown) >= 2:
-        (first_t, first), (last_t, last) = at_touchdown[0], at_touchdown[-1]
+    if len(landings) >= 2:
+        (first_t, first), (last_t, last) = landings[0], landings[-1]
         stride = float(last[0] - first[0]) / (last_t - first_t)
     recorded = {}
     if samples:
         names = ("t", "q", "base_position", "base_orientation")
         recorded = {name: np.array(column) for name, column in zip(names, zip(*samples))}
-    return WalkRun(n_steps, walk.touchdowns, fell_at, float(end[0] - start[0]), float(end[1] - start[1]),
-                   end_t - t0, stride, recorded)  # fmt: skip
+    return WalkRun(n_steps, tuple(walk.touchdowns), failed_at, failure, float(end[0] - start[0]),
+                   float(end[1] - start[1]), end_t - t0, stride, recorded)  # fmt: skip
