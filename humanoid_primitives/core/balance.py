@@ -298,6 +298,37 @@ class ContactForceBalance:
         return self.wrench_torque + scale * (kp * (q_ref - state.q) + kd * (dq_ref - state.dq))
 
 
+MAX_REFERENCE_SPEED_RAD_S = 10.0  # the reference velocity (a finite difference) is clipped to this
+
+
+class ReferenceVelocity:
+    """The velocity (n_joints,) rad/s of a posture reference given every ``time_step`` s:
+    its finite difference, clipped to :data:`MAX_REFERENCE_SPEED_RAD_S`, and zero on a leg
+    (``legs``: side -> :class:`LegKinematics`) whose reference changed its source this
+    tick (support, a swing path, ...): that is a jump, not a motion."""
+
+    def __init__(self, legs: dict[str, LegKinematics], time_step: float) -> None:
+        self.legs, self.time_step = legs, time_step
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous reference (a new run: the next velocity is zero)."""
+        self._previous: np.ndarray | None = None
+        self._sources: dict[str, object] = {}
+
+    def __call__(self, q_ref: np.ndarray, sources: dict[str, object]) -> np.ndarray:
+        """``sources``: side -> anything comparable that names where its leg's reference
+        comes from this tick."""
+        previous, self._previous = self._previous, q_ref
+        dq_ref = np.zeros_like(q_ref) if previous is None else (q_ref - previous) / self.time_step
+        for side, source in sources.items():
+            if source != self._sources.get(side):
+                dq_ref[self.legs[side].indices] = 0.0
+        self._sources = dict(sources)
+        np.clip(dq_ref, -MAX_REFERENCE_SPEED_RAD_S, MAX_REFERENCE_SPEED_RAD_S, out=dq_ref)
+        return dq_ref
+
+
 STEP_LENGTH_PER_INTENSITY_M = 0.15  # leg_stretching: the foot lands this far ahead of the support foot at intensity 1
 LIFT_PER_INTENSITY_M = 0.05  # leg_bending: the foot rises this high at intensity 1
 INWARD_MARGIN_M = 0.015  # a weight transfer stops this far inside the support foot's sole centre

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.balance import SUPPORT_LOAD_N, ContactForceBalance, WalkReflex
+from humanoid_primitives.core.balance import SUPPORT_LOAD_N, ContactForceBalance, ReferenceVelocity, WalkReflex
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
 from humanoid_primitives.core.gait import WALK_KNEE_FLEXION_RAD  # the walk reflex crouches to this
@@ -75,7 +75,6 @@ SETTLED_ANKLE_SPEED_MPS = 0.02
 LEARNED_TIMEOUT_FACTOR = 3.0
 CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
 WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the walk reflex's targets on the ground
-MAX_REFERENCE_SPEED_RAD_S = 10.0  # the reference velocity (a finite difference) is clipped to this
 MAX_START_AHEAD_S = 600.0
 MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
 
@@ -192,8 +191,7 @@ class ExecutorCore:
         self._hold_torque = np.zeros(model.n_joints)
         self._hold_support: tuple[str, ...] = SIDES
         self._last_state: SimState | None = None
-        self._last_q_ref: np.ndarray | None = None
-        self._reference_sources: dict[str, tuple] = {}
+        self._reference_velocity = ReferenceVelocity(self.walk.balance.legs, time_step) if self.walk else None
         self._walk_started = False
         self._planned_landing: dict[str, np.ndarray] = {}  # side -> (3,) m, where a stretching foot is sent
         self._leg_joints = np.concatenate([self.walk.balance.legs[s].indices for s in SIDES]) if self.walk else []
@@ -413,15 +411,7 @@ class ExecutorCore:
                 flat = leg.solve(state.base_position, rotation, ankle, np.eye(3))
                 others = ~np.isin(leg.indices, run.joints)
                 q_ref[leg.indices[others]] = flat[others]
-        previous = self._last_q_ref
-        dq_ref = np.zeros_like(q_ref) if previous is None else (q_ref - previous) / self.time_step
-        self._last_q_ref = q_ref
-        sources = {side: self._reference_source(side, target) for side in SIDES}
-        for side, source in sources.items():  # a reference that changed its source jumps: no velocity from it
-            if source != self._reference_sources.get(side):
-                dq_ref[balance.legs[side].indices] = 0.0
-        self._reference_sources = sources
-        np.clip(dq_ref, -MAX_REFERENCE_SPEED_RAD_S, MAX_REFERENCE_SPEED_RAD_S, out=dq_ref)
+        dq_ref = self._reference_velocity(q_ref, {side: self._reference_source(side, target) for side in SIDES})
         return balance.torques(state, target, q_ref, dq_ref)
 
     def _reference_source(self, side: str, target) -> tuple:
@@ -558,9 +548,9 @@ class ExecutorCore:
         for run in list(self.runs.values()):
             self._end(run, "aborted", reason="the simulation was reset")
         self.hold_posture = None
-        self._last_q_ref = None
+        if self._reference_velocity is not None:
+            self._reference_velocity.reset()
         self._walk_started = False  # the walk reflex starts again from the new standing state
-        self._reference_sources.clear()
         self._planned_landing.clear()
 
     def abort_learned(self, reason: str) -> None:

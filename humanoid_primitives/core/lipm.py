@@ -38,9 +38,9 @@ from humanoid_primitives.core.balance import (
     BalanceTarget,
     ContactForceBalance,
     FootPath,
+    ReferenceVelocity,
 )
 from humanoid_primitives.core.dynamics import GRAVITY_MPS2, RigidBodyDynamics
-from humanoid_primitives.core.executor import MAX_REFERENCE_SPEED_RAD_S
 from humanoid_primitives.core.gait import WALK_KNEE_FLEXION_RAD
 from humanoid_primitives.core.robot_model import SIDES, other_side
 from humanoid_primitives.core.simulator import HumanoidSim, SimState
@@ -191,7 +191,7 @@ class LipmWalk:
     (time s, reason) when the walk cannot go on: a swing foot still in the air when the next
     swing is due, or a touchdown more than :data:`LANDING_TOLERANCE_M` from its foothold."""
 
-    def __init__(self, balance: ContactForceBalance, refresh_ticks: int = 10) -> None:
+    def __init__(self, balance: ContactForceBalance, time_step: float, refresh_ticks: int = 10) -> None:
         if isinstance(refresh_ticks, bool) or not isinstance(refresh_ticks, int) or refresh_ticks < 1:
             raise ValueError(f"refresh_ticks must be a positive integer, got {refresh_ticks!r}")
         self.balance, self.refresh_ticks = balance, refresh_ticks
@@ -202,7 +202,7 @@ class LipmWalk:
         self._held: np.ndarray | None = None
         self._swing: tuple[str, FootPath, FootPath, np.ndarray] | None = None  # side, lift, set down, foothold
         self._phase: Phase | None = None
-        self._last_q_ref: np.ndarray | None = None
+        self._reference_velocity = ReferenceVelocity(balance.legs, time_step)
         self._ticks = 0
 
     def begin(self, pattern: LipmPattern) -> None:
@@ -259,7 +259,7 @@ class LipmWalk:
         position, velocity, acceleration = self.pattern.at(t)
         return BalanceTarget(position, velocity, acceleration, self.support, swing)
 
-    def torques(self, state: SimState, time_step: float) -> np.ndarray:
+    def torques(self, state: SimState) -> np.ndarray:
         """(n_joints,) N·m for ``state``: contact forces (refreshed every ``refresh_ticks``
         ticks and when the support changes) plus PD towards the leg postures."""
         support = self.support
@@ -269,9 +269,9 @@ class LipmWalk:
             balance.update_wrenches(state, target)
         self._ticks += 1
         q_ref = balance.reference(state, target)
-        previous, self._last_q_ref = self._last_q_ref, q_ref
-        dq_ref = np.zeros_like(q_ref) if previous is None else (q_ref - previous) / time_step
-        np.clip(dq_ref, -MAX_REFERENCE_SPEED_RAD_S, MAX_REFERENCE_SPEED_RAD_S, out=dq_ref)
+        # lift-off and touchdown change a leg's reference from standing to the swing path or
+        # back (a jump); the two halves of the swing path meet where they join
+        dq_ref = self._reference_velocity(q_ref, {side: side in target.support for side in SIDES})
         return balance.torques(state, target, q_ref, dq_ref)
 
 
@@ -329,7 +329,7 @@ def walk_in_simulator(
     try:
         posture = sim.model.standing_posture(WALK_KNEE_FLEXION_RAD)
         balance = ContactForceBalance(dynamics, posture, sim.time_step, FEEDBACK_DELAY_S, gains)
-        walk = LipmWalk(balance)
+        walk = LipmWalk(balance, sim.time_step)
         return _walk(sim, walk, n_steps, step_length_m, single_support_s, double_support_s, stand_s, after_s,
                      sample_every)  # fmt: skip
     finally:
@@ -359,7 +359,7 @@ def _walk(
         if sample_every and ticks % sample_every == 0:
             samples.append((state.time_s, state.q, state.base_position, state.base_orientation))
         ticks += 1
-        sim.step(walk.torques(state, sim.time_step))
+        sim.step(walk.torques(state))
         return sim.read_state()
 
     while state.time_s < stand_s:
