@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.signal import lfilter
 
 from humanoid_primitives.core.balance import (
     DESCENT_MPS,
@@ -136,35 +137,30 @@ class LipmPattern:
         grid = np.arange(start, self.end + 3.0 / self.omega + 1.0, time_step)
         key_t = np.array([k[0] for k in keys])
         key_p = np.array([k[1] for k in keys])
-        dcm = self._dcm(grid, key_t, key_p)
-        unit = key_p.copy()
-        unit[0] += 1.0
-        weight = float(self._dcm(grid, key_t, unit)[0, 0] - dcm[0, 0])  # ∂ξ(start)/∂(first key)
-        key_p[0] += (key_p[0] - dcm[0]) / weight
-        dcm = self._dcm(grid, key_t, key_p)
-        self.zmp = np.stack([np.interp(grid, key_t, key_p[:, i]) for i in range(2)], axis=1)
+        zmp = np.stack([np.interp(grid, key_t, key_p[:, i]) for i in range(2)], axis=1)
+        first = np.interp(grid, key_t, np.eye(len(keys))[0])  # the first key's share of the ZMP
+        dcm, first_dcm = self._dcm(zmp), self._dcm(first[:, None])  # ξ is linear in the ZMP
+        shift = (np.asarray(com, float)[:2] - dcm[0]) / first_dcm[0, 0]
+        self.zmp = zmp + first[:, None] * shift
+        self.dcm = dcm + first_dcm * shift
+        # c forwards from the centre of mass, ξ taken at the middle of each sample
+        middle = 0.5 * (self.dcm[:-1] + self.dcm[1:])
         decay = math.exp(-self.omega * time_step)
         position = np.empty_like(self.zmp)
         position[0] = np.asarray(com, float)[:2]
-        for i in range(len(grid) - 1):  # ξ taken at the middle of each sample
-            middle = 0.5 * (dcm[i] + dcm[i + 1])
-            position[i + 1] = middle + (position[i] - middle) * decay
-        self.dcm = dcm
+        position[1:] = lfilter([1.0 - decay], [1.0, -decay], middle, axis=0, zi=decay * position[:1])[0]
         self.com = position
-        self.com_velocity = self.omega * (dcm - position)
+        self.com_velocity = self.omega * (self.dcm - position)
         self.com_acceleration = self.omega**2 * (position - self.zmp)
         self.footholds = {side: feet[side].copy() for side in SIDES}  # where the feet end
 
-    def _dcm(self, grid: np.ndarray, key_t: np.ndarray, key_p: np.ndarray) -> np.ndarray:
-        """(len(grid), 2) m: ξ backwards from rest for the ZMP keys, exact for a ZMP held
-        over each sample."""
-        zmp = np.stack([np.interp(grid, key_t, key_p[:, i]) for i in range(2)], axis=1)
+    def _dcm(self, zmp: np.ndarray) -> np.ndarray:
+        """(k, m) m: ξ backwards from rest over a ZMP reference (k, m) sampled every
+        :attr:`time_step`, exact for a ZMP held over each sample
+        (``ξ[i] = p[i] + (ξ[i+1] − p[i]) e^(−ω dt)``, ``ξ[-1] = p[-1]``)."""
         decay = math.exp(-self.omega * self.time_step)
-        dcm = np.empty_like(zmp)
-        dcm[-1] = zmp[-1]
-        for i in range(len(grid) - 2, -1, -1):
-            dcm[i] = zmp[i] + (dcm[i + 1] - zmp[i]) * decay
-        return dcm
+        backwards = zmp[::-1]
+        return lfilter([1.0 - decay], [1.0, -decay], backwards, axis=0, zi=decay * backwards[:1])[0][::-1]
 
     def _row(self, t: float) -> int:
         return min(max(int(round((t - self.start) / self.time_step)), 0), len(self.zmp) - 1)
