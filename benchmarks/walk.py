@@ -3,8 +3,11 @@ N half-steps with a change of the step parameters half-way, then the figures bes
 paper's (two half-steps in 2.3 s, Fig. 8). Prints figures; exits 1 if the walk did not
 finish without a fall.
 
-Usage: python benchmarks/walk.py [--steps 20] [--intensity 1.0] [--duration 2.5]
-       [--new-intensity 0.8] [--new-duration 3.0] [--output walk_benchmark]
+Usage: python benchmarks/walk.py [--gait dynamic] [--steps 20] [--intensity I] [--duration D]
+       [--new-intensity I2] [--new-duration D2] [--output walk_benchmark]
+
+Defaults by gait: dynamic I 1.0, D 1.0 s, then I 0.8, D 1.2 s; static I 1.0, D 2.5 s, then
+I 0.8, D 3.0 s.
 
 A "step" here is a half-step of the paper: one swing of one leg, ended by its touchdown.
 """
@@ -17,23 +20,30 @@ import subprocess
 import sys
 from pathlib import Path
 
+from humanoid_primitives.core import protocol
+
+DEFAULTS = {"dynamic": (1.0, 1.0, 0.8, 1.2), "static": (1.0, 2.5, 0.8, 3.0)}  # I, D, then I, D
 PAPER_HALF_STEPS, PAPER_DURATION_S = 2, 2.3  # the paper's walk (section IV.C, Fig. 8)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--gait", choices=protocol.GAITS, default=protocol.DEFAULT_GAIT)
     parser.add_argument("--steps", type=int, default=20)
-    parser.add_argument("--intensity", type=float, default=1.0)
-    parser.add_argument("--duration", type=float, default=2.5)
-    parser.add_argument("--new-intensity", type=float, default=0.8)
-    parser.add_argument("--new-duration", type=float, default=3.0)
+    parser.add_argument("--intensity", type=float)
+    parser.add_argument("--duration", type=float)
+    parser.add_argument("--new-intensity", type=float)
+    parser.add_argument("--new-duration", type=float)
     parser.add_argument("--output", default="walk_benchmark")
     args = parser.parse_args()
+    for name, default in zip(("intensity", "duration", "new_intensity", "new_duration"), DEFAULTS[args.gait]):
+        if getattr(args, name) is None:
+            setattr(args, name, default)
     output = Path(args.output)
     report = output / "report.json"
     change_after = args.steps // 2
     command = [
-        sys.executable, "-m", "humanoid_primitives.launch", "--walk", str(args.steps),
+        sys.executable, "-m", "humanoid_primitives.launch", "--walk", str(args.steps), "--gait", args.gait,
         "--intensity", str(args.intensity), "--duration", str(args.duration),
         "--change-after", str(change_after), "--new-intensity", str(args.new_intensity),
         "--new-duration", str(args.new_duration), "--report", str(report), "--output", str(output),
@@ -65,7 +75,7 @@ def main() -> int:
     ]  # fmt: skip
     changes = len(summary["parameter_changes"])
     print(
-        f"walk of {args.steps} half-steps, I={args.intensity} D={args.duration} s; after {change_after}: "
+        f"{args.gait} walk of {args.steps} half-steps, I={args.intensity} D={args.duration} s; after {change_after}: "
         f"I={args.new_intensity} D={args.new_duration} s (changes accepted: {changes})"
     )
     print(f"{'':42} {'ours':>10} {'paper':>10}")

@@ -79,6 +79,20 @@ primitives:
       "{side}_ankle_y": -0.138
     follows: [leg_stretching]
 
+  dynamic_step:
+    description: >
+      A half-step of the dynamic walk: the {side} foot lifts and lands intensity × 0.35 m
+      ahead of the {other} foot at 80 % of the duration (double support for the rest), while
+      the centre of mass follows the linear inverted pendulum over all scheduled steps
+      instead of stopping over each foot (the balance reflex's dynamic walk); the hips turn
+      as a full step's legs do.
+    sided: true
+    default_duration: 1.0
+    joints:
+      "{side}_hip_y": -0.22
+      "{other}_hip_y": 0.22
+    follows: [dynamic_step]
+
   inclination:
     description: >
       Inclination of the overall system: the trunk leans forward at the hips and the body

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from humanoid_primitives import paths
+from humanoid_primitives.core import protocol
 
 NODES = (
     # name (node and config file), module, uses sim time
@@ -176,6 +177,9 @@ def parse_overrides(values: list[str]) -> dict[str, list[str]]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--walk", type=int, metavar="N", help="scenario: walk N half-steps, print a summary, exit")
     parser.add_argument("--intensity", type=float, help="step intensity of the --walk scenario (0, 1]")
+    parser.add_argument(
+        "--gait", choices=protocol.GAITS, help=f"gait of the --walk scenario (default {protocol.DEFAULT_GAIT})"
+    )
     parser.add_argument("--duration", type=float, help="s per half-step of the --walk scenario")
     parser.add_argument(
         "--change-after",

@@ -41,17 +41,37 @@ RETRY_PAUSE_S = 0.5  # s of wall time before asking again a planner not yet matc
 END_STATUSES = ("finished", "stopped", "aborted", "rejected")
 
 
-class WalkObserver(Node):
-    """Sends walk commands and records what the graph reports."""
+class WalkRecord:
+    """What a walk reported: the /walk_status and /primitive_status documents, the
+    nodes' last diagnostics (topic -> document), the pelvis (t s, x, y, z m) as sampled,
+    and whether the robot fell."""
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__("walk_scenario", **node_kwargs)
-        self.walk_pub = self.create_publisher(String, "/walk_commands", COMMAND_QOS)
+    def __init__(self) -> None:
         self.walk_statuses: list[dict] = []
         self.primitive_statuses: list[dict] = []
         self.pelvis: list[tuple[float, float, float, float]] = []  # t, x, y, z
         self.diagnostics: dict[str, dict] = {}
         self.fallen = False
+
+    def steps_completed(self) -> int:
+        counts = [s.get("steps_completed") for s in self.walk_statuses]
+        return max((int(c) for c in counts if isinstance(c, int | float) and not isinstance(c, bool)), default=0)
+
+    def walk_end(self) -> dict | None:
+        """The status that ended the walk (a rejection only if the walk was never accepted:
+        a repeated command is rejected while the first one walks)."""
+        accepted = any(s["status"] == "accepted" for s in self.walk_statuses)
+        ends = (s for s in self.walk_statuses if s["status"] in END_STATUSES)
+        return next((s for s in ends if not (accepted and s["status"] == "rejected")), None)
+
+
+class WalkObserver(WalkRecord, Node):
+    """Sends walk commands and records what the graph reports."""
+
+    def __init__(self, **node_kwargs) -> None:
+        Node.__init__(self, "walk_scenario", **node_kwargs)
+        WalkRecord.__init__(self)
+        self.walk_pub = self.create_publisher(String, "/walk_commands", COMMAND_QOS)
         self.create_subscription(String, "/walk_status", self._on(self.walk_statuses), STATUS_QOS)
         self.create_subscription(String, "/primitive_status", self._on(self.primitive_statuses), STATUS_QOS)
         for topic in ("/simulator_diagnostics", "/executor_diagnostics"):
@@ -90,17 +110,6 @@ class WalkObserver(Node):
     def send(self, document: dict) -> None:
         self.walk_pub.publish(String(data=json.dumps(document)))
 
-    def steps_completed(self) -> int:
-        counts = [s.get("steps_completed") for s in self.walk_statuses]
-        return max((int(c) for c in counts if isinstance(c, int | float) and not isinstance(c, bool)), default=0)
-
-    def walk_end(self) -> dict | None:
-        """The status that ended the walk (a rejection only if the walk was never accepted:
-        a repeated command is rejected while the first one walks)."""
-        accepted = any(s["status"] == "accepted" for s in self.walk_statuses)
-        ends = (s for s in self.walk_statuses if s["status"] in END_STATUSES)
-        return next((s for s in ends if not (accepted and s["status"] == "rejected")), None)
-
 
 def touchdowns(statuses: list[dict]) -> list[tuple[str, float]]:
     """(side, x of the landed ankle in m) of every swing that ended at touchdown, in order."""
@@ -115,7 +124,7 @@ def touchdowns(statuses: list[dict]) -> list[tuple[str, float]]:
     return landed
 
 
-def summarize(observer: WalkObserver, steps_planned: int, fall_height_m: float = 0.6) -> dict:
+def summarize(observer: WalkRecord, steps_planned: int, fall_height_m: float = 0.6) -> dict:
     """The walk's figures (JSON-ready): distance and drift of the pelvis from the walk's
     start to its end (the first 1 Hz pelvis sample at or after it: the robot stands still
     then), or, after a fall, to the last sample before the fall (the fall itself is no
@@ -246,6 +255,8 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
         launcher.say("scenario", "the nodes did not come up" if not stop.is_set() else "stopped")
         return 1
     command = {"v": protocol.PROTOCOL_VERSION, "op": "walk", "id": "scenario", "steps": args.walk}
+    if getattr(args, "gait", None) is not None:
+        command["gait"] = args.gait
     if args.intensity is not None:
         command["intensity"] = args.intensity
     if args.duration is not None:
@@ -267,7 +278,9 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
         if give_up() or time.monotonic() > deadline:
             launcher.say("scenario", f"the planner did not accept the walk in {attempt} attempts")
             return 1
-    half_step = args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
+    half_step = (
+        args.duration or protocol.DEFAULT_HALF_STEP_DURATION_S[getattr(args, "gait", None) or protocol.DEFAULT_GAIT]
+    )
     # lockstep runs at about a quarter of real time on this machine (the round trip per step)
     timeout = args.timeout or 60.0 + 10.0 * half_step * (args.walk + 1)
     fall_height = 0.6

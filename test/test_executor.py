@@ -225,3 +225,69 @@ def test_a_simulator_reset_aborts_the_running_primitives():
     finally:
         core.close()
         sim.close()
+
+
+def dynamic_steps(*entries: tuple[str, str, float], duration: float = 1.0) -> dict:
+    """A schedule of dynamic steps (id, side, start s)."""
+    commands = [{"id": identifier, "primitive": "dynamic_step", "side": side, "intensity": 1.0, "duration": duration,
+                 "start": start} for identifier, side, start in entries]  # fmt: skip
+    return {"op": "schedule", "commands": commands}
+
+
+def test_dynamic_steps_walk_on_the_pendulum_reference():
+    schedule = dynamic_steps(("s1", "left", 1.5), ("s2", "right", 2.5), ("s3", "left", 3.5))
+    fell, state, statuses, core = run({300: schedule}, 5.8)
+    assert not fell
+    ends = {s["id"]: s for s in statuses if s["status"] in ("finished", "aborted")}
+    assert [ends[k]["status"] for k in ("s1", "s2", "s3")] == ["finished"] * 3, ends
+    for k in ("s1", "s2", "s3"):
+        result = ends[k]["result"]
+        assert result["touched_down"] and result["landing_error_m"] < 0.06, result
+    started = {s["id"]: s for s in statuses if s["status"] == "started"}
+    assert started["s2"]["foothold_m"][0] > started["s1"]["foothold_m"][0] + 0.3, "each 0.35 m ahead of the other foot"
+    assert state.base_position[0] > 0.7, "three steps, the first one's half"
+    assert core.walk.pattern is not None and not core.runs
+
+
+def test_dynamic_steps_are_checked_against_the_schedule():
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        model = sim.model
+        core = ExecutorCore(model, PrimitiveLibrary.load(model=model), None, sim.time_step)
+        try:
+            core.step(sim.reset(model.standing_posture()))
+            core.submit(protocol.parse_primitive_command(json.dumps({"v": 1, **dynamic_steps(("s1", "left", 1.0))})))
+            rejections = {
+                "start": dynamic_steps(("s2", "right", 1.5)),  # overlaps s1 (1.0 to 2.0 s)
+                "duration": dynamic_steps(("s3", "right", 2.0), duration=3.0),
+            }
+            for field, command in rejections.items():
+                with pytest.raises(protocol.ProtocolError) as caught:
+                    core.submit(protocol.parse_primitive_command(json.dumps({"v": 1, **command})))
+                assert caught.value.field == f"commands[0].{field}", caught.value
+            transfer = {"v": 1, "id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5}
+            with pytest.raises(protocol.ProtocolError, match="dynamic step s1") as caught:
+                core.submit(protocol.parse_primitive_command(json.dumps(transfer)))
+            assert caught.value.field == "primitive"
+            update = {"v": 1, "op": "update", "id": "s1", "duration": 1.2}
+            core.submit(protocol.parse_primitive_command(json.dumps(update)))
+            assert core.walk.footsteps["s1"].end == pytest.approx(2.2), "a pending step changes, and is re-planned"
+            while sim.read_state().time_s < 1.1:  # past its start
+                sim.step(core.step(sim.read_state()))
+            assert core.runs["s1"].started
+            with pytest.raises(protocol.ProtocolError, match="cannot change"):
+                core.submit(protocol.parse_primitive_command(json.dumps(update)))
+        finally:
+            core.close()
+
+
+def test_a_dynamic_step_due_while_the_other_foot_is_in_the_air_stops_the_walk(monkeypatch):
+    """No load ever counts as a landing: the second step must not lift the only foot on
+    the ground; it is aborted, and with it the walk (the first step too)."""
+    from humanoid_primitives.core import balance
+
+    monkeypatch.setattr(balance, "SUPPORT_LOAD_N", 1e9)
+    _, _, statuses, core = run({300: dynamic_steps(("s1", "left", 1.5), ("s2", "right", 2.5))}, 2.7)
+    ends = {s["id"]: s for s in statuses if s["status"] in ("finished", "aborted")}
+    assert ends["s2"]["status"] == "aborted" and "had not landed" in ends["s2"]["reason"]
+    assert ends["s1"]["status"] == "aborted" and ends["s2"]["t"] == pytest.approx(2.5, abs=0.002)
+    assert core.walk.pattern is None and not core.runs

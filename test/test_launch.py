@@ -158,7 +158,8 @@ def test_two_half_steps_on_the_ground_through_the_launched_graph(tmp_path):
     """The paper's walk (section IV.C): two half-steps on the ground, all torques from the
     executor's primitives, nothing holding the robot up."""
     report = tmp_path / "walk.json"
-    launcher = start_launcher("--walk", "2", "--report", str(report), "--output", str(tmp_path), "--no-figures")
+    launcher = start_launcher("--walk", "2", "--gait", "static", "--report", str(report), "--output", str(tmp_path),
+                              "--no-figures")  # fmt: skip
     output, _ = launcher.communicate(timeout=300)
     assert launcher.returncode == 0, output[-3000:]
     summary = json.loads(report.read_text())
@@ -167,3 +168,19 @@ def test_two_half_steps_on_the_ground_through_the_launched_graph(tmp_path):
     assert summary["distance_m"] > 0.1, "the pelvis moves forward"
     assert abs(summary["lateral_drift_m"]) < 0.05
     assert summary["torque_shares"]["learned"] > 0
+
+
+@pytest.mark.slow
+def test_the_dynamic_walk_through_the_launched_graph(tmp_path):
+    """Four dynamic half-steps, timed by the planner one step ahead, on the executor's
+    pendulum reference: no fall, the feet alternate, 0.3 m a step."""
+    report = tmp_path / "walk.json"
+    launcher = start_launcher("--walk", "4", "--gait", "dynamic", "--report", str(report), "--output", str(tmp_path),
+                              "--no-figures")  # fmt: skip
+    output, _ = launcher.communicate(timeout=300)
+    assert launcher.returncode == 0, output[-3000:]
+    summary = json.loads(report.read_text())
+    assert summary["outcome"] == "finished" and summary["steps_completed"] == 4 and not summary["fell"]
+    assert summary["touchdowns"] == ["left", "right", "left", "right"]
+    assert summary["distance_m"] > 1.0 and summary["step_length_m"] > 0.28
+    assert abs(summary["lateral_drift_m"]) < 0.08

@@ -1,5 +1,5 @@
-"""The dynamic (linear-inverted-pendulum) walk, in-process: the pattern is the pendulum's,
-and the balance reflex walks it at 0.3 m per half-step without a fall."""
+"""The dynamic walk's centre-of-mass reference (the linear inverted pendulum over the
+footholds), without the simulator."""
 
 from __future__ import annotations
 
@@ -7,15 +7,26 @@ import numpy as np
 import pytest
 
 from humanoid_primitives.core import lipm
-from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+from humanoid_primitives.core.robot_model import other_side
 
 SOLES = {"left": np.array([0.04, 0.09]), "right": np.array([0.04, -0.09])}
 
 
+def steps(start: float = 2.0, n: int = 4, length: float = 0.3) -> list[lipm.Footstep]:
+    return lipm.regular_footsteps(SOLES, "left", start, n, length, 0.8, 0.2)
+
+
 def pattern(**overrides) -> lipm.LipmPattern:
-    arguments = dict(soles=SOLES, com=np.array([0.03, 0.0]), com_height_m=0.96, start=1.0, n_steps=4,
-                     step_length_m=0.3, single_support_s=0.8, double_support_s=0.2)  # fmt: skip
+    arguments = dict(soles=SOLES, com=np.array([0.03, 0.0]), com_height_m=0.96, start=1.0, footsteps=steps())
     return lipm.LipmPattern(**(arguments | overrides))
+
+
+def test_the_footsteps_alternate_each_one_step_length_ahead_of_the_other_foot():
+    planned = steps()
+    assert [s.side for s in planned] == ["left", "right", "left", "right"]
+    assert [round(float(s.foothold[0]), 3) for s in planned] == [0.34, 0.64, 0.94, 1.24]
+    assert all(s.foothold[1] == SOLES[s.side][1] for s in planned), "each foot on its own line"
+    assert [s.lift_off for s in planned] == pytest.approx([2.0, 3.0, 4.0, 5.0])
 
 
 def test_the_reference_obeys_the_pendulum_and_ends_at_rest_between_the_feet():
@@ -32,23 +43,11 @@ def test_the_reference_obeys_the_pendulum_and_ends_at_rest_between_the_feet():
 
 def test_the_pressure_stays_on_the_support_feet():
     plan = pattern()
-    singles = [p for p in plan.phases if p.swing is not None]
-    assert [p.swing for p in singles] == ["left", "right", "left", "right"]
-    assert [round(float(p.foothold[0]), 3) for p in singles] == [0.34, 0.64, 0.94, 1.24], "0.3 m ahead each"
     feet = {side: sole.copy() for side, sole in SOLES.items()}
-    for phase in singles:  # single support: the ZMP on the support foot's sole centre
-        for t in np.linspace(phase.start + 0.01, phase.end - 0.01, 5):
-            assert np.allclose(plan.zmp_at(t), feet[phase.support[0]], atol=1e-9)
-        feet[phase.swing] = phase.foothold
-
-
-@pytest.mark.parametrize(
-    ("field", "value"),
-    [("n_steps", 0), ("com_height_m", 0.0), ("single_support_s", float("nan")), ("first_swing", "middle")],
-)
-def test_a_bad_pattern_is_refused_by_name(field, value):
-    with pytest.raises(ValueError, match=field):
-        pattern(**{field: value})
+    for step in plan.footsteps:  # single support: the ZMP on the support foot's sole centre
+        for t in np.linspace(step.lift_off + 0.01, step.touchdown - 0.01, 5):
+            assert np.allclose(plan.zmp_at(t), feet[other_side(step.side)], atol=1e-9)
+        feet[step.side] = step.foothold
 
 
 def test_the_reference_starts_at_rest():
@@ -57,29 +56,36 @@ def test_the_reference_starts_at_rest():
     assert np.allclose(position, [0.03, 0.0]) and np.linalg.norm(velocity) < 1e-9
 
 
-def test_the_balance_reflex_walks_the_pattern_at_0_3_m_per_half_step():
-    sim = HumanoidSim(SimConfig.from_yaml())
-    try:
-        run = lipm.walk_in_simulator(sim, 4, 0.3, 0.8, 0.2)
-    finally:
-        sim.close()
-    assert not run.failed, run.failure
-    assert [side for side, _, _ in run.touchdowns] == ["left", "right", "left", "right"]
-    assert max(error for _, _, error in run.touchdowns) < 0.06, "each foot lands near its foothold (a little short)"
-    assert run.distance_m > 0.9, "four half-steps of 0.3 m, less the first one's half"
-    assert abs(run.lateral_drift_m) < 0.05
-    assert run.stride_speed_mps > 0.25
+def test_a_re_plan_goes_on_from_the_old_reference_without_a_jump():
+    """Mid-swing, two more steps become known: the new reference starts where the old one
+    is, at the same velocity, and then differs (it no longer comes to rest)."""
+    old = pattern(footsteps=steps(n=2))
+    t = 3.4  # in the second step's single support
+    position, velocity, _ = old.at(t)
+    new = lipm.LipmPattern(SOLES, position, 0.96, t, steps(n=4), dcm=old.dcm_at(t))
+    new_position, new_velocity, _ = new.at(t)
+    assert np.allclose(new_position, position) and np.allclose(new_velocity, velocity, atol=1e-6)
+    assert np.linalg.norm(new.at(t + 1.5)[0] - old.at(t + 1.5)[0]) > 0.1, "the walk goes on"
 
 
-def test_a_foot_that_never_lands_fails_the_walk_at_the_next_swing(monkeypatch):
-    """No load ever counts as a landing here: the walk must not take the foot in the air
-    for a support foot (it did: the robot fell, and that counted as a half-step)."""
-    monkeypatch.setattr(lipm, "SUPPORT_LOAD_N", 1e9)
-    sim = HumanoidSim(SimConfig.from_yaml())
-    try:
-        run = lipm.walk_in_simulator(sim, 4, 0.3, 0.8, 0.2)
-    finally:
-        sim.close()
-    assert run.failure == "the left foot had not landed when the next swing was due"
-    assert run.failed_at == pytest.approx(1.5 + 1.0 + 0.8 + 0.2, abs=2e-3), "when the second swing is due"
-    assert run.touchdowns == () and run.distance_m == 0.0
+def test_without_steps_the_reference_comes_to_rest_between_the_feet():
+    plan = pattern(footsteps=[], com=np.array([0.0, 0.05]), dcm=np.array([0.0, 0.08]))
+    position, velocity, _ = plan.at(plan.end + 2.0)
+    assert np.allclose(position, [0.04, 0.0], atol=0.005) and np.linalg.norm(velocity) < 0.01
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("com_height_m", 0.0), ("settle_s", float("nan")), ("start", float("inf")), ("time_step", -1.0)],
+)
+def test_a_bad_pattern_is_refused_by_name(field, value):
+    with pytest.raises(ValueError, match=field):
+        pattern(**{field: value})
+
+
+def test_footsteps_out_of_order_are_refused():
+    first, second = steps(n=2)
+    with pytest.raises(ValueError, match=r"footsteps\[1\]"):
+        pattern(footsteps=[second, first])
+    with pytest.raises(ValueError, match="first_swing"):
+        lipm.regular_footsteps(SOLES, "middle", 0.0, 2, 0.3, 0.8, 0.2)

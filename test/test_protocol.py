@@ -72,6 +72,9 @@ def test_the_rejection_status_carries_the_id_when_it_could_be_read():
         ('{"v": 1, "op": "set"}', "intensity"),
         ('{"v": 1, "op": "stop", "steps": 3}', "steps"),
         ('{"v": 1, "op": "run"}', "op"),
+        ('{"v": 1, "op": "walk", "gait": "run"}', "gait"),
+        ('{"v": 1, "op": "walk", "gait": "dynamic", "duration": 2.5}', "duration"),
+        ('{"v": 1, "op": "set", "gait": "dynamic"}', "gait"),
     ],
 )
 def test_walk_command_rejections_name_the_field(text, field):
@@ -246,3 +249,46 @@ def test_a_new_walk_of_the_same_name_gets_new_primitive_ids():
     assert {c["id"] for c in first}.isdisjoint({c["id"] for c in second})
     assert planner.on_status({"id": first[0]["id"], "status": "aborted", "reason": "cancelled (all)"}, 0.3) == []
     assert planner.walking
+
+
+def test_the_planner_issues_a_dynamic_walk_one_timed_step_ahead():
+    planner = WalkPlanner("left")
+    out = planner.command('{"v": 1, "op": "walk", "id": "w", "steps": 3, "gait": "dynamic"}', 10.0)
+    assert statuses(out, "walk")[0]["gait"] == "dynamic"
+    first = {c["primitive"]: c for c in statuses(out, "primitive")}
+    assert set(first) == {"dynamic_step", "arm_swing"}
+    step = first["dynamic_step"]
+    assert (step["side"], step["start"], step["duration"], step["intensity"]) == ("left", 11.0, 1.0, 1.0)
+
+    def report(command, kind, t):
+        return planner.on_status({"id": command["id"], "status": kind}, t)
+
+    def next_step(out):
+        return next(c for c in statuses(out, "primitive") if c["primitive"] == "dynamic_step")
+
+    out = report(step, "started", 11.0)
+    second = next_step(out)
+    assert (second["side"], second["start"]) == ("right", 12.0), "issued when the one before starts"
+    planner.command('{"v": 1, "op": "set", "intensity": 0.5, "duration": 1.2}', 11.5)
+    out = report(step, "finished", 12.0)
+    assert [(s["status"], s["side"], s["steps_completed"]) for s in statuses(out, "walk")] == [("step", "left", 1)]
+    third = next_step(report(second, "started", 12.0))
+    assert (third["side"], third["start"], third["intensity"], third["duration"]) == ("left", 13.0, 0.5, 1.2)
+    assert statuses(report(third, "started", 13.0), "primitive") == [], "three steps: no fourth"
+    report(second, "finished", 13.0)
+    out = report(third, "finished", 14.2)
+    assert [s["status"] for s in statuses(out, "walk")] == ["step", "finished"] and not planner.walking
+
+
+def test_a_dynamic_walk_stops_after_the_step_already_issued():
+    planner = WalkPlanner("left")
+    step = statuses(planner.command('{"v": 1, "op": "walk", "gait": "dynamic"}', 0.0), "primitive")[0]
+    second = statuses(planner.on_status({"id": step["id"], "status": "started"}, 1.0), "primitive")[0]
+    rejected = statuses(planner.command('{"v": 1, "op": "set", "duration": 2.5}', 1.1), "walk")[0]
+    assert rejected["status"] == "rejected" and rejected["field"] == "duration", "out of the dynamic gait's range"
+    assert statuses(planner.command('{"v": 1, "op": "stop"}', 1.2), "walk")[0]["status"] == "accepted"
+    assert statuses(planner.on_status({"id": second["id"], "status": "started"}, 2.0), "primitive") == []
+    planner.on_status({"id": step["id"], "status": "finished"}, 2.0)
+    out = planner.on_status({"id": second["id"], "status": "finished"}, 3.0)
+    end = statuses(out, "walk")[-1]
+    assert end["status"] == "stopped" and end["steps_completed"] == 2 and not planner.walking

@@ -22,8 +22,9 @@ contact forces. The gains are bounded for explicit stability like every PD here
 forces are refreshed only every few ticks (1000 and 100 N·m·s/rad oscillated).
 
 :class:`WalkReflex` turns the walk primitives (weight transfer, leg bending, leg
-stretching) into the targets of the reflex: where the centre of mass goes, which feet
-carry the robot, and the swing foot's path.
+stretching for the quasi-static walk; the dynamic step for the dynamic one) into the
+targets of the reflex: where the centre of mass goes, which feet carry the robot, and the
+swing foot's path.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from scipy.optimize import nnls
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import GRAVITY_MPS2, RigidBodyDynamics, rotation_matrix, skew
 from humanoid_primitives.core.leg import LegKinematics
+from humanoid_primitives.core.lipm import Footstep, LipmPattern, next_foothold
 from humanoid_primitives.core.primitives import s_profile
 from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
 from humanoid_primitives.core.simulator import SimState
@@ -51,10 +53,11 @@ class BalanceGains:
     max_horizontal_share: float = 0.15  # |F_xy| ≤ this · m g
     attitude_stiffness: float = 300.0  # N·m/rad on the pelvis attitude
     attitude_damping: float = 10.0  # N·m·s/rad
-    yaw_share: float = 0.3  # of the attitude gains about the vertical
+    yaw_share: float = 1.0  # of the attitude gains about the vertical (0.3: the dynamic walk yawed and drifted)
     moment_weight: float = 2.0  # weight of the moment rows against the force rows in the split
     regularization: float = 0.01  # on the corner forces (N²)
-    touchdown_ramp_s: float = 0.3  # a foot's load share grows over this after touchdown
+    touchdown_ramp_s: float = 0.05  # a foot's load share grows over this after touchdown (0.3 outlast the
+    # dynamic walk's 0.2 s of double support)
     velocity_filter: float = 0.1  # low-pass factor per refresh of the centre-of-mass velocity
     support_pd_share: float = 0.15  # of the posture PD on a support leg's knee and ankle
     foot_press_m: float = 0.003  # a support foot's reference is this far below where it stands
@@ -123,6 +126,7 @@ class ContactForceBalance:
         self.gains = gains or BalanceGains()
         self.posture = np.asarray(posture, float).copy()
         self.legs = {side: LegKinematics(self.model, side) for side in SIDES}
+        self.time_step = time_step
         self.controller = PostureController(dynamics, self.posture, time_step + feedback_delay)
         self.mass = self.model.total_mass
         self.corners = {  # side -> (4, 3) m, the foot-body contact spheres in the foot frame
@@ -332,8 +336,38 @@ class ReferenceVelocity:
 STEP_LENGTH_PER_INTENSITY_M = 0.15  # leg_stretching: the foot lands this far ahead of the support foot at intensity 1
 LIFT_PER_INTENSITY_M = 0.05  # leg_bending: the foot rises this high at intensity 1
 INWARD_MARGIN_M = 0.015  # a weight transfer stops this far inside the support foot's sole centre
+DYNAMIC_STEP_LENGTH_PER_INTENSITY_M = 0.35  # dynamic_step: the foot lands this far ahead of the support foot at I = 1
+# A dynamic step's single support lasts this at most (longer ones asked for more horizontal
+# force than the contact forces give: the body ran ahead and the foot landed short), and
+# its double support at least the other figure; a longer step stays longer in double support.
+DYNAMIC_SINGLE_SUPPORT_S = 0.8
+DYNAMIC_MIN_DOUBLE_SUPPORT_S = 0.2
+DYNAMIC_SWING_LIFT_M = 0.04  # a dynamic step's swing foot at mid-swing
+LANDING_TOLERANCE_M = 0.08  # a dynamic step landing farther than this from its foothold failed
 SUPPORT_LOAD_N = 30.0  # N: a foot with more normal force carries the robot (a stretching swing foot: has landed)
 DESCENT_MPS = 0.05  # a swing foot still in the air after stretching keeps going down at this speed
+
+
+@dataclass(frozen=True)
+class DynamicStep:
+    """A scheduled ``dynamic_step`` primitive: ``key`` (its command id); the ``side`` foot
+    lifts at ``start`` (s) and lands ``length_m`` ahead of the other foot at
+    :attr:`touchdown`, :data:`DYNAMIC_SINGLE_SUPPORT_S` later or, for a short ``duration``
+    (s), :data:`DYNAMIC_MIN_DOUBLE_SUPPORT_S` before its end; double support for the rest."""
+
+    key: str
+    side: str
+    start: float
+    duration: float
+    length_m: float
+
+    @property
+    def touchdown(self) -> float:
+        return self.start + min(DYNAMIC_SINGLE_SUPPORT_S, self.duration - DYNAMIC_MIN_DOUBLE_SUPPORT_S)
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
 
 
 class WalkReflex:
@@ -350,6 +384,13 @@ class WalkReflex:
       :data:`STEP_LENGTH_PER_INTENSITY_M` ahead of the support foot, at the step width the
       feet had at the start, and down to the ground; touchdown (more than
       :data:`SUPPORT_LOAD_N` on it) ends the swing and the foot stands where it landed.
+    * ``dynamic_step`` (:class:`DynamicStep`): :meth:`plan` makes the centre-of-mass
+      reference the linear inverted pendulum's over all scheduled dynamic steps
+      (:class:`~humanoid_primitives.core.lipm.LipmPattern`), going on from the current
+      reference without a jump; :meth:`step_off` lifts the foot
+      :data:`DYNAMIC_SWING_LIFT_M` on its way to the foothold (the first half of its
+      single support, phase "bending") and sets it down there (the second half,
+      "stretching"); touchdown as for leg stretching.
     """
 
     def __init__(self, balance: ContactForceBalance) -> None:
@@ -359,6 +400,11 @@ class WalkReflex:
         self.swing: tuple[str, str, FootPath] | None = None  # side, "bending" | "stretching", path
         self.step_width_m = 0.0
         self._transfer_origin = np.zeros(2)  # (2,) m, where the last weight transfer started
+        self.pattern: LipmPattern | None = None  # the dynamic walk's reference (None: com_path's)
+        self.footsteps: dict[str, Footstep] = {}  # dynamic step key -> its footstep in the pattern
+        self._swing_key: str | None = None  # the dynamic step whose foot is in the air
+        self._set_down: FootPath | None = None  # its second half
+        self._landed: set[str] = set()  # dynamic steps whose foot has landed
 
     def reset(self, state: SimState) -> None:
         """Stand where the robot is: the feet as they stand, the centre of mass held."""
@@ -368,15 +414,20 @@ class WalkReflex:
         self.com_path = (state.time_s, 1.0, com, com)
         self.support, self.swing = SIDES, None
         self.step_width_m = float(abs(balance.anchors["left"][1] - balance.anchors["right"][1]))
+        self._end_dynamic()
 
     def com_target(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Centre-of-mass target position (2,) m, velocity m/s, acceleration m/s² at ``t``."""
+        if self.pattern is not None:
+            return self.pattern.at(t)
         t0, duration, start, end = self.com_path
         s, ds, dds = s_profile((t - t0) / duration)
         change = end - start
         return start + float(s) * change, float(ds) / duration * change, float(dds) / duration**2 * change
 
     def target(self, t: float) -> BalanceTarget:
+        if self._set_down is not None and t >= self._set_down.t0:  # a dynamic step's swing: the second half
+            self.swing, self._set_down = (self.swing[0], "stretching", self._set_down), None
         position, velocity, acceleration = self.com_target(t)
         swing = None if self.swing is None else (self.swing[0], self.swing[2])
         return BalanceTarget(position, velocity, acceleration, self.support, swing)
@@ -386,6 +437,7 @@ class WalkReflex:
         """Start a weight transfer at ``t0``; ``retarget``: change the running one (its end
         is computed from where it started, its path goes on from where it is now)."""
         start = self.com_target(t0)[0]
+        self._end_dynamic()
         origin = self._transfer_origin if retarget else start
         self._transfer_origin = origin
         to = self.balance.sole_centre(side)[:2]
@@ -441,6 +493,7 @@ class WalkReflex:
         it is) until it touches the ground."""
         here = self.com_target(t)[0]
         self.com_path = (t, 1.0, here, here)
+        self._end_dynamic()
         if self.swing is not None and ankle is not None:
             side = self.swing[0]
             ground = self.balance.anchors[side][2]
@@ -457,4 +510,56 @@ class WalkReflex:
             return None
         self.balance.touchdown(side, state)
         self.support, self.swing = SIDES, None
+        if self._swing_key is not None:
+            self._landed.add(self._swing_key)
+            self._swing_key = None
         return side
+
+    # ------------------------------------------------------------ dynamic walk
+    def plan(self, t: float, steps: list[DynamicStep]) -> None:
+        """(Re-)plan the dynamic walk at ``t`` (s) over ``steps`` (the scheduled dynamic
+        steps, running or pending, in the order of their starts): a step in the air keeps
+        its foothold, a landed one has it where it landed, the others are placed from the
+        feet before them (:func:`~humanoid_primitives.core.lipm.next_foothold`)."""
+        balance = self.balance
+        position, velocity, _ = self.com_target(t)
+        if self.pattern is not None:
+            height, dcm = self.pattern.com_height_m, self.pattern.dcm_at(t)
+        else:
+            height = float(balance.com[2] - min(balance.sole_centre(side)[2] for side in SIDES))
+            dcm = position + velocity / np.sqrt(GRAVITY_MPS2 / height)
+        feet = {side: balance.sole_centre(side)[:2].copy() for side in SIDES}
+        soles = {side: sole.copy() for side, sole in feet.items()}
+        footsteps = {}
+        for step in steps:
+            if step.key == self._swing_key:
+                foothold = self.footsteps[step.key].foothold
+            elif step.key in self._landed:
+                foothold = feet[step.side].copy()
+            else:
+                foothold = next_foothold(feet, step.side, step.length_m)
+            feet[step.side] = foothold
+            footsteps[step.key] = Footstep(step.side, step.start, step.touchdown, step.end, foothold)
+        self.pattern = LipmPattern(soles, position, height, t, footsteps.values(), dcm, time_step=balance.time_step)
+        self.footsteps = footsteps
+
+    def step_off(self, key: str) -> None:
+        """The dynamic step ``key`` of the pattern begins: its foot leaves the ground."""
+        balance, footstep = self.balance, self.footsteps[key]
+        side = footstep.side
+        start = balance.anchors[side].copy()
+        end = start.copy()
+        end[:2] = footstep.foothold - (balance.sole_centre(side)[:2] - start[:2])  # the ankle over that sole centre
+        middle, half = (start + end) / 2, (footstep.touchdown - footstep.lift_off) / 2
+        lift = FootPath(footstep.lift_off, half, start, middle, 0.0, DYNAMIC_SWING_LIFT_M)
+        self._set_down = FootPath(footstep.lift_off + half, half, middle, end, DYNAMIC_SWING_LIFT_M, 0.0, DESCENT_MPS)
+        self.support, self.swing, self._swing_key = (other_side(side),), (side, "bending", lift), key
+
+    def landing_error_m(self, key: str) -> float:
+        """m: a landed dynamic step's sole centre from its foothold."""
+        side = self.footsteps[key].side
+        return float(np.linalg.norm(self.balance.sole_centre(side)[:2] - self.footsteps[key].foothold))
+
+    def _end_dynamic(self) -> None:
+        self.pattern, self.footsteps, self._swing_key, self._set_down = None, {}, None, None
+        self._landed = set()

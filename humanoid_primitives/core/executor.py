@@ -55,7 +55,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.balance import SUPPORT_LOAD_N, ContactForceBalance, ReferenceVelocity, WalkReflex
+from humanoid_primitives.core.balance import (
+    DYNAMIC_STEP_LENGTH_PER_INTENSITY_M,
+    LANDING_TOLERANCE_M,
+    SUPPORT_LOAD_N,
+    ContactForceBalance,
+    DynamicStep,
+    ReferenceVelocity,
+    WalkReflex,
+)
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
 from humanoid_primitives.core.gait import WALK_KNEE_FLEXION_RAD  # the walk reflex crouches to this
@@ -74,7 +82,8 @@ from humanoid_primitives.core.svr_model import SvrModel
 SETTLED_ANKLE_SPEED_MPS = 0.02
 LEARNED_TIMEOUT_FACTOR = 3.0
 CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
-WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the walk reflex's targets on the ground
+STATIC_WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the quasi-static walk's
+WALK_PRIMITIVES = (*STATIC_WALK_PRIMITIVES, "dynamic_step")  # the walk reflex's targets on the ground
 MAX_START_AHEAD_S = 600.0
 MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
 
@@ -140,6 +149,11 @@ class _Run:
     fallback_ticks: int = 0
     fallback_reported: bool = False
     in_domain: bool = True  # learned: the last tick's input was inside the training domain
+    landing: dict | None = None  # a dynamic step on the ground: where its foot landed, once it has
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
 
     @property
     def label(self) -> str:
@@ -207,6 +221,7 @@ class ExecutorCore:
         Raises ProtocolError (naming the field) and changes nothing when it is rejected;
         otherwise ``accepted`` statuses go to the outbox."""
         now = self.now if now is None else now
+        steps_before = self._dynamic_steps()
         if isinstance(command, protocol.StartCommand):
             self.outbox.append(self._accept([self._prepare(command, now)], now)[0])
         elif isinstance(command, protocol.ScheduleCommand):
@@ -222,11 +237,22 @@ class ExecutorCore:
         elif isinstance(command, protocol.CancelCommand):
             if command.id is None:
                 for run in list(self.runs.values()):
-                    self._end(run, "aborted", reason="cancelled (all)")
+                    if run.command.id in self.runs:  # (ending a dynamic step may end the later ones)
+                        self._end(run, "aborted", reason="cancelled (all)")
             else:
                 self._end(self._running(command.id), "aborted", reason="cancelled")
         else:
             raise TypeError(f"not a primitive command: {command!r}")
+        steps = self._dynamic_steps()
+        if steps != steps_before and steps and self.walk is not None and self._walk_started:
+            self.walk.plan(now, steps)
+
+    def _dynamic_steps(self) -> list[DynamicStep]:
+        """The scheduled dynamic steps (running or pending), in the order of their starts."""
+        runs = sorted((r for r in self.runs.values() if r.command.primitive == "dynamic_step"), key=lambda r: r.start)
+        length = DYNAMIC_STEP_LENGTH_PER_INTENSITY_M
+        return [DynamicStep(r.command.id, r.command.side, r.start, r.duration, r.instance.activation.intensity * length)
+                for r in runs]  # fmt: skip
 
     def _running(self, identifier: str) -> _Run:
         try:
@@ -254,6 +280,8 @@ class ExecutorCore:
         if start > now + MAX_START_AHEAD_S:
             raise error("start", f"more than {MAX_START_AHEAD_S:g} s ahead (now {now:.3f} s)")
         duration = definition.default_duration if command.duration is None else command.duration
+        if self.walk is not None and command.primitive in WALK_PRIMITIVES:
+            self._check_walk_compatible(command, start, duration, [*self.runs.values(), *others], now)
         learned = command.primitive == "leg_bending" and self.leg_bending is not None
         amplitudes = definition.amplitudes(self.model, command.side)
         if learned:
@@ -266,6 +294,36 @@ class ExecutorCore:
         activation = Activation(start, duration, command.intensity)
         instance = PrimitiveInstance(definition, command.side, activation, amplitudes)
         return _Run(command, start, np.flatnonzero(amplitudes), False, instance=instance, duration=duration)
+
+    def _check_walk_compatible(
+        self, command: protocol.StartCommand, start: float, duration: float, runs: list[_Run], now: float
+    ) -> None:
+        """On the ground the quasi-static walk's primitives and dynamic steps exclude each
+        other, and dynamic steps follow each other without overlapping."""
+
+        def error(name, reason):
+            return protocol.ProtocolError(name, reason, command.id)
+
+        dynamic = command.primitive == "dynamic_step"
+        for run in runs:
+            if dynamic and run.command.primitive in STATIC_WALK_PRIMITIVES:
+                raise error("primitive", f"{run.label} ({run.command.id}) of the quasi-static walk is scheduled")
+            if not dynamic and run.command.primitive == "dynamic_step":
+                raise error("primitive", f"the dynamic step {run.command.id} is scheduled")
+            if (
+                dynamic
+                and run.command.primitive == "dynamic_step"
+                and start < run.end - 1e-6
+                and run.start < start + duration - 1e-6
+            ):
+                raise error("start", f"overlaps the dynamic step {run.command.id} ({run.start:.3f} to {run.end:.3f} s)")
+        if dynamic:
+            low, high = protocol.HALF_STEP_DURATION_RANGE_S["dynamic"]
+            if not low <= duration <= high:
+                raise error("duration", f"a dynamic step takes [{low:g}, {high:g}] s, got {duration:g}")
+        pattern = self.walk.pattern
+        if not dynamic and pattern is not None and now < pattern.end:
+            raise error("primitive", f"the dynamic walk comes to rest until {pattern.end:.3f} s")
 
     def _check_learned_domain(self, intensity: float, duration: float, identifier: str) -> None:
         """The learned model was trained on a range of intensities and speeds: refuse others."""
@@ -294,6 +352,16 @@ class ExecutorCore:
             duration = run.duration if command.duration is None else command.duration
             self._check_learned_domain(intensity, duration, command.id)
             run.intensity, run.duration = intensity, duration
+        elif run.command.primitive == "dynamic_step" and self.walk is not None:
+            if run.started:
+                raise protocol.ProtocolError("id", f"{command.id} has lifted its foot: a dynamic step cannot change "
+                                                   "once it has started", command.id)  # fmt: skip
+            activation = run.instance.activation
+            duration = activation.duration if command.duration is None else command.duration
+            others = [r for r in self.runs.values() if r is not run]
+            self._check_walk_compatible(run.command, run.start, duration, others, now)
+            activation.retarget(now, command.intensity, duration)
+            run.duration = activation.duration
         else:
             activation = run.instance.activation
             if run.started and now >= activation.end:  # a weight transfer waiting for its capture point
@@ -326,8 +394,12 @@ class ExecutorCore:
         if fresh:  # before any walk primitive starts
             self.walk.reset(state)
             self._walk_started = True
-        for run in self.runs.values():
-            if not run.started and run.start <= t + 1e-9:
+            if self._dynamic_steps():
+                self.walk.plan(t, self._dynamic_steps())
+        for run in list(self.runs.values()):
+            if run.command.id in self.runs and not run.started and run.start <= t + 1e-9:
+                if self._dynamic_step_blocked(run):
+                    continue
                 run.started = True
                 details = {"primitive": run.command.primitive, "side": run.command.side, "learned": run.learned}
                 if run.learned:
@@ -356,7 +428,7 @@ class ExecutorCore:
             tau = self._walk_torques(state, q_ref, refresh)
         learned_sum = fallback_sum = 0.0
         for run in list(self.runs.values()):
-            if not run.started:
+            if not run.started or run.command.id not in self.runs:
                 continue
             if run.learned:
                 torques, fell_back = self._learned_torques(run, state, tau[run.joints])
@@ -365,6 +437,9 @@ class ExecutorCore:
                     fallback_sum += float(np.abs(torques).sum())
                 else:
                     learned_sum += float(np.abs(torques).sum())
+            elif run.command.primitive == "dynamic_step" and self.walk is not None:
+                if t >= run.end:
+                    self._end_dynamic_step(run)
             elif t >= run.instance.activation.end and not self._awaits_completion(run, t):
                 if self._still_swinging(run):  # waited three durations: no touchdown will come
                     self._end(run, "aborted", reason=f"no touchdown within {LEARNED_TIMEOUT_FACTOR:g} × its duration")
@@ -397,6 +472,13 @@ class ExecutorCore:
             for run in list(self.runs.values()):
                 if run.started and run.command.primitive == "leg_stretching" and run.command.side == landed:
                     self._end(run, "finished", result={"touched_down": True, **self._landing(landed)})
+                if (
+                    run.started
+                    and run.command.primitive == "dynamic_step"
+                    and run.landing is None
+                    and run.command.id in self.runs
+                ):
+                    self._dynamic_landing(run, state)
         target = walk.target(t)
         balance = walk.balance
         if refresh:
@@ -423,10 +505,48 @@ class ExecutorCore:
         learned = any(r.started and r.learned and r.in_domain and r.command.side == side for r in self.runs.values())
         return ("swing", phase, id(swing[2]) if swing is not None else None, learned)
 
+    def _dynamic_step_blocked(self, run: _Run) -> bool:
+        """A dynamic step due while the other foot is still in the air cannot lift its own:
+        it is aborted (and with it the dynamic walk)."""
+        swing = None if self.walk is None else self.walk.swing
+        if run.command.primitive != "dynamic_step" or swing is None:
+            return False
+        run.started = True  # it was due: ending it halts the walk
+        self._end(run, "aborted", reason=f"the {swing[0]} foot had not landed when this step was due")
+        return True
+
+    def _dynamic_landing(self, run: _Run, state: SimState) -> None:
+        """A dynamic step's foot has landed: re-plan from the feet as they stand, or abort
+        the step when it landed more than :data:`LANDING_TOLERANCE_M` from its foothold."""
+        walk = self.walk
+        error = walk.landing_error_m(run.command.id)
+        anchor = walk.balance.anchors[run.command.side]
+        run.landing = {"touched_down": True, "touchdown_s": round(state.time_s, 4),
+                       "landed_at_m": anchor.round(4).tolist(), "landing_error_m": round(error, 5)}  # fmt: skip
+        if error > LANDING_TOLERANCE_M:
+            self._end(run, "aborted", reason=f"landed {error:.3f} m from its foothold (over {LANDING_TOLERANCE_M:g} m)",
+                      result=run.landing)  # fmt: skip
+        else:
+            walk.plan(state.time_s, self._dynamic_steps())
+
+    def _end_dynamic_step(self, run: _Run) -> None:
+        """The end of a dynamic step's double support: finished if its foot has landed."""
+        if run.landing is None:
+            self._end(run, "aborted", reason="its foot had not landed by the end of its double support")
+            return
+        reference = self.walk.com_target(self.now)[0]
+        error = float(np.linalg.norm(self.walk.balance.com[:2] - reference))
+        self._end(run, "finished", result={**run.landing, "com_error_m": round(error, 5)})
+
     def _start_walk_primitive(self, run: _Run, state: SimState) -> dict:
         """Hand a starting walk primitive to the balance reflex; what it aims at, for ``started``."""
         walk, side, primitive, t = self.walk, run.command.side, run.command.primitive, state.time_s
         intensity = run.intensity if run.learned else run.instance.activation.intensity
+        if primitive == "dynamic_step":
+            if run.command.id not in walk.footsteps:
+                walk.plan(t, self._dynamic_steps())
+            walk.step_off(run.command.id)
+            return {"foothold_m": walk.footsteps[run.command.id].foothold.round(4).tolist()}
         if primitive == "weight_transfer":
             walk.transfer(side, intensity, t, run.duration)
             return {"com_target_m": walk.com_path[3].round(4).tolist()}
@@ -532,7 +652,10 @@ class ExecutorCore:
         return torques, not in_domain
 
     def _end(self, run: _Run, status: str, **fields) -> None:
-        if status == "aborted" and run.started and self.walk is not None and run.command.primitive in WALK_PRIMITIVES:
+        halted = (
+            status == "aborted" and run.started and self.walk is not None and run.command.primitive in WALK_PRIMITIVES
+        )
+        if halted:
             swing = self.walk.swing
             ankle = None if swing is None else self.walk.balance.ankle(swing[0], self._last_state)
             self.walk.halt(self.now, ankle)
@@ -543,6 +666,9 @@ class ExecutorCore:
                 self.hold_posture += run.instance.contribution(self.now)[0]
         del self.runs[run.command.id]
         self.outbox.append(protocol.status_message(status, run.command.id, self.now, **fields))
+        if halted and run.command.primitive == "dynamic_step":  # the pattern is gone: no later step can go on
+            for other in [r for r in self.runs.values() if r.command.primitive == "dynamic_step"]:
+                self._end(other, "aborted", reason=f"the dynamic walk stopped with {run.command.id}")
 
     def _restart(self) -> None:
         for run in list(self.runs.values()):

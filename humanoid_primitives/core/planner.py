@@ -1,7 +1,10 @@
 """The walk planner: walk commands -> primitive commands, on-line (no rclpy here).
 
-A walk is the kinematic walk of :mod:`humanoid_primitives.core.gait` issued phase by phase
-instead of as one schedule, each phase started by an event of the previous one:
+Two gaits (``gait`` of the walk command, :data:`protocol.GAITS`).
+
+**static** — the quasi-static walk of the paper: the kinematic walk of
+:mod:`humanoid_primitives.core.gait` issued phase by phase instead of as one schedule,
+each phase started by an event of the previous one:
 
 1. **double support** — ``weight_transfer`` onto the coming support leg (from the middle
    at the first half-step), and after a touchdown ``weight_acceptance`` of the front leg
@@ -15,8 +18,17 @@ instead of as one schedule, each phase started by an event of the previous one:
    between the feet; when all its primitives are ``finished`` the walk is ``finished`` (or
    ``stopped``).
 
+**dynamic** — the pendulum walk: each half-step is one ``dynamic_step`` of the swing leg
+(with an ``arm_swing``), timed: the first starts :data:`DYNAMIC_FIRST_TRANSFER_S` after the
+walk command (the pressure moves onto the first support foot meanwhile), each next one
+where the one before ends, and each is issued when the one before has ``started``, so that
+the executor always plans its centre of mass over the next foothold too. A half-step is
+completed when its step is ``finished``; a ``stop`` ends the walk after the step already
+issued; the executor brings the centre of mass to rest between the feet after the last.
+
 Parameters are read when a primitive is issued, so a ``set`` applies from the next
-primitive on without stopping. A half-step of ``duration`` D spends
+primitive on without stopping (dynamic: from the next step issued, the one after the
+step that follows the current one). A static half-step of ``duration`` D spends
 :data:`DOUBLE_SUPPORT_SHARE` of D in double support and the rest in the swing (half
 bending, half stretching). Leg bending is learned on a range of intensities and durations;
 its intensity is the step intensity raised to at least :data:`MIN_BENDING_INTENSITY` and
@@ -42,6 +54,7 @@ BENDING_DURATION_RANGE_S = (0.4, 0.9)
 ANSWER_TIMEOUT_S = 1.0  # s (sim time): a primitive command with no status by then was lost
 ANSWER_CHECK_PERIOD_S = 0.25
 NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
+DYNAMIC_FIRST_TRANSFER_S = 1.0  # s from the walk command to the first dynamic step
 
 
 class WalkPlanner:
@@ -52,7 +65,8 @@ class WalkPlanner:
             raise ValueError(f"first_swing must be one of {SIDES}, got {first_swing!r}")
         self.first_swing = first_swing
         self.walk_id: str | None = None
-        self.phase = "idle"  # idle, double_support, swing, closing
+        self.phase = "idle"  # idle, double_support, swing, closing (static); stepping (dynamic)
+        self.gait = protocol.DEFAULT_GAIT
         self.steps_planned: int | None = None
         self.steps_completed = 0
         self.intensity = protocol.DEFAULT_STEP_INTENSITY
@@ -64,6 +78,8 @@ class WalkPlanner:
         self._unanswered: dict[str, float | None] = {}  # id -> when first checked, until the executor answers
         self._phase_ids: set[str] = set()  # the ids issued in the current phase, until they finish
         self._stretching = False
+        self._steps_issued = 0  # dynamic: steps issued in this walk
+        self._next_start = 0.0  # dynamic: s, where the next step starts
 
     @property
     def walking(self) -> bool:
@@ -92,16 +108,29 @@ class WalkPlanner:
             self.walk_id = command.id or f"walk{self._walks}"
             self.steps_planned = command.steps
             self.steps_completed = 0
+            self.gait = command.gait or protocol.DEFAULT_GAIT
             self.intensity = command.intensity or protocol.DEFAULT_STEP_INTENSITY
-            self.duration = command.duration or protocol.DEFAULT_HALF_STEP_DURATION_S
+            self.duration = command.duration or protocol.DEFAULT_HALF_STEP_DURATION_S[self.gait]
             self.swing_side = self.first_swing
             self.stop_requested = False
-            out = [("walk", self._status("accepted", now, steps=self.steps_planned))]
+            out = [("walk", self._status("accepted", now, steps=self.steps_planned, gait=self.gait))]
             out += [("walk", self._status("started", now, intensity=self.intensity, duration=self.duration))]
+            if self.gait == "dynamic":
+                self._enter("stepping")
+                self._steps_issued = 0
+                self._next_start = now + DYNAMIC_FIRST_TRANSFER_S
+                return out + self._dynamic_step()
             return out + self._double_support(now)
         if not self.walking:
             raise protocol.ProtocolError("op", f"no walk in progress to {command.op}", command.id)
         if command.op == "set":
+            low, high = protocol.HALF_STEP_DURATION_RANGE_S[self.gait]
+            if command.duration is not None and not low <= command.duration <= high:
+                raise protocol.ProtocolError(
+                    "duration",
+                    f"the {self.gait} walk takes [{low:g}, {high:g}] s, got {command.duration:g}",
+                    command.id,
+                )
             self.intensity = command.intensity if command.intensity is not None else self.intensity
             self.duration = command.duration if command.duration is not None else self.duration
             return [("walk", self._status("accepted", now, op="set", intensity=self.intensity, duration=self.duration))]
@@ -128,7 +157,8 @@ class WalkPlanner:
         return [("primitive", CANCEL_ALL), *self._end("aborted", now, reason=reason)]
 
     # ------------------------------------------------------------------ phases
-    def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float):
+    def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float,
+               start: float | None = None):  # fmt: skip
         # the walk's number keeps the ids of a walk apart from a former one of the same name
         identifier = f"{self.walk_id[:32]}.{self._walks}-{self.steps_completed}-{role}"
         self._pending[identifier] = role
@@ -138,6 +168,8 @@ class WalkPlanner:
                     "duration": round(duration, 4)}  # fmt: skip
         if side is not None:
             document["side"] = side
+        if start is not None:
+            document["start"] = round(start, 6)
         return ("primitive", json.dumps(document))
 
     def _enter(self, phase: str) -> None:
@@ -184,6 +216,40 @@ class WalkPlanner:
             self._issue("support", "support_stretching", rear, 0.5 * self.intensity, span),
         ]
 
+    def _dynamic_step(self) -> list[tuple[str, str]]:
+        """The next dynamic step (and arm swing), timed where the one before ends."""
+        start, side = self._next_start, self._dynamic_side(self._steps_issued)
+        self._steps_issued += 1
+        self._next_start = start + self.duration
+        role = f"step{self._steps_issued}"
+        return [
+            self._issue(role, "dynamic_step", side, self.intensity, self.duration, start),
+            self._issue(
+                f"arms{self._steps_issued}", "arm_swing", other_side(side), self.intensity, self.duration, start
+            ),
+        ]
+
+    def _dynamic_side(self, step: int) -> str:
+        """The swing side of the dynamic walk's step number ``step`` (from 0)."""
+        return self.first_swing if step % 2 == 0 else other_side(self.first_swing)
+
+    def _more_steps_wanted(self) -> bool:
+        return not self.stop_requested and (self.steps_planned is None or self._steps_issued < self.steps_planned)
+
+    def _on_dynamic_status(self, role: str, kind: str, now: float) -> list[tuple[str, str]]:
+        if not role.startswith("step"):
+            return []
+        if kind == "started":
+            return self._dynamic_step() if self._more_steps_wanted() else []
+        if kind != "finished":
+            return []
+        side = self._dynamic_side(self.steps_completed)
+        self.steps_completed += 1
+        out = [("walk", self._status("step", now, side=side))]
+        if not any(r.startswith("step") for r in self._pending.values()) and not self._more_steps_wanted():
+            out += self._end("stopped" if self.stop_requested else "finished", now)
+        return out
+
     def _half_step_done(self, now: float) -> list[tuple[str, str]]:
         self.steps_completed += 1
         out = [("walk", self._status("step", now, side=self.swing_side))]
@@ -206,6 +272,9 @@ class WalkPlanner:
         if kind in ("rejected", "aborted"):
             reason = f"{identifier} {kind}: {status.get('field', '')} {status.get('reason', '')}".strip()
             return self._abort(now, reason)
+        if self.gait == "dynamic":
+            role = self._pending[identifier] if kind != "finished" else self._pending.pop(identifier)
+            return self._on_dynamic_status(role, kind, now)
         if kind != "finished":
             return []
         role = self._pending.pop(identifier)

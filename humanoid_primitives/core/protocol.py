@@ -329,22 +329,26 @@ def parse_primitive_command(text: str | bytes) -> PrimitiveCommand:
 
 # ------------------------------------------------------------ walk commands
 DEFAULT_STEP_INTENSITY = 1.0
-DEFAULT_HALF_STEP_DURATION_S = 2.5
-MIN_HALF_STEP_DURATION_S = 1.0
+GAITS = ("static", "dynamic")  # the quasi-static walk of the paper, the pendulum walk of dynamic steps
+DEFAULT_GAIT = "static"
+DEFAULT_HALF_STEP_DURATION_S = {"static": 2.5, "dynamic": 1.0}
+HALF_STEP_DURATION_RANGE_S = {"static": (1.0, MAX_DURATION_S), "dynamic": (0.9, 2.0)}
 MAX_WALK_STEPS = 10_000
 
 
 @dataclass(frozen=True)
 class WalkCommand:
     """``op`` walk, set, stop or stand. For walk: ``steps`` half-steps (None: until
-    stopped); for walk and set: step ``intensity`` (0, 1] and ``duration`` s per half-step
-    (None: unchanged or the default)."""
+    stopped) and the ``gait`` (None: :data:`DEFAULT_GAIT`); for walk and set: step
+    ``intensity`` (0, 1] and ``duration`` s per half-step (None: unchanged or the gait's
+    default; a set's duration is checked against the walking gait's range by the planner)."""
 
     op: str
     id: str | None = None
     steps: int | None = None
     intensity: float | None = None
     duration: float | None = None
+    gait: str | None = None
 
 
 def parse_walk_command(text: str | bytes) -> WalkCommand:
@@ -354,7 +358,7 @@ def parse_walk_command(text: str | bytes) -> WalkCommand:
     op = document.get("op")
     if op not in ("walk", "set", "stop", "stand"):
         raise ProtocolError("op", f"must be walk, set, stop or stand, got {json.dumps(op)[:40]}", identifier)
-    allowed = {"v", "op", "id"} | ({"steps", "intensity", "duration"} if op == "walk" else set())
+    allowed = {"v", "op", "id"} | ({"steps", "intensity", "duration", "gait"} if op == "walk" else set())
     allowed |= {"intensity", "duration"} if op == "set" else set()
     fields = _Fields(document, allowed, id=identifier)
     if "id" in document:
@@ -365,11 +369,14 @@ def parse_walk_command(text: str | bytes) -> WalkCommand:
         raise fields.error(
             "steps", f"must be an integer in [1, {MAX_WALK_STEPS}] or null, got {json.dumps(steps)[:40]}"
         )
+    gait = fields.choice("gait", GAITS) if "gait" in document else None
     intensity = fields.number("intensity", 0.0, 1.0, low_open=True)
-    duration = fields.number("duration", MIN_HALF_STEP_DURATION_S, MAX_DURATION_S)
+    low, high = HALF_STEP_DURATION_RANGE_S[gait or DEFAULT_GAIT] if op == "walk" else (
+        min(r[0] for r in HALF_STEP_DURATION_RANGE_S.values()), MAX_DURATION_S)  # fmt: skip
+    duration = fields.number("duration", low, high)
     if op == "set" and intensity is None and duration is None:
         raise fields.error("intensity", "a set needs intensity or duration")
-    return WalkCommand(op, identifier, steps, intensity, duration)
+    return WalkCommand(op, identifier, steps, intensity, duration, gait)
 
 
 # ------------------------------------------------------------------ statuses

@@ -1,0 +1,129 @@
+"""The node graph's three parts in one process, in lockstep, without ROS transport.
+
+:func:`walk_in_process` steps the simulator core, the executor core and the planner
+together: every tick the executor's torques for the newest state are applied at once,
+and the planner and the executor exchange the same JSON texts the nodes send over
+/primitive_commands, /primitive_status and /walk_status. The figures come from the same
+:func:`humanoid_primitives.scenario.summarize` as ``hp launch --walk``'s. Tests and
+benchmarks use it to walk quickly and reproducibly (no scheduling noise); ``hp launch``
+runs the real graph of three processes.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from humanoid_primitives import paths
+from humanoid_primitives.core import protocol
+from humanoid_primitives.core.executor import ExecutorCore
+from humanoid_primitives.core.planner import WalkPlanner
+from humanoid_primitives.core.primitives import PrimitiveLibrary
+from humanoid_primitives.core.simulator import HumanoidSim, SimState
+from humanoid_primitives.core.svr_model import SvrModel
+from humanoid_primitives.scenario import WalkRecord, summarize
+
+FEEDBACK_DELAY_S = 0.008  # the executor node's default (config/primitive_executor.yaml)
+PELVIS_PERIOD_S = 1.0  # like the simulator node's diagnostics
+
+
+@dataclass
+class LockstepRun:
+    """A walk in-process: ``summary`` as :func:`~humanoid_primitives.scenario.summarize`
+    gives it, ``record`` the statuses behind it; with ``sample_every`` ticks, ``samples``
+    holds t (k,) s, q (k, n_joints) rad, base_position (k, 3) m, base_orientation (k, 4)
+    xyzw from the reset on."""
+
+    summary: dict
+    record: WalkRecord
+    samples: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def walk_in_process(
+    sim: HumanoidSim,
+    walk: dict,
+    stand_s: float = 1.5,
+    timeout_s: float = 120.0,
+    after_s: float = 1.0,
+    use_learned: bool = True,
+    sample_every: int = 0,
+    on_tick: Callable[[SimState, WalkRecord], list[dict]] | None = None,
+) -> LockstepRun:
+    """Reset ``sim`` to the standing posture, stand ``stand_s`` (s), send the walk
+    command ``walk`` (a /walk_commands document) and run until the walk ends (then
+    ``after_s`` more), the robot falls, or ``timeout_s`` of sim time. ``on_tick`` may
+    return more /walk_commands documents to send (e.g. a ``set`` after some steps)."""
+    model = sim.model
+    learned = SvrModel.load(paths.share_dir() / "models" / "leg_bending") if use_learned else None
+    core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step,
+                        feedback_delay=FEEDBACK_DELAY_S)  # fmt: skip
+    try:
+        return _run(sim, core, WalkPlanner(), walk, stand_s, timeout_s, after_s, sample_every, on_tick)
+    finally:
+        core.close()
+
+
+def _run(sim, core, planner, walk, stand_s, timeout_s, after_s, sample_every, on_tick) -> LockstepRun:
+    record = WalkRecord()
+    samples: list[tuple] = []
+
+    def route(messages: list[tuple[str, str]], t: float) -> None:
+        for kind, text in messages:
+            if kind == "walk":
+                record.walk_statuses.append(json.loads(text))
+                continue
+            try:
+                core.submit(protocol.parse_primitive_command(text), t)
+            except protocol.ProtocolError as error:
+                core.outbox.append(protocol.rejection(error, t))
+
+    def send(document: dict, t: float) -> None:
+        route(planner.command(json.dumps(document), t), t)
+
+    state = sim.reset(sim.model.standing_posture())
+    ended_at, fell_at, ticks, next_pelvis = None, None, 0, 0.0
+    while state.time_s < timeout_s:
+        t = state.time_s
+        if ticks == int(round(stand_s / sim.time_step)):
+            send(walk, t)
+        torques = core.step(state)
+        for text in core.take_statuses():
+            status = json.loads(text)
+            record.primitive_statuses.append(status)
+            route(planner.on_status(status, t), t)
+        if on_tick is not None:
+            for document in on_tick(state, record):
+                send(document, t)
+        if sample_every and ticks % sample_every == 0:
+            samples.append((t, state.q, state.base_position, state.base_orientation))
+        if t >= next_pelvis:
+            record.pelvis.append((t, *(float(v) for v in state.base_position)))
+            next_pelvis += PELVIS_PERIOD_S
+        sim.step(torques)
+        state = sim.read_state()
+        ticks += 1
+        if fell_at is None and sim.has_fallen(state):
+            fell_at = state.time_s
+            record.fallen = True
+            break
+        if ended_at is None and record.walk_end() is not None:
+            ended_at = state.time_s
+        if ended_at is not None and state.time_s >= ended_at + after_s:
+            break
+    record.pelvis.append((state.time_s, *(float(v) for v in state.base_position)))
+    record.diagnostics = {
+        "/simulator_diagnostics": {"fallen_at_s": fell_at},
+        "/executor_diagnostics": {
+            "learned_torque_share": round(core.learned_torque_share, 4),
+            "torque_shares": {name: round(share, 4) for name, share in core.torque_shares.items()},
+        },
+    }
+    recorded = {}
+    if samples:
+        names = ("t", "q", "base_position", "base_orientation")
+        recorded = {name: np.array(column) for name, column in zip(names, zip(*samples))}
+    steps = walk.get("steps")
+    return LockstepRun(summarize(record, steps if isinstance(steps, int) else 0), record, recorded)
