@@ -49,19 +49,31 @@ def walk_in_process(
     timeout_s: float = 120.0,
     after_s: float = 1.0,
     use_learned: bool = True,
+    learned_swing: bool = False,
     sample_every: int = 0,
     on_tick: Callable[[SimState, WalkRecord], list[dict]] | None = None,
 ) -> LockstepRun:
     """Reset ``sim`` to the standing posture, stand ``stand_s`` (s), send the walk
     command ``walk`` (a /walk_commands document) and run until the walk ends (then
     ``after_s`` more), the robot falls, or ``timeout_s`` of sim time. ``on_tick`` may
-    return more /walk_commands documents to send (e.g. a ``set`` after some steps)."""
+    return more /walk_commands documents to send (e.g. a ``set`` after some steps).
+    ``use_learned``, ``learned_swing``: as the executor's and the planner's parameters."""
     model = sim.model
     learned = SvrModel.load(paths.share_dir() / "models" / "leg_bending") if use_learned else None
     core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step,
                         feedback_delay=FEEDBACK_DELAY_S)  # fmt: skip
     try:
-        return _run(sim, core, WalkPlanner(), walk, stand_s, timeout_s, after_s, sample_every, on_tick)
+        return _run(
+            sim,
+            core,
+            WalkPlanner(learned_swing=learned_swing),
+            walk,
+            stand_s,
+            timeout_s,
+            after_s,
+            sample_every,
+            on_tick,
+        )
     finally:
         core.close()
 

@@ -292,3 +292,13 @@ def test_a_dynamic_walk_stops_after_the_step_already_issued():
     out = planner.on_status({"id": second["id"], "status": "finished"}, 3.0)
     end = statuses(out, "walk")[-1]
     assert end["status"] == "stopped" and end["steps_completed"] == 2 and not planner.walking
+
+
+def test_with_learned_swing_each_dynamic_step_comes_with_the_learned_bending():
+    planner = WalkPlanner("right", learned_swing=True)
+    out = planner.command('{"v": 1, "op": "walk", "gait": "dynamic", "duration": 1.1}', 0.0)
+    commands = {c["primitive"]: c for c in statuses(out, "primitive")}
+    bending, step = commands["leg_bending"], commands["dynamic_step"]
+    assert (bending["side"], bending["start"], bending["duration"]) == ("right", step["start"], 0.4)
+    with pytest.raises(ValueError, match="learned_swing"):
+        WalkPlanner(learned_swing="yes")

@@ -348,6 +348,11 @@ SUPPORT_LOAD_N = 30.0  # N: a foot with more normal force carries the robot (a s
 DESCENT_MPS = 0.05  # a swing foot still in the air after stretching keeps going down at this speed
 
 
+def dynamic_single_support_s(duration: float) -> float:
+    """s: the single support of a dynamic step of ``duration`` s (see :class:`DynamicStep`)."""
+    return min(DYNAMIC_SINGLE_SUPPORT_S, duration - DYNAMIC_MIN_DOUBLE_SUPPORT_S)
+
+
 @dataclass(frozen=True)
 class DynamicStep:
     """A scheduled ``dynamic_step`` primitive: ``key`` (its command id); the ``side`` foot
@@ -363,7 +368,7 @@ class DynamicStep:
 
     @property
     def touchdown(self) -> float:
-        return self.start + min(DYNAMIC_SINGLE_SUPPORT_S, self.duration - DYNAMIC_MIN_DOUBLE_SUPPORT_S)
+        return self.start + dynamic_single_support_s(self.duration)
 
     @property
     def end(self) -> float:
@@ -554,6 +559,24 @@ class WalkReflex:
         lift = FootPath(footstep.lift_off, half, start, middle, 0.0, DYNAMIC_SWING_LIFT_M)
         self._set_down = FootPath(footstep.lift_off + half, half, middle, end, DYNAMIC_SWING_LIFT_M, 0.0, DESCENT_MPS)
         self.support, self.swing, self._swing_key = (other_side(side),), (side, "bending", lift), key
+
+    @property
+    def swing_key(self) -> str | None:
+        """The dynamic step whose foot is in the air."""
+        return self._swing_key
+
+    def set_down_from(self, ankle: np.ndarray, t: float) -> None:
+        """The dynamic swing's set-down goes on from ``ankle`` ((3,) m, where the foot is
+        at ``t``) to its foothold in the time left (a learned bending hands the leg over)."""
+        if self.swing is None or self.swing[1] != "stretching":
+            return
+        side, _, path = self.swing
+        ground = self.balance.anchors[side][2]
+        start = np.asarray(ankle, float).copy()
+        lift = max(float(start[2] - ground), 0.0)
+        start[2] = ground
+        remaining = max(path.t0 + path.duration - t, 1e-3)
+        self.swing = (side, "stretching", FootPath(t, remaining, start, path.end.copy(), lift, 0.0, DESCENT_MPS))
 
     def landing_error_m(self, key: str) -> float:
         """m: a landed dynamic step's sole centre from its foothold."""

@@ -305,7 +305,12 @@ class ExecutorCore:
             return protocol.ProtocolError(name, reason, command.id)
 
         dynamic = command.primitive == "dynamic_step"
+        rides = command.primitive == "leg_bending"  # may ride on a dynamic step's swing
         for run in runs:
+            if (dynamic and run.command.primitive == "leg_bending") or (
+                rides and run.command.primitive == "dynamic_step"
+            ):
+                continue
             if dynamic and run.command.primitive in STATIC_WALK_PRIMITIVES:
                 raise error("primitive", f"{run.label} ({run.command.id}) of the quasi-static walk is scheduled")
             if not dynamic and run.command.primitive == "dynamic_step":
@@ -322,7 +327,7 @@ class ExecutorCore:
             if not low <= duration <= high:
                 raise error("duration", f"a dynamic step takes [{low:g}, {high:g}] s, got {duration:g}")
         pattern = self.walk.pattern
-        if not dynamic and pattern is not None and now < pattern.end:
+        if not dynamic and not rides and pattern is not None and now < pattern.end:
             raise error("primitive", f"the dynamic walk comes to rest until {pattern.end:.3f} s")
 
     def _check_learned_domain(self, intensity: float, duration: float, identifier: str) -> None:
@@ -430,6 +435,9 @@ class ExecutorCore:
         for run in list(self.runs.values()):
             if not run.started or run.command.id not in self.runs:
                 continue
+            if run.learned and self.walk is not None and self.walk.pattern is not None and not self._riding(run):
+                self._hand_over(run, state)
+                continue
             if run.learned:
                 torques, fell_back = self._learned_torques(run, state, tau[run.joints])
                 tau[run.joints] = torques
@@ -515,6 +523,29 @@ class ExecutorCore:
         self._end(run, "aborted", reason=f"the {swing[0]} foot had not landed when this step was due")
         return True
 
+    def _riding(self, run: _Run) -> bool:
+        """A learned leg bending in the dynamic gait drives its leg while a dynamic step of
+        that side lifts it (the first half of its single support)."""
+        swing = self.walk.swing
+        return swing is not None and swing[0] == run.command.side and swing[1] == "bending"
+
+    def _hand_over(self, run: _Run, state: SimState) -> None:
+        """The dynamic swing's second half begins (or there was none of this side): the
+        learned bending ends and the reflex sets the foot down from where it is."""
+        side = run.command.side
+        if run.ticks == 0:
+            self._end(run, "aborted", reason=f"no dynamic step lifts the {side} foot to ride on")
+            return
+        leg = self.leg_bending.legs[side]
+        q_leg = state.q[run.joints]
+        error = float(np.linalg.norm(leg.ankle_position(q_leg) - self.leg_bending.target(side, run.intensity)))
+        swing = self.walk.swing
+        if swing is not None and swing[0] == side:
+            self.walk.set_down_from(self.walk.balance.ankle(side, state), state.time_s)
+        result = {"ankle_target_error_m": round(error, 5), "t_prim_s": round(state.time_s - run.start, 4),
+                  "handed_over": True, "fallback_share": round(run.fallback_ticks / max(run.ticks, 1), 4)}  # fmt: skip
+        self._end(run, "finished", result=result)
+
     def _dynamic_landing(self, run: _Run, state: SimState) -> None:
         """A dynamic step's foot has landed: re-plan from the feet as they stand, or abort
         the step when it landed more than :data:`LANDING_TOLERANCE_M` from its foothold."""
@@ -550,6 +581,8 @@ class ExecutorCore:
         if primitive == "weight_transfer":
             walk.transfer(side, intensity, t, run.duration)
             return {"com_target_m": walk.com_path[3].round(4).tolist()}
+        if primitive == "leg_bending" and walk.pattern is not None:
+            return {"rides_on": walk.swing_key} if self._riding(run) else {}
         if primitive == "leg_bending":
             walk.bend(side, intensity, t, run.duration)
         elif primitive == "leg_stretching":
@@ -655,6 +688,8 @@ class ExecutorCore:
         halted = (
             status == "aborted" and run.started and self.walk is not None and run.command.primitive in WALK_PRIMITIVES
         )
+        if halted and run.command.primitive == "leg_bending" and self.walk.pattern is not None:
+            halted = False  # a bending riding on a dynamic step: the step goes on under the reflex
         if halted:
             swing = self.walk.swing
             ankle = None if swing is None else self.walk.balance.ankle(swing[0], self._last_state)
@@ -667,8 +702,9 @@ class ExecutorCore:
         del self.runs[run.command.id]
         self.outbox.append(protocol.status_message(status, run.command.id, self.now, **fields))
         if halted and run.command.primitive == "dynamic_step":  # the pattern is gone: no later step can go on
-            for other in [r for r in self.runs.values() if r.command.primitive == "dynamic_step"]:
-                self._end(other, "aborted", reason=f"the dynamic walk stopped with {run.command.id}")
+            for other in [r for r in self.runs.values() if r.command.primitive == "dynamic_step" or r.learned]:
+                if other.command.id in self.runs:  # (ending a started one ends the rest itself)
+                    self._end(other, "aborted", reason=f"the dynamic walk stopped with {run.command.id}")
 
     def _restart(self) -> None:
         for run in list(self.runs.values()):

@@ -19,12 +19,14 @@ each phase started by an event of the previous one:
    ``stopped``).
 
 **dynamic** — the pendulum walk: each half-step is one ``dynamic_step`` of the swing leg
-(with an ``arm_swing``), timed: the first starts :data:`DYNAMIC_FIRST_TRANSFER_S` after the
-walk command (the pressure moves onto the first support foot meanwhile), each next one
-where the one before ends, and each is issued when the one before has ``started``, so that
-the executor always plans its centre of mass over the next foothold too. A half-step is
-completed when its step is ``finished``; a ``stop`` ends the walk after the step already
-issued; the executor brings the centre of mass to rest between the feet after the last.
+with an ``arm_swing`` (with ``learned_swing`` also the learned ``leg_bending`` over the
+first half of its single support, at :data:`DYNAMIC_BENDING_INTENSITY`), timed: the first
+starts :data:`DYNAMIC_FIRST_TRANSFER_S` after the walk command (the pressure moves onto
+the first support foot meanwhile), each next one where the one before ends, and each is
+issued when the one before has ``started``, so that the executor always plans its centre
+of mass over the next foothold too. A half-step is completed when its step is
+``finished``; a ``stop`` ends the walk after the step already issued; the executor brings
+the centre of mass to rest between the feet after the last.
 
 Parameters are read when a primitive is issued, so a ``set`` applies from the next
 primitive on without stopping (dynamic: from the next step issued, the one after the
@@ -44,6 +46,7 @@ from __future__ import annotations
 import json
 
 from humanoid_primitives.core import protocol
+from humanoid_primitives.core.balance import dynamic_single_support_s
 from humanoid_primitives.core.robot_model import SIDES, other_side
 
 DOUBLE_SUPPORT_SHARE = 0.6
@@ -55,15 +58,19 @@ ANSWER_TIMEOUT_S = 1.0  # s (sim time): a primitive command with no status by th
 ANSWER_CHECK_PERIOD_S = 0.25
 NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
 DYNAMIC_FIRST_TRANSFER_S = 1.0  # s from the walk command to the first dynamic step
+DYNAMIC_BENDING_INTENSITY = 0.8  # learned_swing: the bending's ankle target is then 11 cm up, 5 cm ahead of the hip
 
 
 class WalkPlanner:
     """One walk at a time (see the module text)."""
 
-    def __init__(self, first_swing: str = "left") -> None:
+    def __init__(self, first_swing: str = "left", learned_swing: bool = False) -> None:
         if first_swing not in SIDES:
             raise ValueError(f"first_swing must be one of {SIDES}, got {first_swing!r}")
+        if not isinstance(learned_swing, bool):
+            raise ValueError(f"learned_swing must be true or false, got {learned_swing!r}")
         self.first_swing = first_swing
+        self.learned_swing = learned_swing
         self.walk_id: str | None = None
         self.phase = "idle"  # idle, double_support, swing, closing (static); stepping (dynamic)
         self.gait = protocol.DEFAULT_GAIT
@@ -221,13 +228,13 @@ class WalkPlanner:
         start, side = self._next_start, self._dynamic_side(self._steps_issued)
         self._steps_issued += 1
         self._next_start = start + self.duration
-        role = f"step{self._steps_issued}"
-        return [
-            self._issue(role, "dynamic_step", side, self.intensity, self.duration, start),
-            self._issue(
-                f"arms{self._steps_issued}", "arm_swing", other_side(side), self.intensity, self.duration, start
-            ),
-        ]
+        number = self._steps_issued
+        out = [self._issue(f"step{number}", "dynamic_step", side, self.intensity, self.duration, start)]
+        if self.learned_swing:
+            lift_s = dynamic_single_support_s(self.duration) / 2
+            out.append(self._issue(f"bending{number}", "leg_bending", side, DYNAMIC_BENDING_INTENSITY, lift_s, start))
+        out.append(self._issue(f"arms{number}", "arm_swing", other_side(side), self.intensity, self.duration, start))
+        return out
 
     def _dynamic_side(self, step: int) -> str:
         """The swing side of the dynamic walk's step number ``step`` (from 0)."""

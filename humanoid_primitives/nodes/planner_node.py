@@ -26,7 +26,8 @@ class PlannerNode(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("planner", **node_kwargs)
         first_swing = typed_parameter(self, "first_swing", "left", str)
-        self.planner = WalkPlanner(first_swing)
+        learned_swing = typed_parameter(self, "learned_swing", False, bool)
+        self.planner = WalkPlanner(first_swing, learned_swing)
         self._primitive_pub = self.create_publisher(String, "/primitive_commands", COMMAND_QOS)
         self._walk_pub = self.create_publisher(String, "/walk_status", STATUS_QOS)
         self.create_subscription(String, "/walk_commands", self._on_walk_command, COMMAND_QOS)
