@@ -5,7 +5,7 @@ without ROS transport; ``benchmarks/walk.py`` walks through the launched graph).
 one row per walk beside the issue's goal (0.3 m/s) and the paper's pace (two half-steps
 in 2.3 s).
 
-Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:1.0 0.8:1.2 ...]
+Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...]
        [--figures DIR [--figure-steps 8]]
 (each walk as step intensity : half-step duration s; a dynamic step of intensity I lands
 I × 0.35 m ahead of the other foot; ``--figures`` also walks the first one
@@ -26,8 +26,8 @@ from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.lockstep import LockstepRun, walk_in_process
 from humanoid_primitives.recording import RecordedRun
 
-DEFAULT_WALKS = ("1.0:1.0", "0.3:1.0", "0.5:1.0", "0.7:1.0", "0.85:1.0", "1.0:0.9", "1.0:1.1", "1.0:1.2",
-                 "1.0:1.5", "1.0:2.0", "0.6:1.5")  # fmt: skip
+DEFAULT_WALKS = ("1.0:0.9", "0.3:0.9", "0.5:0.9", "0.7:0.9", "1.0:1.0", "1.0:1.1", "1.0:1.2", "1.0:1.5",
+                 "1.0:2.0", "0.5:1.5", "1.0:0.85")  # fmt: skip
 GOAL_MPS = 0.3
 
 

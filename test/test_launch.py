@@ -60,7 +60,9 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
             return len(states) > 100 and walk.get_subscription_count() > 0 and publishers
 
         assert spin_until(executor, ready, timeout=90.0), "the launched graph did not come up"
-        command = String(data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0}))
+        command = String(
+            data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0, "gait": "static"})
+        )
         for _ in range(20):  # as a user would: again while the planner has not matched the executor
             walk.publish(command)
             spin_until(executor, lambda: walk_statuses, timeout=5.0)
@@ -135,7 +137,17 @@ def test_the_walk_scenario_prints_a_summary_and_writes_a_report_a_recording_and_
     report = tmp_path / "walk.json"
     started = time.monotonic()
     launcher = start_launcher(
-        "--walk", "1", "--duration", "2.0", "--report", str(report), "--output", str(tmp_path), *HELD_PELVIS
+        "--walk",
+        "1",
+        "--gait",
+        "static",
+        "--duration",
+        "2.0",
+        "--report",
+        str(report),
+        "--output",
+        str(tmp_path),
+        *HELD_PELVIS,
     )
     output, _ = launcher.communicate(timeout=240)
     assert launcher.returncode == 0, output[-3000:]

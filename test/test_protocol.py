@@ -157,7 +157,7 @@ def finish(planner, outgoing, role, t):
 
 def test_the_planner_issues_the_phases_of_a_walk_in_order():
     planner = WalkPlanner("left")
-    out = planner.command('{"v": 1, "op": "walk", "id": "w", "steps": 2, "duration": 2.0}', 0.0)
+    out = planner.command('{"v": 1, "op": "walk", "gait": "static", "id": "w", "steps": 2, "duration": 2.0}', 0.0)
     assert [s["status"] for s in statuses(out, "walk")] == ["accepted", "started"]
     first = statuses(out, "primitive")
     assert [(c["primitive"], c["side"], c["intensity"]) for c in first] == [("weight_transfer", "right", 0.5)]
@@ -191,8 +191,8 @@ def test_the_planner_issues_the_phases_of_a_walk_in_order():
 
 def test_the_planner_aborts_on_a_rejected_primitive_and_refuses_a_second_walk():
     planner = WalkPlanner()
-    out = planner.command('{"v": 1, "op": "walk"}', 0.0)
-    second = statuses(planner.command('{"v": 1, "op": "walk"}', 0.1), "walk")
+    out = planner.command('{"v": 1, "op": "walk", "gait": "static"}', 0.0)
+    second = statuses(planner.command('{"v": 1, "op": "walk", "gait": "static"}', 0.1), "walk")
     assert second[0]["status"] == "rejected" and second[0]["field"] == "op"
     identifier = statuses(out, "primitive")[0]["id"]
     out = planner.on_status({"id": identifier, "status": "rejected", "field": "x", "reason": "y"}, 0.2)
@@ -203,7 +203,7 @@ def test_the_planner_aborts_on_a_rejected_primitive_and_refuses_a_second_walk():
 
 def test_the_planner_refuses_a_walk_while_no_executor_listens():
     planner = WalkPlanner()
-    walk = '{"v": 1, "op": "walk", "id": "w"}'
+    walk = '{"v": 1, "op": "walk", "gait": "static", "id": "w"}'
     out = planner.command(walk, 0.0, executor_listening=False)
     assert statuses(out, "primitive") == [], "no command goes out to be lost"
     (rejection,) = statuses(out, "walk")
@@ -216,7 +216,7 @@ def test_the_planner_aborts_a_walk_whose_command_the_executor_never_answers():
     from humanoid_primitives.core.planner import ANSWER_TIMEOUT_S
 
     planner = WalkPlanner()
-    first = statuses(planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.0), "primitive")[0]
+    first = statuses(planner.command('{"v": 1, "op": "walk", "gait": "static", "id": "w"}', 0.0), "primitive")[0]
     assert planner.check_answers(0.1) == []  # first checked now
     planner.on_status({"id": first["id"], "status": "accepted"}, 0.2)
     assert planner.check_answers(0.2 + 2 * ANSWER_TIMEOUT_S) == [], "an answered command is no loss"
@@ -230,7 +230,7 @@ def test_the_planner_aborts_a_walk_whose_command_the_executor_never_answers():
 
 def test_the_planner_ignores_statuses_of_the_wrong_shape():
     planner = WalkPlanner()
-    planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.0)
+    planner.command('{"v": 1, "op": "walk", "gait": "static", "id": "w"}', 0.0)
     for status in (
         {"id": ["w"], "status": "finished"},
         {"id": {"a": 1}, "status": "aborted"},
@@ -243,9 +243,9 @@ def test_the_planner_ignores_statuses_of_the_wrong_shape():
 
 def test_a_new_walk_of_the_same_name_gets_new_primitive_ids():
     planner = WalkPlanner()
-    first = statuses(planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.0), "primitive")
+    first = statuses(planner.command('{"v": 1, "op": "walk", "gait": "static", "id": "w"}', 0.0), "primitive")
     planner.command('{"v": 1, "op": "stand"}', 0.1)
-    second = statuses(planner.command('{"v": 1, "op": "walk", "id": "w"}', 0.2), "primitive")
+    second = statuses(planner.command('{"v": 1, "op": "walk", "gait": "static", "id": "w"}', 0.2), "primitive")
     assert {c["id"] for c in first}.isdisjoint({c["id"] for c in second})
     assert planner.on_status({"id": first[0]["id"], "status": "aborted", "reason": "cancelled (all)"}, 0.3) == []
     assert planner.walking
@@ -253,7 +253,7 @@ def test_a_new_walk_of_the_same_name_gets_new_primitive_ids():
 
 def test_the_planner_issues_a_dynamic_walk_one_timed_step_ahead():
     planner = WalkPlanner("left")
-    out = planner.command('{"v": 1, "op": "walk", "id": "w", "steps": 3, "gait": "dynamic"}', 10.0)
+    out = planner.command('{"v": 1, "op": "walk", "id": "w", "steps": 3, "gait": "dynamic", "duration": 1.0}', 10.0)
     assert statuses(out, "walk")[0]["gait"] == "dynamic"
     first = {c["primitive"]: c for c in statuses(out, "primitive")}
     assert set(first) == {"dynamic_step", "arm_swing"}

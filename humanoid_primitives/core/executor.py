@@ -21,9 +21,10 @@ Torque laws:
   only once the **capture point** (:meth:`ContactForceBalance.capture_point`) is within
   :data:`CAPTURE_POINT_ARRIVAL_M` of its target, so that no foot lifts off while the body still
   moves towards the other one (``overrun_s`` in ``finished`` says how long that took
-  beyond its duration); after three times its duration it is ``aborted``. At the start the reflex crouches to
-  :data:`WALK_KNEE_FLEXION_RAD` of knee flexion over one second. The legs' part of other
-  kinematic primitives (weight acceptance, support stretching, inclination) is subsumed by
+  beyond its duration); after three times its duration it is ``aborted``. At the start the
+  reflex crouches to :data:`~humanoid_primitives.core.balance.CROUCH_KNEE_FLEXION_RAD` of
+  knee flexion over one second. The legs' part of other kinematic primitives (weight
+  acceptance, support stretching, inclination) is subsumed by
   the reflex, which places the legs itself; their other joints (trunk, arms) follow them.
 * **Kinematic primitives** (those without a learned model): their minimum-jerk
   contribution is added to the reference posture and its velocity to the reference
@@ -56,6 +57,7 @@ import numpy as np
 
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.balance import (
+    CROUCH_KNEE_FLEXION_RAD,
     DYNAMIC_STEP_LENGTH_PER_INTENSITY_M,
     LANDING_TOLERANCE_M,
     SUPPORT_LOAD_N,
@@ -66,7 +68,6 @@ from humanoid_primitives.core.balance import (
 )
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
-from humanoid_primitives.core.gait import WALK_KNEE_FLEXION_RAD  # the walk reflex crouches to this
 from humanoid_primitives.core.leg import SwingLeg
 from humanoid_primitives.core.primitives import (
     Activation,
@@ -211,7 +212,7 @@ class ExecutorCore:
         self._leg_joints = np.concatenate([self.walk.balance.legs[s].indices for s in SIDES]) if self.walk else []
 
     def _new_walk_reflex(self) -> WalkReflex:
-        posture = self.model.standing_posture(WALK_KNEE_FLEXION_RAD)
+        posture = self.model.standing_posture(CROUCH_KNEE_FLEXION_RAD)
         balance = ContactForceBalance(self.dynamics, posture, self.time_step, self.feedback_delay)
         return WalkReflex(balance)
 
