@@ -6,7 +6,7 @@ finish without a fall.
 Usage: python benchmarks/walk.py [--gait dynamic] [--steps 20] [--intensity I] [--duration D]
        [--new-intensity I2] [--new-duration D2] [--output walk_benchmark]
 
-Defaults by gait: dynamic I 1.0, D 0.9 s, then I 0.8, D 1.2 s; static I 1.0, D 2.5 s, then
+Defaults by gait: dynamic I 1.0, D 1.0 s, then I 0.8, D 1.2 s; static I 1.0, D 2.5 s, then
 I 0.8, D 3.0 s.
 
 A "step" here is a half-step of the paper: one swing of one leg, ended by its touchdown.
@@ -22,7 +22,7 @@ from pathlib import Path
 
 from humanoid_primitives.core import protocol
 
-DEFAULTS = {"dynamic": (1.0, 0.9, 0.8, 1.2), "static": (1.0, 2.5, 0.8, 3.0)}  # I, D, then I, D
+DEFAULTS = {"dynamic": (1.0, 1.0, 0.8, 1.2), "static": (1.0, 2.5, 0.8, 3.0)}  # I, D, then I, D
 PAPER_HALF_STEPS, PAPER_DURATION_S = 2, 2.3  # the paper's walk (section IV.C, Fig. 8)
 
 

@@ -283,17 +283,17 @@ def test_dynamic_steps_are_checked_against_the_schedule():
             core.close()
 
 
-def test_a_dynamic_step_due_while_the_other_foot_is_in_the_air_stops_the_walk(monkeypatch):
-    """No load ever counts as a landing: the second step must not lift the only foot on
-    the ground; it is aborted, and with it the walk (the first step too)."""
+def test_a_dynamic_step_whose_foot_has_not_landed_by_its_end_stops_the_walk(monkeypatch):
+    """No load ever counts as a landing: the first step is aborted at its end, before the
+    second could lift the only foot on the ground, and with it the walk."""
     from humanoid_primitives.core import balance
 
     monkeypatch.setattr(balance, "SUPPORT_LOAD_N", 1e9)
     _, _, statuses, core = run({300: dynamic_steps(("s1", "left", 1.5), ("s2", "right", 2.5))}, 2.7)
     ends = {s["id"]: s for s in statuses if s["status"] in ("finished", "aborted")}
-    assert ends["s2"]["status"] == "aborted" and "had not landed" in ends["s2"]["reason"]
-    assert ends["s1"]["status"] == "aborted" and ends["s2"]["t"] == pytest.approx(2.5, abs=0.002)
-    assert core.walk.pattern is None and not core.runs
+    assert ends["s1"]["status"] == "aborted" and "had not landed" in ends["s1"]["reason"], "the failing step says why"
+    assert ends["s2"]["status"] == "aborted" and ends["s1"]["t"] == pytest.approx(2.5, abs=0.002)
+    assert core.walk.pattern.footsteps == () and not core.runs, "the reference comes to rest where the feet are"
 
 
 def test_the_learned_bending_rides_on_a_dynamic_step_and_hands_the_foot_over():
@@ -312,3 +312,41 @@ def test_the_learned_bending_rides_on_a_dynamic_step_and_hands_the_foot_over():
     assert by_id[("s1", "finished")]["result"]["landing_error_m"] < 0.12
     assert "no dynamic step lifts" in by_id[("b9", "aborted")]["reason"]
     assert core.learned_torque_share > 0
+
+
+def test_a_simulator_reset_mid_dynamic_walk_aborts_every_step():
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        model = sim.model
+        core = ExecutorCore(model, PrimitiveLibrary.load(model=model), None, sim.time_step)
+        try:
+            state = sim.reset(model.standing_posture())
+            text = json.dumps({"v": 1, **dynamic_steps(("s1", "left", 1.0), ("s2", "right", 2.0))})
+            core.submit(protocol.parse_primitive_command(text), 0.0)
+            while state.time_s < 1.3:  # s1 in the air, s2 pending
+                sim.step(core.step(state))
+                state = sim.read_state()
+            core.step(sim.reset(model.standing_posture()))
+            ended = [json.loads(s) for s in core.take_statuses()]
+            aborted = {s["id"] for s in ended if s["status"] == "aborted"}
+            assert aborted == {"s1", "s2"} and not core.runs
+        finally:
+            core.close()
+
+
+def test_cancelling_the_dynamic_walk_before_its_first_step_keeps_the_body_between_the_feet():
+    commands = {300: dynamic_steps(("s1", "left", 1.5), ("s2", "right", 2.5)), 800: {"op": "cancel", "all": True}}
+    fell, state, _, core = run(commands, 3.5)
+    assert not fell and not core.runs
+    soles = [core.walk.balance.sole_centre(side)[:2] for side in ("left", "right")]
+    target = core.walk.com_target(state.time_s)[0]
+    assert np.linalg.norm(target - np.mean(soles, axis=0)) < 0.03, "no stale step pulls the reference away"
+
+
+@pytest.mark.parametrize("tick", [2800, 3300])  # the swing foot rising, then coming down
+def test_stand_in_the_middle_of_a_dynamic_step_lands_the_foot_and_brings_the_body_to_rest(tick):
+    commands = {1500: {"op": "walk", "gait": "dynamic", "duration": 1.0}, tick: {"op": "stand"}}
+    fell, state, statuses, core = run(commands, 6.0, planner=WalkPlanner())
+    assert not fell
+    assert any(s["status"] == "stopped" for s in statuses)
+    assert state.foot_loads.min() > 100, "both feet carry the robot"
+    assert np.linalg.norm(state.base_linear_velocity[:2]) < 0.15, "no longer walking (0.3 m/s and more)"

@@ -302,3 +302,11 @@ def test_with_learned_swing_each_dynamic_step_comes_with_the_learned_bending():
     assert (bending["side"], bending["start"], bending["duration"]) == ("right", step["start"], 0.4)
     with pytest.raises(ValueError, match="learned_swing"):
         WalkPlanner(learned_swing="yes")
+
+
+def test_dynamic_steps_follow_each_other_as_sent_whatever_the_rounding():
+    planner = WalkPlanner()
+    first = statuses(planner.command('{"v": 1, "op": "walk", "gait": "dynamic", "duration": 0.95555}', 0.1234567),
+                     "primitive")[0]  # fmt: skip
+    second = statuses(planner.on_status({"id": first["id"], "status": "started"}, 1.2), "primitive")[0]
+    assert second["start"] == round(first["start"] + first["duration"], 6)

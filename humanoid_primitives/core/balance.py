@@ -337,10 +337,12 @@ STEP_LENGTH_PER_INTENSITY_M = 0.15  # leg_stretching: the foot lands this far ah
 LIFT_PER_INTENSITY_M = 0.05  # leg_bending: the foot rises this high at intensity 1
 INWARD_MARGIN_M = 0.015  # a weight transfer stops this far inside the support foot's sole centre
 DYNAMIC_STEP_LENGTH_PER_INTENSITY_M = 0.35  # dynamic_step: the foot lands this far ahead of the support foot at I = 1
-# A dynamic step's single support lasts this at most (longer ones asked for more horizontal
-# force than the contact forces give: the body ran ahead and the foot landed short), and
-# its double support at least the other figure; a longer step stays longer in double support.
-DYNAMIC_SINGLE_SUPPORT_S = 0.8
+# A dynamic step's single support: the half-step less 0.3 s, kept within these (s); its
+# double support the rest, at least DYNAMIC_MIN_DOUBLE_SUPPORT_S. Longer single supports
+# asked for more horizontal force than the contact forces give (the body ran ahead, the foot
+# landed short: 0.8 s at 1.0 s half-steps landed 6 cm shorter than 0.7 s); a fixed 0.7 s fell
+# at 1.1 and 2.0 s half-steps, 0.65 s (0.85 s half-steps) fell.
+DYNAMIC_SINGLE_SUPPORT_S = (0.7, 0.8)
 DYNAMIC_MIN_DOUBLE_SUPPORT_S = 0.2
 DYNAMIC_SWING_LIFT_M = 0.04  # a dynamic step's swing foot at mid-swing
 LANDING_TOLERANCE_M = 0.15  # a dynamic step landing farther than this from its foothold failed
@@ -353,16 +355,18 @@ DESCENT_MPS = 0.05  # a swing foot still in the air after stretching keeps going
 
 
 def dynamic_single_support_s(duration: float) -> float:
-    """s: the single support of a dynamic step of ``duration`` s (see :class:`DynamicStep`)."""
-    return min(DYNAMIC_SINGLE_SUPPORT_S, duration - DYNAMIC_MIN_DOUBLE_SUPPORT_S)
+    """s: the single support of a dynamic step of ``duration`` s (see
+    :data:`DYNAMIC_SINGLE_SUPPORT_S`)."""
+    low, high = DYNAMIC_SINGLE_SUPPORT_S
+    return min(max(duration - 0.3, low), high, duration - DYNAMIC_MIN_DOUBLE_SUPPORT_S)
 
 
 @dataclass(frozen=True)
 class DynamicStep:
     """A scheduled ``dynamic_step`` primitive: ``key`` (its command id); the ``side`` foot
     lifts at ``start`` (s) and lands ``length_m`` ahead of the other foot at
-    :attr:`touchdown`, :data:`DYNAMIC_SINGLE_SUPPORT_S` later or, for a short ``duration``
-    (s), :data:`DYNAMIC_MIN_DOUBLE_SUPPORT_S` before its end; double support for the rest."""
+    :attr:`touchdown`, :func:`dynamic_single_support_s` of its ``duration`` (s) later;
+    double support for the rest."""
 
     key: str
     side: str
@@ -497,12 +501,23 @@ class WalkReflex:
         )
 
     def halt(self, t: float, ankle: np.ndarray | None = None) -> None:
-        """Everything stops at ``t`` (a cancel or ``stand``): the centre of mass stays where
-        its path is now, and a swinging foot goes straight down from ``ankle`` ((3,) m, where
-        it is) until it touches the ground."""
-        here = self.com_target(t)[0]
-        self.com_path = (t, 1.0, here, here)
-        self._end_dynamic()
+        """Everything stops at ``t`` (a cancel or ``stand``). Quasi-static: the centre of
+        mass stays where its path is now, and a swinging foot goes straight down from
+        ``ankle`` ((3,) m, where it is) until it touches the ground. Dynamic (a body in
+        motion cannot stop dead): a foot on its way goes on to its foothold and the
+        reference comes to rest between the feet after it; a foot overdue goes straight
+        down and the reference comes to rest where the feet are."""
+        if self.pattern is not None:
+            footstep = self.footsteps.get(self._swing_key) if self._swing_key is not None else None
+            overdue = footstep is None or t >= footstep.touchdown
+            if overdue:
+                self._swing_key, self._set_down = None, None
+            self.plan(t, [])  # (a foot in the air on time stays in the plan)
+            if not overdue:
+                return
+        else:
+            here = self.com_target(t)[0]
+            self.com_path = (t, 1.0, here, here)
         if self.swing is not None and ankle is not None:
             side = self.swing[0]
             ground = self.balance.anchors[side][2]
@@ -528,8 +543,13 @@ class WalkReflex:
     def plan(self, t: float, steps: list[DynamicStep]) -> None:
         """(Re-)plan the dynamic walk at ``t`` (s) over ``steps`` (the scheduled dynamic
         steps, running or pending, in the order of their starts): a step in the air keeps
-        its foothold, a landed one has it where it landed, the others are placed from the
-        feet before them (:func:`~humanoid_primitives.core.lipm.next_foothold`)."""
+        its foothold (and stays in the plan, scheduled or not: the foot is on its way), a
+        landed one has it where it landed, the others are placed from the feet before them
+        (:func:`~humanoid_primitives.core.lipm.next_foothold`)."""
+        flying = self.footsteps.get(self._swing_key) if self._swing_key is not None else None
+        if flying is not None and all(step.key != self._swing_key for step in steps):
+            duration = flying.end - flying.lift_off
+            steps = [DynamicStep(self._swing_key, flying.side, flying.lift_off, duration, 0.0), *steps]
         balance = self.balance
         position, velocity, _ = self.com_target(t)
         if self.pattern is not None:
@@ -539,6 +559,7 @@ class WalkReflex:
             dcm = position + velocity / np.sqrt(GRAVITY_MPS2 / height)
         feet = {side: balance.sole_centre(side)[:2].copy() for side in SIDES}
         soles = {side: sole.copy() for side, sole in feet.items()}
+        self._landed &= {step.key for step in steps}  # (a later step may reuse a finished one's key)
         footsteps = {}
         for step in steps:
             if step.key == self._swing_key:

@@ -86,6 +86,9 @@ CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point 
 STATIC_WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the quasi-static walk's
 WALK_PRIMITIVES = (*STATIC_WALK_PRIMITIVES, "dynamic_step")  # the walk reflex's targets on the ground
 MAX_START_AHEAD_S = 600.0
+DYNAMIC_MAX_AHEAD_S = 10.0  # a dynamic step starts at most this far ahead (each plan spans it)
+DYNAMIC_FIRST_LEAD_S = 0.5  # the first dynamic step of a walk starts at least this far ahead
+TIME_TOLERANCE_S = 1e-4  # dynamic steps overlapping by less are none (the planner's rounding)
 MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
 
 
@@ -151,6 +154,7 @@ class _Run:
     fallback_reported: bool = False
     in_domain: bool = True  # learned: the last tick's input was inside the training domain
     landing: dict | None = None  # a dynamic step on the ground: where its foot landed, once it has
+    riding: bool = False  # a learned leg bending that started on a dynamic step's swing
 
     @property
     def end(self) -> float:
@@ -237,16 +241,20 @@ class ExecutorCore:
             self._update(command, now)
         elif isinstance(command, protocol.CancelCommand):
             if command.id is None:
-                for run in list(self.runs.values()):
-                    if run.command.id in self.runs:  # (ending a dynamic step may end the later ones)
-                        self._end(run, "aborted", reason="cancelled (all)")
+                self._end_all("cancelled (all)")
             else:
                 self._end(self._running(command.id), "aborted", reason="cancelled")
         else:
             raise TypeError(f"not a primitive command: {command!r}")
         steps = self._dynamic_steps()
-        if steps != steps_before and steps and self.walk is not None and self._walk_started:
+        planned = self.walk is not None and self._walk_started and (steps or self.walk.pattern is not None)
+        if steps != steps_before and planned:  # (no step left: the reference comes to rest)
             self.walk.plan(now, steps)
+
+    def _end_all(self, reason: str) -> None:
+        for run in list(self.runs.values()):
+            if run.command.id in self.runs:  # (ending a dynamic step may end the later ones)
+                self._end(run, "aborted", reason=reason)
 
     def _dynamic_steps(self) -> list[DynamicStep]:
         """The scheduled dynamic steps (running or pending), in the order of their starts."""
@@ -300,33 +308,39 @@ class ExecutorCore:
         self, command: protocol.StartCommand, start: float, duration: float, runs: list[_Run], now: float
     ) -> None:
         """On the ground the quasi-static walk's primitives and dynamic steps exclude each
-        other, and dynamic steps follow each other without overlapping."""
+        other (a leg bending scheduled with dynamic steps rides on their swing), dynamic
+        steps follow each other without overlapping (by more than :data:`TIME_TOLERANCE_S`),
+        the first of a walk starts at least :data:`DYNAMIC_FIRST_LEAD_S` ahead (the
+        pressure moves onto the support foot meanwhile) and none more than
+        :data:`DYNAMIC_MAX_AHEAD_S` ahead."""
 
         def error(name, reason):
             return protocol.ProtocolError(name, reason, command.id)
 
         dynamic = command.primitive == "dynamic_step"
-        rides = command.primitive == "leg_bending"  # may ride on a dynamic step's swing
+        steps = [run for run in runs if run.command.primitive == "dynamic_step"]
+        rides = command.primitive == "leg_bending" and bool(steps)
         for run in runs:
-            if (dynamic and run.command.primitive == "leg_bending") or (
-                rides and run.command.primitive == "dynamic_step"
-            ):
+            if rides and run.command.primitive == "dynamic_step":
                 continue
+            if dynamic and run.command.primitive == "leg_bending" and not (run.started and not run.riding):
+                continue  # a bending that will ride on the step
             if dynamic and run.command.primitive in STATIC_WALK_PRIMITIVES:
                 raise error("primitive", f"{run.label} ({run.command.id}) of the quasi-static walk is scheduled")
             if not dynamic and run.command.primitive == "dynamic_step":
                 raise error("primitive", f"the dynamic step {run.command.id} is scheduled")
-            if (
-                dynamic
-                and run.command.primitive == "dynamic_step"
-                and start < run.end - 1e-6
-                and run.start < start + duration - 1e-6
-            ):
+            overlap = min(run.end, start + duration) - max(run.start, start)
+            if dynamic and run.command.primitive == "dynamic_step" and overlap > TIME_TOLERANCE_S:
                 raise error("start", f"overlaps the dynamic step {run.command.id} ({run.start:.3f} to {run.end:.3f} s)")
         if dynamic:
             low, high = protocol.HALF_STEP_DURATION_RANGE_S["dynamic"]
             if not low <= duration <= high:
                 raise error("duration", f"a dynamic step takes [{low:g}, {high:g}] s, got {duration:g}")
+            if start > now + DYNAMIC_MAX_AHEAD_S:
+                raise error("start", f"a dynamic step starts at most {DYNAMIC_MAX_AHEAD_S:g} s ahead (now {now:.3f} s)")
+            if not steps and start < now + DYNAMIC_FIRST_LEAD_S - TIME_TOLERANCE_S:
+                raise error("start", f"the first dynamic step starts at least {DYNAMIC_FIRST_LEAD_S:g} s ahead "
+                                     f"(now {now:.3f} s)")  # fmt: skip
         pattern = self.walk.pattern
         if not dynamic and not rides and pattern is not None and now < pattern.end:
             raise error("primitive", f"the dynamic walk comes to rest until {pattern.end:.3f} s")
@@ -402,6 +416,9 @@ class ExecutorCore:
             self._walk_started = True
             if self._dynamic_steps():
                 self.walk.plan(t, self._dynamic_steps())
+        for run in list(self.runs.values()):  # a dynamic step ends before the next one starts
+            if run.started and run.command.primitive == "dynamic_step" and self.walk is not None and t >= run.end:
+                self._end_dynamic_step(run)
         for run in list(self.runs.values()):
             if run.command.id in self.runs and not run.started and run.start <= t + 1e-9:
                 if self._dynamic_step_blocked(run):
@@ -436,7 +453,7 @@ class ExecutorCore:
         for run in list(self.runs.values()):
             if not run.started or run.command.id not in self.runs:
                 continue
-            if run.learned and self.walk is not None and self.walk.pattern is not None and not self._riding(run):
+            if run.learned and self.walk is not None and self._dynamic_steps() and not self._riding(run):
                 self._hand_over(run, state)
                 continue
             if run.learned:
@@ -447,8 +464,7 @@ class ExecutorCore:
                 else:
                     learned_sum += float(np.abs(torques).sum())
             elif run.command.primitive == "dynamic_step" and self.walk is not None:
-                if t >= run.end:
-                    self._end_dynamic_step(run)
+                continue  # it ends before the starts
             elif t >= run.instance.activation.end and not self._awaits_completion(run, t):
                 if self._still_swinging(run):  # waited three durations: no touchdown will come
                     self._end(run, "aborted", reason=f"no touchdown within {LEARNED_TIMEOUT_FACTOR:g} × its duration")
@@ -582,8 +598,9 @@ class ExecutorCore:
         if primitive == "weight_transfer":
             walk.transfer(side, intensity, t, run.duration)
             return {"com_target_m": walk.com_path[3].round(4).tolist()}
-        if primitive == "leg_bending" and walk.pattern is not None:
-            return {"rides_on": walk.swing_key} if self._riding(run) else {}
+        if primitive == "leg_bending" and self._dynamic_steps():
+            run.riding = self._riding(run)
+            return {"rides_on": walk.swing_key} if run.riding else {}
         if primitive == "leg_bending":
             walk.bend(side, intensity, t, run.duration)
         elif primitive == "leg_stretching":
@@ -708,8 +725,7 @@ class ExecutorCore:
                     self._end(other, "aborted", reason=f"the dynamic walk stopped with {run.command.id}")
 
     def _restart(self) -> None:
-        for run in list(self.runs.values()):
-            self._end(run, "aborted", reason="the simulation was reset")
+        self._end_all("the simulation was reset")
         self.hold_posture = None
         if self._reference_velocity is not None:
             self._reference_velocity.reset()

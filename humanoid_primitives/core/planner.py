@@ -77,7 +77,7 @@ class WalkPlanner:
         self.steps_planned: int | None = None
         self.steps_completed = 0
         self.intensity = protocol.DEFAULT_STEP_INTENSITY
-        self.duration = protocol.DEFAULT_HALF_STEP_DURATION_S
+        self.duration = protocol.DEFAULT_HALF_STEP_DURATION_S[protocol.DEFAULT_GAIT]
         self.swing_side = first_swing
         self.stop_requested = False
         self._walks = 0
@@ -125,7 +125,7 @@ class WalkPlanner:
             if self.gait == "dynamic":
                 self._enter("stepping")
                 self._steps_issued = 0
-                self._next_start = now + DYNAMIC_FIRST_TRANSFER_S
+                self._next_start = round(now + DYNAMIC_FIRST_TRANSFER_S, 6)
                 return out + self._dynamic_step()
             return out + self._double_support(now)
         if not self.walking:
@@ -227,7 +227,7 @@ class WalkPlanner:
         """The next dynamic step (and arm swing), timed where the one before ends."""
         start, side = self._next_start, self._dynamic_side(self._steps_issued)
         self._steps_issued += 1
-        self._next_start = start + self.duration
+        self._next_start = round(start + round(self.duration, 4), 6)  # from the start and duration as sent
         number = self._steps_issued
         out = [self._issue(f"step{number}", "dynamic_step", side, self.intensity, self.duration, start)]
         if self.learned_swing:

@@ -331,7 +331,7 @@ def parse_primitive_command(text: str | bytes) -> PrimitiveCommand:
 DEFAULT_STEP_INTENSITY = 1.0
 GAITS = ("static", "dynamic")  # the quasi-static walk of the paper, the pendulum walk of dynamic steps
 DEFAULT_GAIT = "dynamic"
-DEFAULT_HALF_STEP_DURATION_S = {"static": 2.5, "dynamic": 0.9}
+DEFAULT_HALF_STEP_DURATION_S = {"static": 2.5, "dynamic": 1.0}
 HALF_STEP_DURATION_RANGE_S = {"static": (1.0, MAX_DURATION_S), "dynamic": (0.9, 2.0)}
 MAX_WALK_STEPS = 10_000
 
