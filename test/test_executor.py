@@ -299,7 +299,7 @@ def test_a_dynamic_step_whose_foot_has_not_landed_by_its_end_stops_the_walk(monk
 def test_the_learned_bending_rides_on_a_dynamic_step_and_hands_the_foot_over():
     schedule = dynamic_steps(("s1", "left", 1.5), ("s2", "right", 2.5))
     schedule["commands"].insert(1, {"id": "b1", "primitive": "leg_bending", "side": "left", "intensity": 0.8,
-                                    "duration": 0.4, "start": 1.5})  # fmt: skip
+                                    "duration": 0.35, "start": 1.5})  # half of the 0.7 s single support  # fmt: skip
     schedule["commands"].append({"id": "b9", "primitive": "leg_bending", "side": "right", "intensity": 0.8,
                                  "duration": 0.4, "start": 2.0})  # no right dynamic step lifts then  # fmt: skip
     fell, _, statuses, core = run({300: schedule}, 4.0)
@@ -307,7 +307,7 @@ def test_the_learned_bending_rides_on_a_dynamic_step_and_hands_the_foot_over():
     by_id = {(s["id"], s["status"]): s for s in statuses}
     assert by_id[("b1", "started")]["rides_on"] == "s1"
     handed = by_id[("b1", "finished")]
-    assert handed["result"]["handed_over"] and handed["t"] == pytest.approx(1.9, abs=0.002), "at the set-down"
+    assert handed["result"]["handed_over"] and handed["t"] == pytest.approx(1.85, abs=0.002), "at the set-down"
     assert handed["result"]["ankle_target_error_m"] < 0.03
     assert by_id[("s1", "finished")]["result"]["landing_error_m"] < 0.12
     assert "no dynamic step lifts" in by_id[("b9", "aborted")]["reason"]

@@ -14,7 +14,7 @@ def test_four_dynamic_half_steps_walk_at_the_pace_of_the_goal():
     assert summary["outcome"] == "finished" and not summary["fell"], summary
     assert summary["steps_completed"] == 4 and summary["touchdowns"] == ["left", "right", "left", "right"]
     assert summary["distance_m"] > 1.0, "four steps 0.35 m ahead of the other foot, the first one's half"
-    assert summary["duration_s"] == 4.6, "the first step 1 s after the command, then one each 0.9 s"
+    assert summary["duration_s"] == 5.0, "the first step 1 s after the command, then one a second"
     assert abs(summary["lateral_drift_m"]) < 0.06
 
 
