@@ -82,7 +82,8 @@ primitives:
   dynamic_step:
     description: >
       A half-step of the dynamic walk: the {side} foot lifts and lands intensity × 0.35 m
-      ahead of the {other} foot at 80 % of the duration (double support for the rest), while
+      ahead of the {other} foot after a single support of the duration less 0.3 s, within
+      0.7-0.8 s (double support for the rest, at least 0.2 s), while
       the centre of mass follows the linear inverted pendulum over all scheduled steps
       instead of stopping over each foot (the balance reflex's dynamic walk); the hips turn
       as a full step's legs do.

@@ -12,8 +12,20 @@ from humanoid_primitives.core.robot_model import other_side
 SOLES = {"left": np.array([0.04, 0.09]), "right": np.array([0.04, -0.09])}
 
 
+def regular_footsteps(soles, first_swing, start, n_steps, length_m, single_support_s, double_support_s):
+    """``n_steps`` half-steps of ``length_m``, the sides alternating from ``first_swing``."""
+    feet = {side: np.asarray(sole, float).copy() for side, sole in soles.items()}
+    planned, t, side = [], start, first_swing
+    for _ in range(n_steps):
+        foothold = lipm.next_foothold(feet, side, length_m)
+        end = t + single_support_s + double_support_s
+        planned.append(lipm.Footstep(side, t, t + single_support_s, end, foothold))
+        feet[side], t, side = foothold, end, other_side(side)
+    return planned
+
+
 def steps(start: float = 2.0, n: int = 4, length: float = 0.3) -> list[lipm.Footstep]:
-    return lipm.regular_footsteps(SOLES, "left", start, n, length, 0.8, 0.2)
+    return regular_footsteps(SOLES, "left", start, n, length, 0.8, 0.2)
 
 
 def pattern(**overrides) -> lipm.LipmPattern:
@@ -87,5 +99,5 @@ def test_footsteps_out_of_order_are_refused():
     first, second = steps(n=2)
     with pytest.raises(ValueError, match=r"footsteps\[1\]"):
         pattern(footsteps=[second, first])
-    with pytest.raises(ValueError, match="first_swing"):
-        lipm.regular_footsteps(SOLES, "middle", 0.0, 2, 0.3, 0.8, 0.2)
+    with pytest.raises(ValueError, match=r"footsteps\[0\].side"):
+        pattern(footsteps=[lipm.Footstep("middle", 2.0, 2.8, 3.0, np.zeros(2))])

@@ -553,15 +553,18 @@ class ExecutorCore:
         if run.ticks == 0:
             self._end(run, "aborted", reason=f"no dynamic step lifts the {side} foot to ride on")
             return
-        leg = self.leg_bending.legs[side]
-        q_leg = state.q[run.joints]
-        error = float(np.linalg.norm(leg.ankle_position(q_leg) - self.leg_bending.target(side, run.intensity)))
         swing = self.walk.swing
         if swing is not None and swing[0] == side:
             self.walk.set_down_from(self.walk.balance.ankle(side, state), state.time_s)
-        result = {"ankle_target_error_m": round(error, 5), "t_prim_s": round(state.time_s - run.start, 4),
-                  "handed_over": True, "fallback_share": round(run.fallback_ticks / max(run.ticks, 1), 4)}  # fmt: skip
-        self._end(run, "finished", result=result)
+        self._end(run, "finished", result=self._bending_result(run, state, handed_over=True))
+
+    def _bending_result(self, run: _Run, state: SimState, **extra) -> dict:
+        """What a learned leg bending reached: its ankle from the target, time, fallback share."""
+        side = run.command.side
+        ankle = self.leg_bending.legs[side].ankle_position(state.q[run.joints])
+        error = float(np.linalg.norm(ankle - self.leg_bending.target(side, run.intensity)))
+        return {"ankle_target_error_m": round(error, 5), "t_prim_s": round(state.time_s - run.start, 4), **extra,
+                "fallback_share": round(run.fallback_ticks / max(run.ticks, 1), 4)}  # fmt: skip
 
     def _dynamic_landing(self, run: _Run, state: SimState) -> None:
         """A dynamic step's foot has landed: re-plan from the feet as they stand, or abort
@@ -690,16 +693,8 @@ class ExecutorCore:
         elapsed = state.time_s - run.start
         settled = elapsed >= run.duration and float(np.linalg.norm(velocity)) < SETTLED_ANKLE_SPEED_MPS
         if settled or elapsed >= LEARNED_TIMEOUT_FACTOR * run.duration:
-            leg = self.leg_bending.legs[side]
-            error = float(np.linalg.norm(leg.ankle_position(q_leg) - self.leg_bending.target(side, run.intensity)))
             self.hold_posture[joints] = q_leg
-            result = {
-                "ankle_target_error_m": round(error, 5),
-                "t_prim_s": round(elapsed, 4),
-                "settled": bool(settled),
-                "fallback_share": round(run.fallback_ticks / max(run.ticks, 1), 4),
-            }
-            self._end(run, "finished", result=result)
+            self._end(run, "finished", result=self._bending_result(run, state, settled=bool(settled)))
         return torques, not in_domain
 
     def _end(self, run: _Run, status: str, **fields) -> None:

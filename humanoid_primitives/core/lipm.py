@@ -55,31 +55,6 @@ def next_foothold(feet: dict[str, np.ndarray], side: str, length_m: float) -> np
     return np.array([feet[other_side(side)][0] + length_m, feet[side][1]])
 
 
-def regular_footsteps(
-    soles: dict[str, np.ndarray],
-    first_swing: str,
-    start: float,
-    n_steps: int,
-    length_m: float,
-    single_support_s: float,
-    double_support_s: float,
-) -> list[Footstep]:
-    """``n_steps`` half-steps of ``length_m`` from the feet at ``soles`` (side -> (2,) m),
-    the sides alternating from ``first_swing``, the first lifting at ``start`` (s)."""
-    if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 0:
-        raise ValueError(f"n_steps must be a non-negative integer, got {n_steps!r}")
-    if first_swing not in SIDES:
-        raise ValueError(f"first_swing must be one of {SIDES}, got {first_swing!r}")
-    feet = {side: np.asarray(soles[side], float)[:2].copy() for side in SIDES}
-    steps, t, side = [], float(start), first_swing
-    for _ in range(int(n_steps)):
-        foothold = next_foothold(feet, side, length_m)
-        steps.append(Footstep(side, t, t + single_support_s, t + single_support_s + double_support_s, foothold))
-        feet[side] = foothold
-        t, side = steps[-1].end, other_side(side)
-    return steps
-
-
 class LipmPattern:
     """The centre-of-mass reference from ``start`` (s) over ``footsteps`` (see the module text).
 

@@ -34,13 +34,16 @@ domain (the executor then drives those joints by the computed-torque law).
 
 ``/walk_commands`` (to the planner)::
 
-    {"v": 1, "op": "walk", "id": "w1", "steps": 4, "intensity": 0.8, "duration": 3.4}
+    {"v": 1, "op": "walk", "id": "w1", "steps": 4, "intensity": 0.8, "duration": 1.2}
+    {"v": 1, "op": "walk", "id": "w2", "steps": 4, "gait": "static", "duration": 3.4}
     {"v": 1, "op": "set", "intensity": 0.6}       (applies from the next primitive on)
-    {"v": 1, "op": "stop"}                        (finish the half-step, stand in double support)
+    {"v": 1, "op": "stop"}                        (finish the step(s) issued, come to rest)
     {"v": 1, "op": "stand"}                       (cancel everything now, back to standing)
 
-``steps`` is the number of half-steps (omitted or null: until stopped); ``intensity`` the
-step intensity (0, 1]; ``duration`` s per half-step (double support plus swing). The
+``steps`` is the number of half-steps (omitted or null: until stopped); ``gait`` one of
+:data:`GAITS` (default :data:`DEFAULT_GAIT`); ``intensity`` the step intensity (0, 1];
+``duration`` s per half-step (double support plus swing), within the gait's
+:data:`HALF_STEP_DURATION_RANGE_S`. The
 planner answers on ``/walk_status`` with the same statuses as the executor plus ``step``
 (a half-step completed) and ``stopped``.
 """
