@@ -86,9 +86,13 @@ class ExecutorNode(Node):
         self._effort_pub = self.create_publisher(JointState, "/effort_commands", messages.LATEST_VALUE_QOS)
         self._status_pub = self.create_publisher(String, "/primitive_status", STATUS_QOS)
         self._diagnostics_pub = self.create_publisher(String, "/executor_diagnostics", 10)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, messages.LATEST_VALUE_QOS)
+        # the base and the contacts first: the simulator publishes them before the joints of a
+        # step, and callbacks ready in one wake run in the order of their subscriptions, so a
+        # state is assembled with the pelvis of its own step (with /joint_states first, 1340
+        # of 3000 states of a lockstep walk had the pelvis of the step before; now 0 of 3000)
         self.create_subscription(Odometry, "/base_state", self._on_base_state, messages.LATEST_VALUE_QOS)
         self.create_subscription(Float64MultiArray, "/foot_contacts", self._on_contacts, messages.LATEST_VALUE_QOS)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, messages.LATEST_VALUE_QOS)
         self.create_subscription(String, "/primitive_commands", self._on_command, COMMAND_QOS)
         if diagnostics_period > 0:
             self.create_timer(diagnostics_period, self._publish_diagnostics)
