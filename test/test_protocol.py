@@ -310,3 +310,9 @@ def test_dynamic_steps_follow_each_other_as_sent_whatever_the_rounding():
                      "primitive")[0]  # fmt: skip
     second = statuses(planner.on_status({"id": first["id"], "status": "started"}, 1.2), "primitive")[0]
     assert second["start"] == round(first["start"] + first["duration"], 6)
+
+
+def test_a_walk_too_slow_for_the_default_gait_is_told_which_gait_takes_it():
+    with pytest.raises(protocol.ProtocolError) as caught:
+        protocol.parse_walk_command('{"v": 1, "op": "walk", "duration": 2.5}')
+    assert caught.value.field == "duration" and '"gait": "static" takes [1, 60]' in caught.value.reason

@@ -376,7 +376,16 @@ def parse_walk_command(text: str | bytes) -> WalkCommand:
     intensity = fields.number("intensity", 0.0, 1.0, low_open=True)
     low, high = HALF_STEP_DURATION_RANGE_S[gait or DEFAULT_GAIT] if op == "walk" else (
         min(r[0] for r in HALF_STEP_DURATION_RANGE_S.values()), MAX_DURATION_S)  # fmt: skip
-    duration = fields.number("duration", low, high)
+    try:
+        duration = fields.number("duration", low, high)
+    except ProtocolError as error:
+        if op != "walk" or gait is not None:
+            raise
+        others = ", ".join(f'"gait": "{g}" takes [{r[0]:g}, {r[1]:g}]' for g, r in HALF_STEP_DURATION_RANGE_S.items()
+                           if g != DEFAULT_GAIT)  # fmt: skip
+        raise ProtocolError(
+            "duration", f"{error.reason} for the default {DEFAULT_GAIT} gait ({others})", identifier
+        ) from None
     if op == "set" and intensity is None and duration is None:
         raise fields.error("intensity", "a set needs intensity or duration")
     return WalkCommand(op, identifier, steps, intensity, duration, gait)
