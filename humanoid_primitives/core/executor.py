@@ -154,7 +154,7 @@ class _Run:
     fallback_reported: bool = False
     in_domain: bool = True  # learned: the last tick's input was inside the training domain
     landing: dict | None = None  # a dynamic step on the ground: where its foot landed, once it has
-    riding: bool = False  # a learned leg bending that started on a dynamic step's swing
+    riding: bool = False  # a leg bending started while dynamic steps were scheduled: it rides on their swing
 
     @property
     def end(self) -> float:
@@ -333,9 +333,7 @@ class ExecutorCore:
             if dynamic and run.command.primitive == "dynamic_step" and overlap > TIME_TOLERANCE_S:
                 raise error("start", f"overlaps the dynamic step {run.command.id} ({run.start:.3f} to {run.end:.3f} s)")
         if dynamic:
-            low, high = protocol.HALF_STEP_DURATION_RANGE_S["dynamic"]
-            if not low <= duration <= high:
-                raise error("duration", f"a dynamic step takes [{low:g}, {high:g}] s, got {duration:g}")
+            protocol.check_half_step_duration("dynamic", duration, command.id)
             if start > now + DYNAMIC_MAX_AHEAD_S:
                 raise error("start", f"a dynamic step starts at most {DYNAMIC_MAX_AHEAD_S:g} s ahead (now {now:.3f} s)")
             if not steps and start < now + DYNAMIC_FIRST_LEAD_S - TIME_TOLERANCE_S:
@@ -414,8 +412,9 @@ class ExecutorCore:
         if fresh:  # before any walk primitive starts
             self.walk.reset(state)
             self._walk_started = True
-            if self._dynamic_steps():
-                self.walk.plan(t, self._dynamic_steps())
+            steps = self._dynamic_steps()
+            if steps:
+                self.walk.plan(t, steps)
         for run in list(self.runs.values()):  # a dynamic step ends before the next one starts
             if run.started and run.command.primitive == "dynamic_step" and self.walk is not None and t >= run.end:
                 self._end_dynamic_step(run)
@@ -453,7 +452,7 @@ class ExecutorCore:
         for run in list(self.runs.values()):
             if not run.started or run.command.id not in self.runs:
                 continue
-            if run.learned and self.walk is not None and self._dynamic_steps() and not self._riding(run):
+            if run.learned and run.riding and not self._riding(run):
                 self._hand_over(run, state)
                 continue
             if run.learned:
@@ -602,8 +601,8 @@ class ExecutorCore:
             walk.transfer(side, intensity, t, run.duration)
             return {"com_target_m": walk.com_path[3].round(4).tolist()}
         if primitive == "leg_bending" and self._dynamic_steps():
-            run.riding = self._riding(run)
-            return {"rides_on": walk.swing_key} if run.riding else {}
+            run.riding = True  # (with no swing of its side to ride on, it is aborted this tick)
+            return {"rides_on": walk.swing_key} if self._riding(run) else {}
         if primitive == "leg_bending":
             walk.bend(side, intensity, t, run.duration)
         elif primitive == "leg_stretching":
