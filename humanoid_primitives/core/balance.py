@@ -520,10 +520,17 @@ class WalkReflex:
             self.com_path = (t, 1.0, here, here)
         if self.swing is not None and ankle is not None:
             side = self.swing[0]
-            ground = self.balance.anchors[side][2]
-            foot = np.array([ankle[0], ankle[1], ground])
-            lift = max(float(ankle[2] - ground), 0.0)
-            self.swing = (side, "stretching", FootPath(t, 0.5, foot, foot.copy(), lift, 0.0, DESCENT_MPS))
+            self.swing = (side, "stretching", self._set_down_path(side, ankle, t, 0.5))
+
+    def _set_down_path(self, side: str, ankle: np.ndarray, t: float, duration: float,
+                       end: np.ndarray | None = None) -> FootPath:  # fmt: skip
+        """A swing foot's path from ``ankle`` ((3,) m, where it is at ``t``) down to the
+        ground at ``end`` ((3,) m; default: straight below) in ``duration`` s, then on
+        down until it lands."""
+        ground = self.balance.anchors[side][2]
+        start = np.array([ankle[0], ankle[1], ground])
+        lift = max(float(ankle[2] - ground), 0.0)
+        return FootPath(t, duration, start, start.copy() if end is None else end.copy(), lift, 0.0, DESCENT_MPS)
 
     def touched_down(self, state: SimState) -> str | None:
         """The side of a stretching foot that has just landed (it then stands), else None."""
@@ -596,12 +603,8 @@ class WalkReflex:
         if self.swing is None or self.swing[1] != "stretching":
             return
         side, _, path = self.swing
-        ground = self.balance.anchors[side][2]
-        start = np.asarray(ankle, float).copy()
-        lift = max(float(start[2] - ground), 0.0)
-        start[2] = ground
         remaining = max(path.t0 + path.duration - t, 1e-3)
-        self.swing = (side, "stretching", FootPath(t, remaining, start, path.end.copy(), lift, 0.0, DESCENT_MPS))
+        self.swing = (side, "stretching", self._set_down_path(side, ankle, t, remaining, path.end))
 
     def landing_error_m(self, key: str) -> float:
         """m: a landed dynamic step's sole centre from its foothold."""
