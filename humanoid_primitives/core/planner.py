@@ -131,13 +131,8 @@ class WalkPlanner:
         if not self.walking:
             raise protocol.ProtocolError("op", f"no walk in progress to {command.op}", command.id)
         if command.op == "set":
-            low, high = protocol.HALF_STEP_DURATION_RANGE_S[self.gait]
-            if command.duration is not None and not low <= command.duration <= high:
-                raise protocol.ProtocolError(
-                    "duration",
-                    f"the {self.gait} walk takes [{low:g}, {high:g}] s, got {command.duration:g}",
-                    command.id,
-                )
+            if command.duration is not None:
+                protocol.check_half_step_duration(self.gait, command.duration, command.id)
             self.intensity = command.intensity if command.intensity is not None else self.intensity
             self.duration = command.duration if command.duration is not None else self.duration
             return [("walk", self._status("accepted", now, op="set", intensity=self.intensity, duration=self.duration))]

@@ -339,6 +339,15 @@ HALF_STEP_DURATION_RANGE_S = {"static": (1.0, MAX_DURATION_S), "dynamic": (0.9, 
 MAX_WALK_STEPS = 10_000
 
 
+def check_half_step_duration(gait: str, duration: float, identifier: str | None = None) -> None:
+    """ProtocolError (field ``duration``) for a half-step ``duration`` (s) out of ``gait``'s
+    :data:`HALF_STEP_DURATION_RANGE_S`."""
+    low, high = HALF_STEP_DURATION_RANGE_S[gait]
+    if not low <= duration <= high:
+        raise ProtocolError("duration", f"the {gait} gait takes [{low:g}, {high:g}] s per half-step, got {duration:g}",
+                            identifier)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class WalkCommand:
     """``op`` walk, set, stop or stand. For walk: ``steps`` half-steps (None: until
