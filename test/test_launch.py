@@ -165,16 +165,21 @@ def test_the_walk_scenario_prints_a_summary_and_writes_a_report_a_recording_and_
         assert (tmp_path / figure).stat().st_size > 10_000, output[-2000:]
 
 
+def walk_on_the_ground(tmp_path, steps: int, gait: str) -> dict:
+    """The ``--walk`` scenario through the launched graph, without figures: its report."""
+    report = tmp_path / "walk.json"
+    launcher = start_launcher("--walk", str(steps), "--gait", gait, "--report", str(report), "--output", str(tmp_path),
+                              "--no-figures")  # fmt: skip
+    output, _ = launcher.communicate(timeout=300)
+    assert launcher.returncode == 0, output[-3000:]
+    return json.loads(report.read_text())
+
+
 @pytest.mark.slow
 def test_two_half_steps_on_the_ground_through_the_launched_graph(tmp_path):
     """The paper's walk (section IV.C): two half-steps on the ground, all torques from the
     executor's primitives, nothing holding the robot up."""
-    report = tmp_path / "walk.json"
-    launcher = start_launcher("--walk", "2", "--gait", "static", "--report", str(report), "--output", str(tmp_path),
-                              "--no-figures")  # fmt: skip
-    output, _ = launcher.communicate(timeout=300)
-    assert launcher.returncode == 0, output[-3000:]
-    summary = json.loads(report.read_text())
+    summary = walk_on_the_ground(tmp_path, 2, "static")
     assert summary["outcome"] == "finished" and summary["steps_completed"] == 2 and not summary["fell"]
     assert summary["touchdowns"] == ["left", "right"], "the feet alternate"
     assert summary["distance_m"] > 0.1, "the pelvis moves forward"
@@ -186,12 +191,7 @@ def test_two_half_steps_on_the_ground_through_the_launched_graph(tmp_path):
 def test_the_dynamic_walk_through_the_launched_graph(tmp_path):
     """Four dynamic half-steps, timed by the planner one step ahead, on the executor's
     pendulum reference: no fall, the feet alternate, 0.3 m a step."""
-    report = tmp_path / "walk.json"
-    launcher = start_launcher("--walk", "4", "--gait", "dynamic", "--report", str(report), "--output", str(tmp_path),
-                              "--no-figures")  # fmt: skip
-    output, _ = launcher.communicate(timeout=300)
-    assert launcher.returncode == 0, output[-3000:]
-    summary = json.loads(report.read_text())
+    summary = walk_on_the_ground(tmp_path, 4, "dynamic")
     assert summary["outcome"] == "finished" and summary["steps_completed"] == 4 and not summary["fell"]
     assert summary["touchdowns"] == ["left", "right", "left", "right"]
     assert summary["distance_m"] > 1.0 and summary["step_length_m"] > 0.28
