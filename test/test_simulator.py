@@ -171,3 +171,35 @@ def test_a_failed_start_leaves_no_physics_server_behind(monkeypatch, module_name
     with pytest.raises(ValueError, match="does not load"):
         HumanoidSim() if module_name == "simulator" else module.RigidBodyDynamics()
     assert len(clients) == 1 and not pybullet.getConnectionInfo(clients[0])["isConnected"]
+
+
+def _momentum_x(sim) -> float:
+    """kg·m/s: the robot's total momentum along x (the sum over its links)."""
+    pb, body = sim._pb, sim.robot_id
+    links = list(range(pb.getNumJoints(body)))
+    momentum = pb.getDynamicsInfo(body, -1)[0] * pb.getBaseVelocity(body)[0][0]
+    for i, link in zip(links, pb.getLinkStates(body, links, computeLinkVelocity=1)):
+        momentum += pb.getDynamicsInfo(body, i)[0] * link[6][0]
+    return momentum
+
+
+def test_a_push_gives_its_impulse_and_then_stops(sim):
+    sim.reset(sim.model.standing_posture())
+    pybullet.resetBasePositionAndOrientation(sim.robot_id, [0, 0, 3.0], [0, 0, 0, 1], physicsClientId=sim.client_id)
+    zeros = np.zeros(sim.model.n_joints)
+    sim.step(zeros)
+    before = _momentum_x(sim)  # in the air: only the push changes the horizontal momentum
+    sim.push([70.0, 0.0, 0.0], 0.1)
+    for _ in range(100):
+        sim.step(zeros)
+    assert _momentum_x(sim) - before == pytest.approx(7.0, rel=1e-3), "70 N for 0.1 s"
+    for _ in range(100):
+        sim.step(zeros)
+    assert _momentum_x(sim) - before == pytest.approx(7.0, rel=1e-3), "and nothing after"
+
+
+@pytest.mark.parametrize("force, duration", [([1.0, 2.0], 0.1), ([np.nan, 0, 0], 0.1), ([1, 0, 0], 0.0),
+                                             ([1, 0, 0], math.inf), ([1, 0, 0], True)])  # fmt: skip
+def test_a_bad_push_is_refused(sim, force, duration):
+    with pytest.raises(ValueError, match="push"):
+        sim.push(force, duration)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import os
 import sys
 from dataclasses import dataclass, field, fields
@@ -156,6 +157,7 @@ class HumanoidSim:
         self._tau = np.zeros(self._n)
         self._steps = 0
         self._kinematics_stale = True
+        self._push: tuple[np.ndarray, float] | None = None  # force (3,) N, until (s)
         try:
             self._load_world()
             self.reset()
@@ -261,6 +263,7 @@ class HumanoidSim:
             self._disable_motors()
         self._tau = np.zeros(self._n)
         self._steps = 0
+        self._push = None
         self._kinematics_stale = True  # poses were set by hand: link frames need updating
         self._pb.performCollisionDetection()  # contacts of the new pose, not the old one
         return self.read_state()
@@ -278,8 +281,20 @@ class HumanoidSim:
             raise ValueError(f"non-finite torque at {', '.join(bad)}")
         return np.clip(tau, -self.effort_limits, self.effort_limits)
 
+    def push(self, force_n, duration_s: float) -> None:
+        """A disturbance: ``force_n`` ((3,) N, world frame) on the pelvis at its centre of
+        mass for ``duration_s`` s from now (the steps that start within it), replacing any
+        push still going on. For tests and benchmarks of disturbance rejection."""
+        force = np.asarray(force_n, dtype=float)
+        if force.shape != (3,) or not np.all(np.isfinite(force)):
+            raise ValueError(f"push force must be 3 finite values (N), got {force_n!r}")
+        if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or not 0 < duration_s < math.inf:
+            raise ValueError(f"push duration must be a positive number of seconds, got {duration_s!r}")
+        self._push = (force, self.time_s + float(duration_s))
+
     def step(self, tau: np.ndarray) -> np.ndarray:
-        """Apply ``tau`` ((n_joints,) N·m) for one time step and advance the physics.
+        """Apply ``tau`` ((n_joints,) N·m) for one time step and advance the physics
+        (and a :meth:`push` going on).
 
         Returns the torques actually applied (clamped to the effort limits).
         """
@@ -289,6 +304,13 @@ class HumanoidSim:
         self._pb.setJointMotorControlArray(
             self.robot_id, self._joint_ids, pybullet.TORQUE_CONTROL, forces=applied.tolist()
         )
+        if self._push is not None:
+            force, until = self._push
+            if self.time_s < until - 1e-9:  # pybullet clears external forces after every step
+                position = self._pb.getBasePositionAndOrientation(self.robot_id)[0]
+                self._pb.applyExternalForce(self.robot_id, -1, force.tolist(), position, pybullet.WORLD_FRAME)
+            else:
+                self._push = None
         self._pb.stepSimulation()
         self._tau = applied
         self._steps += 1
