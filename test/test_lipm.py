@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from humanoid_primitives.core import lipm
+from humanoid_primitives.core.balance import FootPath
 from humanoid_primitives.core.robot_model import other_side
 
 SOLES = {"left": np.array([0.04, 0.09]), "right": np.array([0.04, -0.09])}
@@ -101,3 +102,10 @@ def test_footsteps_out_of_order_are_refused():
         pattern(footsteps=[second, first])
     with pytest.raises(ValueError, match=r"footsteps\[0\].side"):
         pattern(footsteps=[lipm.Footstep("middle", 2.0, 2.8, 3.0, np.zeros(2))])
+
+
+def test_a_reaimed_swing_path_goes_on_from_where_its_reference_is():
+    path = FootPath(1.0, 0.4, np.array([0.0, 0.1, 0.07]), np.array([0.3, 0.1, 0.07]), 0.04, 0.0)
+    reaimed = path.reaimed(1.1, np.array([0.2, 0.2]))
+    np.testing.assert_allclose(reaimed.at(1.1), path.at(1.1), atol=1e-12)
+    np.testing.assert_allclose(reaimed.at(1.4), [0.2, 0.2, 0.07], atol=1e-12)

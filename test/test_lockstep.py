@@ -37,3 +37,30 @@ def test_a_change_of_step_mid_walk_is_followed():
     lengths = [b - a for a, b in zip(landings, landings[1:])]
     assert lengths[-1] < 0.8 * lengths[1], f"shorter steps after the change: {lengths}"
     assert len(steps) == 6
+
+
+def _pushed_walk(force_n, at_s: float, step_adjustment: bool):
+    """Seven dynamic half-steps, the pelvis pushed for 0.1 s at ``at_s``."""
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+
+        def push(state, record):
+            if abs(state.time_s - at_s) < 0.5 * sim.time_step:
+                sim.push(force_n, 0.1)
+            return []
+
+        walk = {"v": 1, "op": "walk", "steps": 7}
+        return walk_in_process(sim, walk, timeout_s=25.0, step_adjustment=step_adjustment, on_tick=push)
+
+
+def test_a_push_is_caught_by_moving_the_flying_foot():
+    """Backwards, 150 N for 0.1 s 0.3 s into the fifth half-step's single support: the
+    walk without step adjustment falls (benchmarks/push_recovery.py); with it the left
+    foot lands shorter, the next steps go on from there, and the walk finishes."""
+    force, at_s = (-150.0, 0.0, 0.0), 6.8
+    caught = _pushed_walk(force, at_s, step_adjustment=True)
+    summary = caught.summary
+    assert summary["outcome"] == "finished" and not summary["fell"], summary
+    fifth = next(s for s in caught.record.primitive_statuses if s["status"] == "finished" and s["id"].endswith("step5"))
+    assert fifth["result"]["step_adjustment_m"][0] < -0.08, fifth
+    assert fifth["result"]["landing_error_m"] < 0.05, "it lands where the adjustment sent it"
+    assert not _pushed_walk(force, at_s, step_adjustment=False).summary["steps_completed"] == 7

@@ -29,7 +29,8 @@ swing foot's path.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import nnls
@@ -94,6 +95,19 @@ class FootPath:
         point[2] += self.lift_from_m + progress(self.vertical_window) * (self.lift_to_m - self.lift_from_m)
         point[2] -= self.descent_mps * max(t - self.t0 - self.duration, 0.0)
         return point
+
+    def reaimed(self, t: float, end_xy: np.ndarray) -> FootPath:
+        """The same segment towards ``end_xy`` ((2,) m) instead, through the same point at
+        ``t``: its start moves so that the reference does not jump."""
+        u = (t - self.t0) / self.duration
+        window = self.horizontal_window
+        done = float(s_profile((u - window[0]) / (window[1] - window[0]))[0])
+        start, end = self.start.copy(), self.end.copy()
+        end[:2] = end_xy
+        if done < 1.0:
+            here = self.start[:2] + done * (self.end[:2] - self.start[:2])
+            start[:2] = (here - done * end[:2]) / (1.0 - done)
+        return replace(self, start=start, end=end)
 
 
 @dataclass
@@ -346,6 +360,20 @@ DYNAMIC_SINGLE_SUPPORT_S = (0.7, 0.8)
 DYNAMIC_MIN_DOUBLE_SUPPORT_S = 0.2
 DYNAMIC_SWING_LIFT_M = 0.04  # a dynamic step's swing foot at mid-swing
 LANDING_TOLERANCE_M = 0.15  # a dynamic step landing farther than this from its foothold failed
+# Step adjustment (see WalkReflex.adjust_step): once a push is detected (the DCM offset it
+# gave beyond STEP_ADJUSTMENT_DETECTION_M, x and y), the flying foot's foothold moves by the
+# DCM error it would meet at touchdown beyond what the support foot's centre of pressure can
+# absorb (STEP_ADJUSTMENT_ZMP_MARGIN_M from the sole centre: the sole reaches 9 cm forward
+# and back, 3.8 cm to the sides), within these bounds (m), until STEP_ADJUSTMENT_FREEZE_S
+# before touchdown.
+STEP_ADJUSTMENT_DETECTION_M = np.array([0.04, 0.02])
+STEP_ADJUSTMENT_ZMP_MARGIN_M = np.array([0.06, 0.025])
+STEP_ADJUSTMENT_MEMORY_S = 0.5
+STEP_ADJUSTMENT_OBSERVATION_S = 0.009  # at least this between observations (the refreshes come every 10 ms)
+STEP_ADJUSTMENT_FORWARD_M = (-0.25, 0.20)  # back, forward of the planned foothold
+STEP_ADJUSTMENT_OUTWARD_M = 0.15  # away from the support foot's line
+STEP_MIN_WIDTH_M = 0.12  # inwards at most to this distance from the support foot's line
+STEP_ADJUSTMENT_FREEZE_S = 0.1
 # The walk reflex's crouch, both gaits: with the kinematic walk's 0.5 rad the dynamic walk's
 # legs ran out of length in long double supports (at 1.2-2.0 s per half-step it fell within
 # a few steps; with 0.7 rad it walked 20 of 20 at every duration tried).
@@ -406,8 +434,9 @@ class WalkReflex:
       "stretching"); touchdown as for leg stretching.
     """
 
-    def __init__(self, balance: ContactForceBalance) -> None:
+    def __init__(self, balance: ContactForceBalance, step_adjustment: bool = True) -> None:
         self.balance = balance
+        self.adjusts_steps = step_adjustment  # see adjust_step
         self.com_path = (0.0, 1.0, np.zeros(2), np.zeros(2))  # t0, duration, start, end
         self.support: tuple[str, ...] = SIDES
         self.swing: tuple[str, str, FootPath] | None = None  # side, "bending" | "stretching", path
@@ -418,6 +447,13 @@ class WalkReflex:
         self._swing_key: str | None = None  # the dynamic step whose foot is in the air
         self._set_down: FootPath | None = None  # its second half
         self._landed: set[str] = set()  # dynamic steps whose foot has landed
+        self._planned_foothold = np.zeros(2)  # (2,) m, the flying step's foothold before adjustment
+        self.step_adjustment = np.zeros(2)  # (2,) m, how far adjust_step moved it
+        self._reference_shift = np.zeros(2)  # (2,) m, the landed step's adjustment: the next plan moves with it
+        self._observed: tuple | None = None  # t, centre of mass, DCM, pressure at the last observation
+        self.disturbance_dcm = np.zeros(2)  # (2,) m, what a push added to the DCM (see adjust_step)
+        self.pushed = False  # a push was detected and not yet caught by a step
+        self._filtered_reference_velocity: np.ndarray | None = None  # (2,) m/s, low-passed as the measured one
 
     def reset(self, state: SimState) -> None:
         """Stand where the robot is: the feet as they stand, the centre of mass held."""
@@ -544,6 +580,9 @@ class WalkReflex:
         if self._swing_key is not None:
             self._landed.add(self._swing_key)
             self._swing_key = None
+            self._reference_shift = self.step_adjustment.copy()
+            if np.any(self.step_adjustment):
+                self.disturbance_dcm, self.pushed = np.zeros(2), False  # caught by this step
         return side
 
     # ------------------------------------------------------------ dynamic walk
@@ -564,6 +603,8 @@ class WalkReflex:
         else:
             height = float(balance.com[2] - min(balance.sole_centre(side)[2] for side in SIDES))
             dcm = position + velocity / np.sqrt(GRAVITY_MPS2 / height)
+        position, dcm = position + self._reference_shift, dcm + self._reference_shift  # (an adjusted step landed)
+        self._reference_shift = np.zeros(2)
         feet = {side: balance.sole_centre(side)[:2].copy() for side in SIDES}
         soles = {side: sole.copy() for side, sole in feet.items()}
         self._landed &= {step.key for step in steps}  # (a later step may reuse a finished one's key)
@@ -591,6 +632,87 @@ class WalkReflex:
         lift = FootPath(footstep.lift_off, half, start, middle, 0.0, DYNAMIC_SWING_LIFT_M)
         self._set_down = FootPath(footstep.lift_off + half, half, middle, end, DYNAMIC_SWING_LIFT_M, 0.0, DESCENT_MPS)
         self.support, self.swing, self._swing_key = (other_side(side),), (side, "bending", lift), key
+        self._planned_foothold, self.step_adjustment = footstep.foothold.copy(), np.zeros(2)
+
+    def adjust_step(self, t: float, state: SimState) -> None:
+        """Move the flying foot's foothold to catch a push (call it when the measured
+        centre of mass is refreshed, ``state`` the state it was measured in).
+
+        *Detection.* Between refreshes the DCM ``ξ = c + ċ/ω`` should go as
+        ``ξ' = p + (ξ − p)·exp(ω Δt)`` over the measured centre of pressure ``p``; what it
+        does beyond that, summed (forgotten over :data:`STEP_ADJUSTMENT_MEMORY_S`), is the
+        offset ``d`` an external force gave the DCM. The walk's own model errors keep it
+        within :data:`STEP_ADJUSTMENT_DETECTION_M`; beyond, a push is taken as detected
+        (:attr:`pushed`) until a step has caught it. The DCM error against the reference
+        alone cannot tell: the undisturbed walk's own reaches several cm at some
+        half-step durations, and stepping on it made the walk fall.
+
+        *The step.* Once a push is detected: in single support, with the pressure on the
+        support foot, an error ``e`` of the measured DCM against the reference's grows as
+        ``e·g − u·(g − 1)``, ``g = exp(ω (T − t))``, until touchdown at ``T`` with the
+        pressure ``u`` off its reference (at most :data:`STEP_ADJUSTMENT_ZMP_MARGIN_M`).
+        Landing the foot that much further puts the DCM where the plan has it relative to
+        the new foot, and at touchdown the reference moves with the foot (the next
+        :meth:`plan`). Within :data:`STEP_ADJUSTMENT_FORWARD_M`,
+        :data:`STEP_ADJUSTMENT_OUTWARD_M` and :data:`STEP_MIN_WIDTH_M` of the support
+        foot's line, until :data:`STEP_ADJUSTMENT_FREEZE_S` before touchdown; the swing
+        path is re-aimed from where its reference is. What is not caught is there again at
+        the next step."""
+        if not self.adjusts_steps or self.pattern is None:
+            self._observed, self._filtered_reference_velocity = None, None
+            return
+        balance, omega = self.balance, self.pattern.omega
+        # The measured velocity is low-passed (it lags by about 0.1 s): compare it with the
+        # reference's through the same filter, or the lag alone reads as an error of a few cm.
+        position, velocity, _ = self.pattern.at(t)
+        if self._filtered_reference_velocity is None:
+            self._filtered_reference_velocity = velocity.copy()
+        filtered = self._filtered_reference_velocity
+        filtered += balance.gains.velocity_filter * (velocity - filtered)
+        loads = state.foot_loads
+        if loads.sum() <= SUPPORT_LOAD_N:
+            return  # in the air: no pressure to predict from
+        pressure = (np.nan_to_num(state.cop[:, :2]) * loads[:, None]).sum(axis=0) / loads.sum()
+        com = balance.com[:2].copy()
+        if self._observed is None:
+            self._observed = (t, com, None, pressure)
+        elif t - self._observed[0] >= STEP_ADJUSTMENT_OBSERVATION_S:
+            then, com_then, dcm_then, pressure_then = self._observed
+            dt = t - then
+            dcm = com + (com - com_then) / dt / omega
+            if dcm_then is not None:
+                predicted = pressure_then + (dcm_then - pressure_then) * math.exp(omega * dt)
+                self.disturbance_dcm = self.disturbance_dcm * math.exp(-dt / STEP_ADJUSTMENT_MEMORY_S) + dcm - predicted
+                self.pushed |= bool(np.any(np.abs(self.disturbance_dcm) > STEP_ADJUSTMENT_DETECTION_M))
+            self._observed = (t, com, dcm, pressure)
+        key = self._swing_key
+        if not self.pushed or key is None or self.footsteps[key].touchdown - t < STEP_ADJUSTMENT_FREEZE_S:
+            return
+        footstep, remaining = self.footsteps[key], self.footsteps[key].touchdown - t
+        error = balance.com[:2] - position + (balance.com_velocity - self._filtered_reference_velocity) / omega
+        growth = math.exp(omega * remaining)
+        excess = np.maximum(np.abs(error) * growth - STEP_ADJUSTMENT_ZMP_MARGIN_M * (growth - 1.0), 0.0)
+        wanted = np.sign(error) * excess
+        planned = self._planned_foothold
+        support_y = balance.sole_centre(other_side(footstep.side))[1]
+        outward = 1.0 if footstep.side == "left" else -1.0  # +y is left
+        width = outward * (planned[1] + wanted[1] - support_y)
+        width = min(max(width, STEP_MIN_WIDTH_M), outward * (planned[1] - support_y) + STEP_ADJUSTMENT_OUTWARD_M)
+        foothold = np.array([planned[0] + float(np.clip(wanted[0], *STEP_ADJUSTMENT_FORWARD_M)),
+                             support_y + outward * width])  # fmt: skip
+        moved = foothold - footstep.foothold
+        if not np.any(np.abs(moved) > 1e-4):
+            return
+        self.step_adjustment = foothold - planned
+        self.footsteps[key] = replace(footstep, foothold=foothold)
+        side, phase, path = self.swing
+        if phase == "bending":  # the lift goes on to the new middle, the set-down from there
+            end = self._set_down.end[:2] + moved
+            lift = path.reaimed(t, (balance.anchors[side][:2] + end) / 2)  # (the anchor: where it lifted off)
+            self._set_down = replace(self._set_down, start=lift.end.copy(), end=np.array([*end, self._set_down.end[2]]))
+            self.swing = (side, phase, lift)
+        else:
+            self.swing = (side, phase, path.reaimed(t, path.end[:2] + moved))
 
     @property
     def swing_key(self) -> str | None:
@@ -614,3 +736,5 @@ class WalkReflex:
     def _end_dynamic(self) -> None:
         self.pattern, self.footsteps, self._swing_key, self._set_down = None, {}, None, None
         self._landed = set()
+        self.step_adjustment, self._reference_shift, self.disturbance_dcm = np.zeros(2), np.zeros(2), np.zeros(2)
+        self.pushed = False

@@ -172,6 +172,8 @@ class ExecutorCore:
     computed-torque law like the other primitives).
     ``fixed_base``: the pelvis is held in the simulator (as in the data generation): the
     hold law compensates gravity only.
+    ``step_adjustment``: the dynamic walk moves a flying foot's foothold to catch a
+    push (:meth:`WalkReflex.adjust_step`).
     """
 
     def __init__(
@@ -183,6 +185,7 @@ class ExecutorCore:
         fixed_base: bool = False,
         hold_refresh_ticks: int = 10,
         feedback_delay: float = 0.0,
+        step_adjustment: bool = True,
     ) -> None:
         if not (isinstance(hold_refresh_ticks, int) and hold_refresh_ticks >= 1):
             raise ValueError(f"hold_refresh_ticks must be a positive integer, got {hold_refresh_ticks!r}")
@@ -192,6 +195,7 @@ class ExecutorCore:
         self.fixed_base = fixed_base
         self.hold_refresh_ticks = hold_refresh_ticks
         self.feedback_delay = feedback_delay
+        self.step_adjustment = bool(step_adjustment)
         self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
         self._fixed = self.dynamics if fixed_base else RigidBodyDynamics(model, fixed_base=True)
         self.leg_bending = (
@@ -218,7 +222,7 @@ class ExecutorCore:
     def _new_walk_reflex(self) -> WalkReflex:
         posture = self.model.standing_posture(CROUCH_KNEE_FLEXION_RAD)
         balance = ContactForceBalance(self.dynamics, posture, self.time_step, self.feedback_delay)
-        return WalkReflex(balance)
+        return WalkReflex(balance, self.step_adjustment)
 
     # ---------------------------------------------------------------- commands
     def submit(self, command: protocol.PrimitiveCommand, now: float | None = None) -> None:
@@ -507,6 +511,7 @@ class ExecutorCore:
         balance = walk.balance
         if refresh:
             balance.update_wrenches(state, target)
+            walk.adjust_step(t, state)
         q_ref = balance.reference(state, target, q_ref)
         for run in self.runs.values():  # a learned swing: its other joints keep the foot flat where it is
             swinging = walk.swing is not None and walk.swing[0] == run.command.side
@@ -572,7 +577,8 @@ class ExecutorCore:
         error = walk.landing_error_m(run.command.id)
         anchor = walk.balance.anchors[run.command.side]
         run.landing = {"touched_down": True, "touchdown_s": round(state.time_s, 4),
-                       "landed_at_m": anchor.round(4).tolist(), "landing_error_m": round(error, 5)}  # fmt: skip
+                       "landed_at_m": anchor.round(4).tolist(), "landing_error_m": round(error, 5),
+                       "step_adjustment_m": walk.step_adjustment.round(4).tolist()}  # fmt: skip
         if error > LANDING_TOLERANCE_M:
             self._end(run, "aborted", reason=f"landed {error:.3f} m from its foothold (over {LANDING_TOLERANCE_M:g} m)",
                       result=run.landing)  # fmt: skip

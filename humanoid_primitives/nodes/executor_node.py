@@ -68,13 +68,14 @@ class ExecutorNode(Node):
         delay = typed_parameter(self, "feedback_delay", 0.008, float)
         if not 0 <= delay <= 0.05:
             raise ValueError(f"parameter feedback_delay must be in [0, 0.05] s, got {delay}")
+        step_adjustment = typed_parameter(self, "step_adjustment", True, bool)
         diagnostics_period = typed_parameter(self, "diagnostics_period", 1.0, float)
         urdf_path = typed_parameter(self, "urdf_path", "", str)
 
         model = RobotModel.load(urdf_path or None)
         learned = SvrModel.load(model_path or paths.share_dir() / "models" / "leg_bending") if use_learned else None
         library = PrimitiveLibrary.load(model=model)
-        self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay)
+        self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay, step_adjustment)
         self.sync = messages.LatestBaseSynchronizer(model.joint_names)
         self._joint_names = list(model.joint_names)
 
