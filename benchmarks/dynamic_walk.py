@@ -6,7 +6,7 @@ one row per walk beside the issue's goal (0.3 m/s) and the paper's pace (two hal
 in 2.3 s).
 
 Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...]
-       [--figures DIR [--figure-steps 8]]
+       [--no-step-adjustment] [--figures DIR [--figure-steps 8]]
 (each walk as step intensity : half-step duration s; a dynamic step of intensity I lands
 I × 0.35 m ahead of the other foot; ``--figures`` also walks the first one
 ``--figure-steps`` half-steps and draws DIR/dynamic_walk_stick.png and
@@ -36,11 +36,11 @@ def command(steps: int, spec: str) -> dict:
     return {"v": 1, "op": "walk", "steps": steps, "gait": "dynamic", "intensity": intensity, "duration": duration}
 
 
-def walk(job: tuple[int, str]) -> tuple[str, LockstepRun, float]:
-    steps, spec = job
+def walk(job: tuple[int, str, bool]) -> tuple[str, LockstepRun, float]:
+    steps, spec, step_adjustment = job
     started = time.perf_counter()
     with HumanoidSim(SimConfig.from_yaml()) as sim:
-        run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps)
+        run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps, step_adjustment=step_adjustment)
     return spec, run, time.perf_counter() - started
 
 
@@ -65,11 +65,15 @@ def main() -> None:
     parser.add_argument("--walks", nargs="+", default=list(DEFAULT_WALKS))
     parser.add_argument("--figures", type=Path, help="directory for a stick diagram and a GIF of the first walk")
     parser.add_argument("--figure-steps", type=int, default=8)
+    parser.add_argument(
+        "--no-step-adjustment", dest="step_adjustment", action="store_false", help="the executor's step_adjustment off"
+    )
     args = parser.parse_args()
     with Pool(2) as pool:
-        results = pool.map(walk, [(args.steps, spec) for spec in args.walks])
-    print(f"dynamic walk in-process (lockstep), {args.steps} half-steps each (goal {GOAL_MPS} m/s; "
-          f"the paper: 2 half-steps in 2.3 s)")  # fmt: skip
+        results = pool.map(walk, [(args.steps, spec, args.step_adjustment) for spec in args.walks])
+    adjustment = "on" if args.step_adjustment else "off"
+    print(f"dynamic walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment} "
+          f"(goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")  # fmt: skip
     print(f"{'I':>5} {'D s':>5} {'step m':>7} {'half-steps':>11} {'outcome':>9} {'distance m':>11} {'drift m':>8} "
           f"{'speed m/s':>10} {'landed m':>9} {'wall s':>7}  reason")  # fmt: skip
     for spec, run, wall in results:
