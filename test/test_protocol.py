@@ -316,3 +316,28 @@ def test_a_walk_too_slow_for_the_default_gait_is_told_which_gait_takes_it():
     with pytest.raises(protocol.ProtocolError) as caught:
         protocol.parse_walk_command('{"v": 1, "op": "walk", "duration": 2.5}')
     assert caught.value.field == "duration" and '"gait": "static" takes [1, 60]' in caught.value.reason
+
+
+def test_a_push_parses():
+    push = protocol.parse_push_command('{"v": 1, "force": [0, 100.5, -3], "duration": 0.1}')
+    assert push == protocol.PushCommand((0.0, 100.5, -3.0), 0.1)
+
+
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ('{"v": 1, "force": [0, 100], "duration": 0.1}', "force"),
+        ('{"v": 1, "force": [0, 1e4, 0], "duration": 0.1}', "force"),
+        ('{"v": 1, "force": [0, true, 0], "duration": 0.1}', "force"),
+        ('{"v": 1, "force": "100", "duration": 0.1}', "force"),
+        ('{"v": 1, "force": [0, 100, 0]}', "duration"),
+        ('{"v": 1, "force": [0, 100, 0], "duration": 0}', "duration"),
+        ('{"v": 1, "force": [0, 100, 0], "duration": 60}', "duration"),
+        ('{"v": 1, "force": [0, 100, 0], "duration": 0.1, "at": 3}', "at"),
+        ('{"force": [0, 100, 0], "duration": 0.1}', "v"),
+    ],
+)
+def test_push_rejections_name_the_field(text, field):
+    with pytest.raises(protocol.ProtocolError) as error:
+        protocol.parse_push_command(text)
+    assert error.value.field == field

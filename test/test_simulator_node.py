@@ -12,9 +12,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosutil import load_example, spin_until
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from humanoid_primitives.core.simulator import GRAVITY_MPS2
 from humanoid_primitives.nodes import messages
+from humanoid_primitives.nodes.common import COMMAND_QOS
 from humanoid_primitives.nodes.simulator_node import SimulatorNode
 
 StandClient = load_example("stand_client").StandClient
@@ -242,3 +244,19 @@ def test_state_synchronizer_starts_afresh_after_a_reset():
     assert pair(4.999) is None, "a late part of an older step is dropped"
     assert pair(0.001).time_s == 0.001, "after a reset the stamps start again"
     assert pair(0.001).time_s == 0.001, "a republished state (lockstep waiting for a lost command) is emitted again"
+
+
+def test_a_push_on_push_moves_the_pelvis_and_a_bad_one_changes_nothing(lockstep):
+    sim, pub, executor, received = lockstep
+    pusher = sim.create_publisher(String, "/push", COMMAND_QOS)  # (the harness's tester publishes efforts only)
+    try:
+        assert spin_until(executor, lambda: pusher.get_subscription_count() > 0, 5.0)
+        pusher.publish(String(data='{"v": 1, "force": [0, 100], "duration": 0.1}'))
+        assert spin_until(executor, lambda: sim.stats["rejected_pushes"] == 1, 5.0)
+        pusher.publish(String(data='{"v": 1, "force": [300, 0, 0], "duration": 0.05}'))
+        assert spin_until(executor, lambda: sim.stats["pushes"] == 1, 5.0)
+        for _ in range(50):  # 50 ms of steps with no torque: the pushed pelvis goes forward
+            _send_and_wait(executor, pub, sim, JointState(name=["left_knee"], effort=[0.0]), expect_step=True)
+        assert sim.sim.read_state().base_linear_velocity[0] > 0.1
+    finally:
+        sim.destroy_publisher(pusher)

@@ -46,6 +46,14 @@ domain (the executor then drives those joints by the computed-torque law).
 :data:`HALF_STEP_DURATION_RANGE_S`. The
 planner answers on ``/walk_status`` with the same statuses as the executor plus ``step``
 (a half-step completed) and ``stopped``.
+
+``/push`` (to the simulator: a disturbance, for trying the walk's push recovery)::
+
+    {"v": 1, "force": [0.0, 100.0, 0.0], "duration": 0.1}
+
+``force`` N in the world frame on the pelvis (each component within :data:`MAX_PUSH_N`),
+``duration`` s within (0, :data:`MAX_PUSH_S`], from the next step on. A bad push is logged
+and counted (``rejected_pushes`` in ``/simulator_diagnostics``) and changes nothing.
 """
 
 from __future__ import annotations
@@ -398,6 +406,33 @@ def parse_walk_command(text: str | bytes) -> WalkCommand:
     if op == "set" and intensity is None and duration is None:
         raise fields.error("intensity", "a set needs intensity or duration")
     return WalkCommand(op, identifier, steps, intensity, duration, gait)
+
+
+# ------------------------------------------------------------------- pushes
+MAX_PUSH_N = 1000.0
+MAX_PUSH_S = 5.0
+
+
+@dataclass(frozen=True)
+class PushCommand:
+    """A disturbance: ``force`` (3,) N on the pelvis, world frame, for ``duration`` s."""
+
+    force: tuple[float, float, float]
+    duration: float
+
+
+def parse_push_command(text: str | bytes) -> PushCommand:
+    """A /push message (see the module text); ProtocolError naming the field."""
+    document = decode(text)
+    fields = _Fields(document, {"v", "force", "duration"})
+    force = document.get("force")
+    numbers = isinstance(force, list) and all(isinstance(f, int | float) and not isinstance(f, bool) for f in force)
+    if not (numbers and len(force) == 3 and all(abs(f) <= MAX_PUSH_N for f in force)):
+        raise fields.error("force", f"must be 3 numbers (N) within ±{MAX_PUSH_N:g}, got {json.dumps(force)[:40]}")
+    if "duration" not in document:
+        raise fields.error("duration", "missing")
+    duration = fields.number("duration", 0.0, MAX_PUSH_S, low_open=True)
+    return PushCommand(tuple(float(f) for f in force), duration)
 
 
 # ------------------------------------------------------------------ statuses

@@ -2,8 +2,9 @@
 
 Publishes /joint_states, /clock, /base_state and /foot_contacts (see
 :mod:`humanoid_primitives.nodes.messages`) and takes /effort_commands
-(sensor_msgs/JointState, ``name`` + ``effort``). The service ``~/reset`` (std_srvs/Trigger)
-stands the robot up again at t = 0.
+(sensor_msgs/JointState, ``name`` + ``effort``) and /push (std_msgs/String, JSON, see
+:mod:`humanoid_primitives.core.protocol`: a disturbance force on the pelvis). The service
+``~/reset`` (std_srvs/Trigger) stands the robot up again at t = 0.
 
 Clock modes (parameter ``clock_mode``):
 
@@ -42,6 +43,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from humanoid_primitives.core import protocol
 from humanoid_primitives.core.commands import CommandError, CommandWatchdog, EffortCommandParser, damping_torques
 from humanoid_primitives.core.control import bounded_gains
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
@@ -49,7 +51,7 @@ from humanoid_primitives.core.loop import LoopTimer
 from humanoid_primitives.core.robot_model import STANDING_KNEE_FLEXION_RAD, RobotModel
 from humanoid_primitives.core.simulator import ContactParams, HumanoidSim, SimConfig
 from humanoid_primitives.nodes import messages
-from humanoid_primitives.nodes.common import FixedRateLoop, log_throttled, run_node, typed_parameter
+from humanoid_primitives.nodes.common import COMMAND_QOS, FixedRateLoop, log_throttled, run_node, typed_parameter
 
 CLOCK_MODES = ("lockstep", "realtime")
 # A late step is caught up only within a few periods: racing through a longer backlog would
@@ -116,7 +118,8 @@ class SimulatorNode(Node):
         _, self.damping_gains = bounded_gains(
             np.zeros(model.n_joints), np.full(model.n_joints, safe_damping), inertia, self.sim.time_step
         )
-        self.stats = {"steps": 0, "rejected": 0, "clamped": 0, "watchdog_expiries": 0, "dropped_s": 0.0}
+        self.stats = {"steps": 0, "rejected": 0, "clamped": 0, "watchdog_expiries": 0, "dropped_s": 0.0,
+                      "pushes": 0, "rejected_pushes": 0}  # fmt: skip
         self.fallen = False
         self.fallen_at_s: float | None = None
 
@@ -125,6 +128,7 @@ class SimulatorNode(Node):
         self._base_pub = self.create_publisher(Odometry, "/base_state", messages.STATE_PUBLISH_QOS)
         self._contact_pub = self.create_publisher(Float64MultiArray, "/foot_contacts", messages.STATE_PUBLISH_QOS)
         self.create_subscription(JointState, "/effort_commands", self._on_command, messages.LATEST_VALUE_QOS)
+        self.create_subscription(String, "/push", self._on_push, COMMAND_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._diagnostics_pub = self.create_publisher(String, "/simulator_diagnostics", 10)
         if diagnostics_period > 0:
@@ -177,6 +181,18 @@ class SimulatorNode(Node):
             with self._lock:
                 self._latest_tau = command.tau
                 self.watchdog.feed(self.sim.time_s)
+
+    def _on_push(self, msg: String) -> None:
+        try:
+            push = protocol.parse_push_command(msg.data)
+        except protocol.ProtocolError as error:
+            self.stats["rejected_pushes"] += 1
+            log_throttled(self, "warning", f"rejected /push: {error}", "rejected_push")
+            return
+        with self._lock:
+            self.sim.push(push.force, push.duration)
+        self.stats["pushes"] += 1
+        self.get_logger().info(f"push of {list(push.force)} N for {push.duration:g} s at t={self.sim.time_s:.3f} s")
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Stand the robot up again in double support at t = 0 (in realtime mode the loop

@@ -1,0 +1,96 @@
+"""Push the walking robot from a user's own script, against the launched graph.
+
+Start the graph (lockstep, runs until stopped) in one terminal:
+
+    .venv/bin/hp launch
+
+and this script in another:
+
+    .venv/bin/python examples/push_client.py --steps 10 --at 6.8 --force 0 100 0
+
+It sends a walk on /walk_commands, pushes the pelvis on /push (std_msgs/String, JSON) when
+the sim clock reaches ``--at`` s, and prints the walk's statuses until it has ended:
+whether every half-step was completed, and how far each landed foot was moved to catch
+the push (``step_adjustment_m`` of the dynamic steps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import rclpy
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
+
+ENDS = ("finished", "stopped", "aborted", "rejected")
+
+
+class PushClient(Node):
+    def __init__(self, steps: int, at_s: float, force: list[float], push_s: float) -> None:
+        super().__init__("push_client")
+        self.at_s, self.push = at_s, {"v": 1, "force": force, "duration": push_s}
+        self.pushed, self.walk_end, self.adjustments = False, None, []
+        self.walk = {"v": 1, "op": "walk", "id": "pushed_walk", "steps": steps}
+        self._walk_pub = self.create_publisher(String, "/walk_commands", COMMAND_QOS)
+        self._push_pub = self.create_publisher(String, "/push", COMMAND_QOS)
+        self.create_subscription(Clock, "/clock", self._on_clock, 10)
+        self.create_subscription(String, "/walk_status", self._on_walk_status, STATUS_QOS)
+        self.create_subscription(String, "/primitive_status", self._on_primitive_status, STATUS_QOS)
+        self.sent = False
+
+    def send_walk(self) -> bool:
+        if self._walk_pub.get_subscription_count() == 0 or self._push_pub.get_subscription_count() == 0:
+            return False  # the planner or the simulator is not up yet
+        self._walk_pub.publish(String(data=json.dumps(self.walk)))
+        self.sent = True
+        return True
+
+    def _on_clock(self, msg: Clock) -> None:
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        if self.sent and not self.pushed and t >= self.at_s:
+            self._push_pub.publish(String(data=json.dumps(self.push)))
+            self.pushed = True
+            self.get_logger().info(f"pushed at t={t:.3f} s: {self.push}")
+
+    def _on_walk_status(self, msg: String) -> None:
+        status = json.loads(msg.data)
+        if status.get("id") == self.walk["id"] and status["status"] in ENDS:
+            self.walk_end = status
+
+    def _on_primitive_status(self, msg: String) -> None:
+        status = json.loads(msg.data)
+        adjustment = status.get("result", {}).get("step_adjustment_m") if status["status"] == "finished" else None
+        if adjustment is not None and any(abs(a) > 0 for a in adjustment):
+            self.adjustments.append((status["id"], adjustment))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=10, help="half-steps to walk")
+    parser.add_argument("--at", type=float, default=6.8, help="sim time of the push, s (the fifth half-step)")
+    parser.add_argument("--force", type=float, nargs=3, default=[0.0, 100.0, 0.0], help="N, world frame")
+    parser.add_argument("--push-s", type=float, default=0.1)
+    parser.add_argument("--timeout", type=float, default=120.0, help="s of wall time")
+    args = parser.parse_args()
+    rclpy.init()
+    node = PushClient(args.steps, args.at, args.force, args.push_s)
+    try:
+        deadline = node.get_clock().now().nanoseconds * 1e-9 + args.timeout
+        while rclpy.ok() and node.walk_end is None and node.get_clock().now().nanoseconds * 1e-9 < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            if not node.sent:
+                node.send_walk()
+        print(f"walk: {node.walk_end}")
+        for key, adjustment in node.adjustments:
+            print(f"  {key}: foothold moved {adjustment} m")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
