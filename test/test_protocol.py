@@ -341,3 +341,21 @@ def test_push_rejections_name_the_field(text, field):
     with pytest.raises(protocol.ProtocolError) as error:
         protocol.parse_push_command(text)
     assert error.value.field == field
+
+
+@st.composite
+def malformed_push(draw):
+    document = {"v": 1, "force": [0.0, 100.0, 0.0], "duration": 0.1}
+    name = draw(st.sampled_from(["force", "duration", "v", "extra"]))
+    value = draw(_bad_values)
+    if name == "force" and isinstance(value, list) and len(value) == 3:
+        value = [*value, 0]  # three numbers may be a good force
+    document[name] = value
+    return json.dumps(document)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(malformed_push(), raw_text()))
+def test_generated_malformed_pushes_are_rejected(text):
+    with pytest.raises(protocol.ProtocolError):
+        protocol.parse_push_command(text)
