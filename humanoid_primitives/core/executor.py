@@ -706,7 +706,7 @@ class ExecutorCore:
         halted = (
             status == "aborted" and run.started and self.walk is not None and run.command.primitive in WALK_PRIMITIVES
         )
-        if halted and run.command.primitive == "leg_bending" and self.walk.pattern is not None:
+        if halted and run.riding:
             halted = False  # a bending riding on a dynamic step: the step goes on under the reflex
         if halted:
             swing = self.walk.swing
