@@ -304,13 +304,10 @@ class HumanoidSim:
         self._pb.setJointMotorControlArray(
             self.robot_id, self._joint_ids, pybullet.TORQUE_CONTROL, forces=applied.tolist()
         )
-        if self._push is not None:
-            force, until = self._push
-            if self.time_s < until - 1e-9:  # pybullet clears external forces after every step
-                position = self._pb.getBasePositionAndOrientation(self.robot_id)[0]
-                self._pb.applyExternalForce(self.robot_id, -1, force.tolist(), position, pybullet.WORLD_FRAME)
-            else:
-                self._push = None
+        push = self._push  # (read once, never written here: a node thread may set a new one meanwhile)
+        if push is not None and self.time_s < push[1] - 1e-9:  # pybullet clears external forces every step
+            position = self._pb.getBasePositionAndOrientation(self.robot_id)[0]
+            self._pb.applyExternalForce(self.robot_id, -1, push[0].tolist(), position, pybullet.WORLD_FRAME)
         self._pb.stepSimulation()
         self._tau = applied
         self._steps += 1
