@@ -109,3 +109,45 @@ def test_a_reaimed_swing_path_goes_on_from_where_its_reference_is():
     reaimed = path.reaimed(1.1, np.array([0.2, 0.2]))
     np.testing.assert_allclose(reaimed.at(1.1), path.at(1.1), atol=1e-12)
     np.testing.assert_allclose(reaimed.at(1.4), [0.2, 0.2, 0.07], atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def walk_reflex():
+    from humanoid_primitives.core.executor import ExecutorCore
+    from humanoid_primitives.core.primitives import PrimitiveLibrary
+    from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        sim.reset(sim.model.standing_posture())
+        for _ in range(20):  # the feet settle on the ground: the observer needs a centre of pressure
+            sim.step(np.zeros(sim.model.n_joints))
+        state = sim.read_state()
+        core = ExecutorCore(sim.model, PrimitiveLibrary.load(model=sim.model), None, sim.time_step)
+        yield core.walk, state
+        core.close()
+
+
+@pytest.mark.parametrize("side, push_y, moved_y", [("left", 1.0, 0.15), ("right", -1.0, -0.15), ("left", -1.0, None)])
+def test_a_detected_push_moves_the_flying_foot_within_its_bounds(walk_reflex, side, push_y, moved_y):
+    """Out by at most 15 cm; inwards no closer than 12 cm to the support foot's line; in
+    the lift only the set-down after it changes."""
+    from humanoid_primitives.core.balance import STEP_MIN_WIDTH_M, DynamicStep
+
+    walk, state = walk_reflex
+    walk.reset(state)
+    walk.plan(0.0, [DynamicStep("s", side, 0.5, 1.0, 0.35)])
+    walk.step_off("s")
+    lift, set_down, planned = walk.swing[2], walk._set_down, walk.footsteps["s"].foothold.copy()
+    walk.adjust_step(0.55, state)  # (the observer's first look)
+    walk.pushed = True
+    walk.balance.com_velocity[1] = push_y  # 1 m/s sideways: far beyond what a step catches
+    walk.adjust_step(0.56, state)
+    foothold = walk.footsteps["s"].foothold
+    support_y = walk.balance.sole_centre("right" if side == "left" else "left")[1]
+    if moved_y is not None:
+        assert foothold[1] - planned[1] == pytest.approx(moved_y)
+    else:
+        assert abs(foothold[1] - support_y) == pytest.approx(STEP_MIN_WIDTH_M)
+    assert walk.swing[2] is lift, "the lift goes on as it was"
+    np.testing.assert_allclose(walk._set_down.end[:2] - set_down.end[:2], foothold - planned, atol=1e-12)
+    np.testing.assert_allclose(walk._set_down.start, set_down.start)

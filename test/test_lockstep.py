@@ -53,14 +53,15 @@ def _pushed_walk(force_n, at_s: float, step_adjustment: bool):
 
 
 def test_a_push_is_caught_by_moving_the_flying_foot():
-    """Backwards, 150 N for 0.1 s 0.3 s into the fifth half-step's single support: the
-    walk without step adjustment falls (benchmarks/push_recovery.py); with it the left
-    foot lands shorter, the next steps go on from there, and the walk finishes."""
-    force, at_s = (-150.0, 0.0, 0.0), 6.8
+    """To the left, 100 N for 0.1 s 0.1 s into the fifth half-step's single support (the
+    left foot's): the walk without step adjustment does not finish (benchmarks/push_recovery.py);
+    with it the left foot lands further out, the next steps go on from there, and the walk
+    finishes."""
+    force, at_s = (0.0, 100.0, 0.0), 6.6
     caught = _pushed_walk(force, at_s, step_adjustment=True)
     summary = caught.summary
     assert summary["outcome"] == "finished" and not summary["fell"], summary
     fifth = next(s for s in caught.record.primitive_statuses if s["status"] == "finished" and s["id"].endswith("step5"))
-    assert fifth["result"]["step_adjustment_m"][0] < -0.08, fifth
+    assert fifth["result"]["step_adjustment_m"][1] > 0.05, fifth
     assert fifth["result"]["landing_error_m"] < 0.05, "it lands where the adjustment sent it"
-    assert not _pushed_walk(force, at_s, step_adjustment=False).summary["steps_completed"] == 7
+    assert _pushed_walk(force, at_s, step_adjustment=False).summary["steps_completed"] != 7

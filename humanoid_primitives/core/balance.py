@@ -366,7 +366,7 @@ LANDING_TOLERANCE_M = 0.15  # a dynamic step landing farther than this from its 
 # absorb (STEP_ADJUSTMENT_ZMP_MARGIN_M from the sole centre: the sole reaches 9 cm forward
 # and back, 3.8 cm to the sides), within these bounds (m), until STEP_ADJUSTMENT_FREEZE_S
 # before touchdown.
-STEP_ADJUSTMENT_DETECTION_M = np.array([0.04, 0.02])
+STEP_ADJUSTMENT_DETECTION_M = np.array([0.06, 0.025])
 STEP_ADJUSTMENT_ZMP_MARGIN_M = np.array([0.06, 0.025])
 STEP_ADJUSTMENT_MEMORY_S = 0.5
 STEP_ADJUSTMENT_OBSERVATION_S = 0.009  # at least this between observations (the refreshes come every 10 ms)
@@ -453,6 +453,7 @@ class WalkReflex:
         self._observed: tuple | None = None  # t, centre of mass, DCM, pressure at the last observation
         self.disturbance_dcm = np.zeros(2)  # (2,) m, what a push added to the DCM (see adjust_step)
         self.pushed = False  # a push was detected and not yet caught by a step
+        self._catching = True  # false after a halt: the foot in the air is not moved any more
         self._filtered_reference_velocity: np.ndarray | None = None  # (2,) m/s, low-passed as the measured one
 
     def reset(self, state: SimState) -> None:
@@ -544,6 +545,8 @@ class WalkReflex:
         reference comes to rest between the feet after it; a foot overdue goes straight
         down and the reference comes to rest where the feet are."""
         if self.pattern is not None:
+            self._forget_push()
+            self._catching = False  # the foot on its way lands where it is sent now; the reference rests there
             footstep = self.footsteps.get(self._swing_key) if self._swing_key is not None else None
             overdue = footstep is None or t >= footstep.touchdown
             if overdue:
@@ -580,9 +583,8 @@ class WalkReflex:
         if self._swing_key is not None:
             self._landed.add(self._swing_key)
             self._swing_key = None
-            self._reference_shift = self.step_adjustment.copy()
-            if np.any(self.step_adjustment):
-                self.disturbance_dcm, self.pushed = np.zeros(2), False  # caught by this step
+            self._reference_shift = self.step_adjustment.copy() if self._catching else np.zeros(2)
+            self._forget_push()  # caught by this step, or left to the next one to detect again
         return side
 
     # ------------------------------------------------------------ dynamic walk
@@ -632,7 +634,7 @@ class WalkReflex:
         lift = FootPath(footstep.lift_off, half, start, middle, 0.0, DYNAMIC_SWING_LIFT_M)
         self._set_down = FootPath(footstep.lift_off + half, half, middle, end, DYNAMIC_SWING_LIFT_M, 0.0, DESCENT_MPS)
         self.support, self.swing, self._swing_key = (other_side(side),), (side, "bending", lift), key
-        self._planned_foothold, self.step_adjustment = footstep.foothold.copy(), np.zeros(2)
+        self._planned_foothold, self.step_adjustment, self._catching = footstep.foothold.copy(), np.zeros(2), True
 
     def adjust_step(self, t: float, state: SimState) -> None:
         """Move the flying foot's foothold to catch a push (call it when the measured
@@ -656,10 +658,12 @@ class WalkReflex:
         :meth:`plan`). Within :data:`STEP_ADJUSTMENT_FORWARD_M`,
         :data:`STEP_ADJUSTMENT_OUTWARD_M` and :data:`STEP_MIN_WIDTH_M` of the support
         foot's line, until :data:`STEP_ADJUSTMENT_FREEZE_S` before touchdown; the swing
-        path is re-aimed from where its reference is. What is not caught is there again at
-        the next step."""
-        if not self.adjusts_steps or self.pattern is None:
-            self._observed, self._filtered_reference_velocity = None, None
+        path is re-aimed from where its reference is (in the lift, only the set-down after
+        it). Every touchdown ends the detection: what one step did not catch is caught by
+        the next only if the observer sees it again."""
+        if not self.adjusts_steps or self.pattern is None or not any(f.end > t for f in self.footsteps.values()):
+            self._forget_push()  # (no step ahead: nothing to catch a push with)
+            self._filtered_reference_velocity = None
             return
         balance, omega = self.balance, self.pattern.omega
         # The measured velocity is low-passed (it lags by about 0.1 s): compare it with the
@@ -686,7 +690,9 @@ class WalkReflex:
                 self.pushed |= bool(np.any(np.abs(self.disturbance_dcm) > STEP_ADJUSTMENT_DETECTION_M))
             self._observed = (t, com, dcm, pressure)
         key = self._swing_key
-        if not self.pushed or key is None or self.footsteps[key].touchdown - t < STEP_ADJUSTMENT_FREEZE_S:
+        if not (self.pushed and self._catching) or key is None:
+            return
+        if self.footsteps[key].touchdown - t < STEP_ADJUSTMENT_FREEZE_S:
             return
         footstep, remaining = self.footsteps[key], self.footsteps[key].touchdown - t
         error = balance.com[:2] - position + (balance.com_velocity - self._filtered_reference_velocity) / omega
@@ -706,12 +712,9 @@ class WalkReflex:
         self.step_adjustment = foothold - planned
         self.footsteps[key] = replace(footstep, foothold=foothold)
         side, phase, path = self.swing
-        if phase == "bending":  # the lift goes on to the new middle, the set-down from there
-            end = self._set_down.end[:2] + moved
-            lift = path.reaimed(t, (balance.anchors[side][:2] + end) / 2)  # (the anchor: where it lifted off)
-            self._set_down = replace(self._set_down, start=lift.end.copy(), end=np.array([*end, self._set_down.end[2]]))
-            self.swing = (side, phase, lift)
-        else:
+        if phase == "bending":  # the lift goes on as it was, the set-down carries the change
+            self._set_down = self._set_down.reaimed(self._set_down.t0, self._set_down.end[:2] + moved)
+        else:  # (before the freeze its progress is at most 0.9: the start moves at most 9 × the change)
             self.swing = (side, phase, path.reaimed(t, path.end[:2] + moved))
 
     @property
@@ -736,5 +739,9 @@ class WalkReflex:
     def _end_dynamic(self) -> None:
         self.pattern, self.footsteps, self._swing_key, self._set_down = None, {}, None, None
         self._landed = set()
-        self.step_adjustment, self._reference_shift, self.disturbance_dcm = np.zeros(2), np.zeros(2), np.zeros(2)
-        self.pushed = False
+        self.step_adjustment, self._reference_shift, self._filtered_reference_velocity = np.zeros(2), np.zeros(2), None
+        self._forget_push()
+
+    def _forget_push(self) -> None:
+        """The push observer starts afresh (no push detected)."""
+        self.pushed, self.disturbance_dcm, self._observed = False, np.zeros(2), None
