@@ -61,8 +61,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--push-s", type=float, default=0.1)
     args = parser.parse_args()
-    cells = itertools.product(args.directions, args.forces, args.phases, (True, False))
-    jobs = [(force, direction, phase, adjust, args.steps, args.push_s) for direction, force, phase, adjust in cells]
+    grid = itertools.product(args.directions, args.forces, args.phases, (True, False))
+    jobs = [(force, direction, phase, adjust, args.steps, args.push_s) for direction, force, phase, adjust in grid]
     with Pool(2) as pool:
         results = {job: rest for job, *rest in pool.imap(trial, jobs)}
     print(f"push on the pelvis for {args.push_s:g} s in half-step {PUSHED_STEP} of {args.steps}; "

@@ -6,10 +6,11 @@ Start the graph (lockstep, runs until stopped) in one terminal:
 
 and this script in another:
 
-    .venv/bin/python examples/push_client.py --steps 10 --at 6.8 --force 0 100 0
+    .venv/bin/python examples/push_client.py --steps 10 --push-step 5 --phase 0.1 --force 0 100 0
 
-It sends a walk on /walk_commands, pushes the pelvis on /push (std_msgs/String, JSON) when
-the sim clock reaches ``--at`` s, and prints the walk's statuses until it has ended:
+It sends a walk on /walk_commands, pushes the pelvis on /push (std_msgs/String, JSON)
+``--phase`` s of sim time after the ``--push-step``-th half-step has started (its
+``started`` status on /primitive_status), and prints the walk's outcome once it has ended:
 whether every half-step was completed, and how far each landed foot was moved to catch
 the push (``step_adjustment_m`` of the dynamic steps).
 """
@@ -30,9 +31,11 @@ ENDS = ("finished", "stopped", "aborted", "rejected")
 
 
 class PushClient(Node):
-    def __init__(self, steps: int, at_s: float, force: list[float], push_s: float) -> None:
+    def __init__(self, steps: int, push_step: int, phase_s: float, force: list[float], push_s: float) -> None:
         super().__init__("push_client")
-        self.at_s, self.push = at_s, {"v": 1, "force": force, "duration": push_s}
+        self.push_step, self.phase_s, self.push = push_step, phase_s, {"v": 1, "force": force, "duration": push_s}
+        self.at_s: float | None = None  # sim time of the push, once its half-step has started
+        self.started_steps = 0
         self.pushed, self.walk_end, self.adjustments = False, None, []
         self.walk = {"v": 1, "op": "walk", "id": "pushed_walk", "steps": steps}
         self._walk_pub = self.create_publisher(String, "/walk_commands", COMMAND_QOS)
@@ -51,7 +54,7 @@ class PushClient(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         t = msg.clock.sec + msg.clock.nanosec * 1e-9
-        if self.sent and not self.pushed and t >= self.at_s:
+        if self.at_s is not None and not self.pushed and t >= self.at_s:
             self._push_pub.publish(String(data=json.dumps(self.push)))
             self.pushed = True
             self.get_logger().info(f"pushed at t={t:.3f} s: {self.push}")
@@ -63,7 +66,11 @@ class PushClient(Node):
 
     def _on_primitive_status(self, msg: String) -> None:
         status = json.loads(msg.data)
-        adjustment = status.get("result", {}).get("step_adjustment_m") if status["status"] == "finished" else None
+        if status["status"] == "started" and status.get("primitive") == "dynamic_step":
+            self.started_steps += 1
+            if self.started_steps == self.push_step:
+                self.at_s = status["t"] + self.phase_s
+        adjustment = status.get("result", {}).get("step_adjustment_m")  # (finished or aborted dynamic steps)
         if adjustment is not None and any(abs(a) > 0 for a in adjustment):
             self.adjustments.append((status["id"], adjustment))
 
@@ -71,13 +78,14 @@ class PushClient(Node):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=10, help="half-steps to walk")
-    parser.add_argument("--at", type=float, default=6.8, help="sim time of the push, s (the fifth half-step)")
+    parser.add_argument("--push-step", type=int, default=5, help="the half-step to push in")
+    parser.add_argument("--phase", type=float, default=0.1, help="s after that half-step has started")
     parser.add_argument("--force", type=float, nargs=3, default=[0.0, 100.0, 0.0], help="N, world frame")
     parser.add_argument("--push-s", type=float, default=0.1)
     parser.add_argument("--timeout", type=float, default=120.0, help="s of wall time")
     args = parser.parse_args()
     rclpy.init()
-    node = PushClient(args.steps, args.at, args.force, args.push_s)
+    node = PushClient(args.steps, args.push_step, args.phase, args.force, args.push_s)
     try:
         deadline = node.get_clock().now().nanoseconds * 1e-9 + args.timeout
         while rclpy.ok() and node.walk_end is None and node.get_clock().now().nanoseconds * 1e-9 < deadline:

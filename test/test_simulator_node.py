@@ -253,6 +253,7 @@ def test_a_push_on_push_moves_the_pelvis_and_a_bad_one_changes_nothing(lockstep)
         assert spin_until(executor, lambda: pusher.get_subscription_count() > 0, 5.0)
         pusher.publish(String(data='{"v": 1, "force": [0, 100], "duration": 0.1}'))
         assert spin_until(executor, lambda: sim.stats["rejected_pushes"] == 1, 5.0)
+        assert sim.stats["pushes"] == 0 and sim.sim._push is None, "the bad push changed nothing"
         pusher.publish(String(data='{"v": 1, "force": [300, 0, 0], "duration": 0.05}'))
         assert spin_until(executor, lambda: sim.stats["pushes"] == 1, 5.0)
         for _ in range(50):  # 50 ms of steps with no torque: the pushed pelvis goes forward

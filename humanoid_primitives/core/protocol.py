@@ -52,7 +52,8 @@ planner answers on ``/walk_status`` with the same statuses as the executor plus 
     {"v": 1, "force": [0.0, 100.0, 0.0], "duration": 0.1}
 
 ``force`` N in the world frame on the pelvis (each component within :data:`MAX_PUSH_N`),
-``duration`` s within (0, :data:`MAX_PUSH_S`], from the next step on. A bad push is logged
+``duration`` s within (0, :data:`MAX_PUSH_S`], on the steps that start within it from the
+next one on (a push shorter than a step acts for one step). A bad push is logged
 and counted (``rejected_pushes`` in ``/simulator_diagnostics``) and changes nothing.
 """
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
+import numbers
 import os
 import sys
 from dataclasses import dataclass, field, fields
@@ -283,12 +284,13 @@ class HumanoidSim:
 
     def push(self, force_n, duration_s: float) -> None:
         """A disturbance: ``force_n`` ((3,) N, world frame) on the pelvis at its centre of
-        mass for ``duration_s`` s from now (the steps that start within it), replacing any
-        push still going on. For tests and benchmarks of disturbance rejection."""
+        mass for ``duration_s`` s from now, on every step that starts within it (a push
+        shorter than a step acts for one step), replacing any push still going on. For
+        tests and benchmarks of disturbance rejection."""
         force = np.asarray(force_n, dtype=float)
         if force.shape != (3,) or not np.all(np.isfinite(force)):
             raise ValueError(f"push force must be 3 finite values (N), got {force_n!r}")
-        if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or not 0 < duration_s < math.inf:
+        if isinstance(duration_s, bool) or not isinstance(duration_s, numbers.Real) or not 0 < duration_s < math.inf:
             raise ValueError(f"push duration must be a positive number of seconds, got {duration_s!r}")
         self._push = (force, self.time_s + float(duration_s))
 

@@ -189,8 +189,7 @@ class SimulatorNode(Node):
             self.stats["rejected_pushes"] += 1
             log_throttled(self, "warning", f"rejected /push: {error}", "rejected_push")
             return
-        with self._lock:
-            self.sim.push(push.force, push.duration)
+        self.sim.push(push.force, push.duration)  # one attribute set: the stepping thread reads it whole
         self.stats["pushes"] += 1
         self.get_logger().info(f"push of {list(push.force)} N for {push.duration:g} s at t={self.sim.time_s:.3f} s")
 
