@@ -645,7 +645,7 @@ class WalkReflex:
         does beyond that, summed (forgotten over :data:`STEP_ADJUSTMENT_MEMORY_S`), is the
         offset ``d`` an external force gave the DCM. The walk's own model errors keep it
         within :data:`STEP_ADJUSTMENT_DETECTION_M`; beyond, a push is taken as detected
-        (:attr:`pushed`) until a step has caught it. The DCM error against the reference
+        (:attr:`pushed`) until the next touchdown. The DCM error against the reference
         alone cannot tell: the undisturbed walk's own reaches several cm at some
         half-step durations, and stepping on it made the walk fall.
 
@@ -676,26 +676,15 @@ class WalkReflex:
         loads = state.foot_loads
         if loads.sum() <= SUPPORT_LOAD_N:
             return  # in the air: no pressure to predict from
-        pressure = (np.nan_to_num(state.cop[:, :2]) * loads[:, None]).sum(axis=0) / loads.sum()
-        com = balance.com[:2].copy()
-        if self._observed is None:
-            self._observed = (t, com, None, pressure)
-        elif t - self._observed[0] >= STEP_ADJUSTMENT_OBSERVATION_S:
-            then, com_then, dcm_then, pressure_then = self._observed
-            dt = t - then
-            dcm = com + (com - com_then) / dt / omega
-            if dcm_then is not None:
-                predicted = pressure_then + (dcm_then - pressure_then) * math.exp(omega * dt)
-                self.disturbance_dcm = self.disturbance_dcm * math.exp(-dt / STEP_ADJUSTMENT_MEMORY_S) + dcm - predicted
-                self.pushed |= bool(np.any(np.abs(self.disturbance_dcm) > STEP_ADJUSTMENT_DETECTION_M))
-            self._observed = (t, com, dcm, pressure)
+        self._observe_push(t, state, omega)
         key = self._swing_key
         if not (self.pushed and self._catching) or key is None:
             return
-        if self.footsteps[key].touchdown - t < STEP_ADJUSTMENT_FREEZE_S:
+        footstep = self.footsteps[key]
+        remaining = footstep.touchdown - t
+        if remaining < STEP_ADJUSTMENT_FREEZE_S:
             return
-        footstep, remaining = self.footsteps[key], self.footsteps[key].touchdown - t
-        error = balance.com[:2] - position + (balance.com_velocity - self._filtered_reference_velocity) / omega
+        error = balance.com[:2] - position + (balance.com_velocity - filtered) / omega
         growth = math.exp(omega * remaining)
         excess = np.maximum(np.abs(error) * growth - STEP_ADJUSTMENT_ZMP_MARGIN_M * (growth - 1.0), 0.0)
         wanted = np.sign(error) * excess
@@ -716,6 +705,27 @@ class WalkReflex:
             self._set_down = self._set_down.reaimed(self._set_down.t0, self._set_down.end[:2] + moved)
         else:  # (before the freeze its progress is at most 0.9: the start moves at most 9 × the change)
             self.swing = (side, phase, path.reaimed(t, path.end[:2] + moved))
+
+    def _observe_push(self, t: float, state: SimState, omega: float) -> None:
+        """The detection of :meth:`adjust_step`: the DCM against the pendulum over the
+        measured centre of pressure (both feet's, by load), every
+        :data:`STEP_ADJUSTMENT_OBSERVATION_S` at least."""
+        loads = state.foot_loads
+        pressure = (np.nan_to_num(state.cop[:, :2]) * loads[:, None]).sum(axis=0) / loads.sum()
+        com = self.balance.com[:2].copy()
+        if self._observed is None:
+            self._observed = (t, com, None, pressure)
+            return
+        then, com_then, dcm_then, pressure_then = self._observed
+        dt = t - then
+        if dt < STEP_ADJUSTMENT_OBSERVATION_S:
+            return
+        dcm = com + (com - com_then) / dt / omega
+        if dcm_then is not None:
+            predicted = pressure_then + (dcm_then - pressure_then) * math.exp(omega * dt)
+            self.disturbance_dcm = self.disturbance_dcm * math.exp(-dt / STEP_ADJUSTMENT_MEMORY_S) + dcm - predicted
+            self.pushed |= bool(np.any(np.abs(self.disturbance_dcm) > STEP_ADJUSTMENT_DETECTION_M))
+        self._observed = (t, com, dcm, pressure)
 
     @property
     def swing_key(self) -> str | None:
