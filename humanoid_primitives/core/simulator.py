@@ -288,10 +288,10 @@ class HumanoidSim:
         shorter than a step acts for one step), replacing any push still going on. For
         tests and benchmarks of disturbance rejection."""
         force = np.asarray(force_n, dtype=float)
-        if force.shape != (3,) or not np.all(np.isfinite(force)):
-            raise ValueError(f"push force must be 3 finite values (N), got {force_n!r}")
-        if isinstance(duration_s, bool) or not isinstance(duration_s, numbers.Real) or not 0 < duration_s < math.inf:
-            raise ValueError(f"push duration must be a positive number of seconds, got {duration_s!r}")
+        finite = force.shape == (3,) and bool(np.all(np.isfinite(force)))
+        _require(finite, "push force must be 3 finite values (N)", force_n)
+        real = isinstance(duration_s, numbers.Real) and not isinstance(duration_s, bool)
+        _require(real and 0 < duration_s < math.inf, "push duration must be a positive number of seconds", duration_s)
         self._push = (force, self.time_s + float(duration_s))
 
     def step(self, tau: np.ndarray) -> np.ndarray:
