@@ -49,9 +49,14 @@ def test_schedule_update_and_cancel_parse():
     ],
 )  # fmt: skip
 def test_rejections_name_the_field(text, field):
+    assert rejected_field(protocol.parse_primitive_command, text) == field
+
+
+def rejected_field(parse, text) -> str:
+    """The field the ProtocolError of ``parse(text)`` names (it must raise one)."""
     with pytest.raises(protocol.ProtocolError) as caught:
-        protocol.parse_primitive_command(text)
-    assert caught.value.field == field
+        parse(text)
+    return caught.value.field
 
 
 def test_the_rejection_status_carries_the_id_when_it_could_be_read():
@@ -78,9 +83,7 @@ def test_the_rejection_status_carries_the_id_when_it_could_be_read():
     ],
 )
 def test_walk_command_rejections_name_the_field(text, field):
-    with pytest.raises(protocol.ProtocolError) as caught:
-        protocol.parse_walk_command(text)
-    assert caught.value.field == field
+    assert rejected_field(protocol.parse_walk_command, text) == field
 
 
 # Generated malformed documents: valid JSON objects with at least one wrong field, and raw text.
@@ -338,9 +341,7 @@ def test_a_push_parses():
     ],
 )
 def test_push_rejections_name_the_field(text, field):
-    with pytest.raises(protocol.ProtocolError) as error:
-        protocol.parse_push_command(text)
-    assert error.value.field == field
+    assert rejected_field(protocol.parse_push_command, text) == field
 
 
 @st.composite
