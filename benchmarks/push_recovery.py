@@ -3,11 +3,11 @@ adjustment on and off side by side (prints figures).
 
 Each trial walks ``--steps`` half-steps (default gait, in lockstep in one process, as
 ``benchmarks/dynamic_walk.py``) and pushes the pelvis with a horizontal force for
-``--push-s`` s at a time ``--phase`` s into the single support of the fifth half-step
-(the half-steps start every 1.0 s from 2.5 s; single support lasts 0.7 s). A trial counts
-as caught when the walk finishes every half-step without a fall.
+``--push-s`` s, ``--phase`` s after the fifth half-step has started (its ``started``
+status; at the default 1.0 s half-steps single support lasts 0.7 s). A trial counts as
+caught when the walk finishes every half-step without a fall.
 
-Usage: python benchmarks/push_recovery.py [--forces 50 100 150 200] [--directions +x -x +y -y]
+Usage: python benchmarks/push_recovery.py [--forces 50 100 150 200] [--directions=+x,-x,+y,-y]
        [--phases 0.1 0.3 0.5] [--steps 10] [--push-s 0.1]
 (``+y`` pushes to the left: the fifth half-step swings the left foot, so +y pushes
 towards the flying foot's side and −y towards the support foot's.)
@@ -24,20 +24,24 @@ import numpy as np
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.lockstep import walk_in_process
 
-FIRST_STEP_S = 2.5  # the planner's first dynamic step: 1.5 s of standing + 1.0 s of lead
-HALF_STEP_S = 1.0  # the default dynamic half-step
 PUSHED_STEP = 5
 DIRECTIONS = {"+x": (1, 0), "-x": (-1, 0), "+y": (0, 1), "-y": (0, -1)}
 
 
 def trial(job: tuple) -> tuple:
     force_n, direction, phase_s, adjust, steps, push_s = job
-    at_s = FIRST_STEP_S + (PUSHED_STEP - 1) * HALF_STEP_S + phase_s
     force = np.array([*DIRECTIONS[direction], 0.0]) * force_n
+    push = {"at_s": None, "read": 0, "steps": 0}  # the push's sim time once its half-step has started
     with HumanoidSim(SimConfig.from_yaml()) as sim:
 
         def on_tick(state, record):
-            if abs(state.time_s - at_s) < 0.5 * sim.time_step:
+            for status in record.primitive_statuses[push["read"] :]:
+                if status["status"] == "started" and status.get("primitive") == "dynamic_step":
+                    push["steps"] += 1
+                    if push["steps"] == PUSHED_STEP:
+                        push["at_s"] = status["t"] + phase_s
+            push["read"] = len(record.primitive_statuses)
+            if push["at_s"] is not None and abs(state.time_s - push["at_s"]) < 0.5 * sim.time_step:
                 sim.push(force, push_s)
             return []
 
@@ -56,11 +60,15 @@ def trial(job: tuple) -> tuple:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--forces", type=float, nargs="+", default=[50, 100, 150, 200], help="N")
-    parser.add_argument("--directions", nargs="+", default=list(DIRECTIONS), choices=list(DIRECTIONS))
-    parser.add_argument("--phases", type=float, nargs="+", default=[0.1, 0.3, 0.5], help="s into single support")
+    parser.add_argument("--directions", default=",".join(DIRECTIONS), help="comma-separated: " + " ".join(DIRECTIONS))
+    parser.add_argument("--phases", type=float, nargs="+", default=[0.1, 0.3, 0.5], help="s into the half-step")
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--push-s", type=float, default=0.1)
     args = parser.parse_args()
+    args.directions = args.directions.split(",")  # (one argument: "-x" alone would read as an option)
+    unknown = sorted(set(args.directions) - set(DIRECTIONS))
+    if unknown:
+        parser.error(f"unknown directions {unknown}; choose from {', '.join(DIRECTIONS)}")
     grid = itertools.product(args.directions, args.forces, args.phases, (True, False))
     jobs = [(force, direction, phase, adjust, args.steps, args.push_s) for direction, force, phase, adjust in grid]
     with Pool(2) as pool:
