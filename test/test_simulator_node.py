@@ -151,7 +151,10 @@ def test_watchdog_damps_within_one_step_and_recovers(ros_context, robot_model):
         pairs = [(damped[t], by_time[round(t - dt, 6)]) for t in sorted(damped) if round(t - dt, 6) in by_time]
         assert len(pairs) > 10
         for state, previous in pairs:
-            expected = -sim.damping_gains * np.asarray(previous.velocity)
+            # the simulator applies (and reports) torques within the effort limits: a collapsing robot's
+            # damping can reach them
+            limits = robot_model.effort_limits
+            expected = np.clip(-sim.damping_gains * np.asarray(previous.velocity), -limits, limits)
             np.testing.assert_allclose(state.effort, expected, atol=1e-9)
         assert sim.stats["watchdog_expiries"] >= 1
         # 3. fresh commands resume control
