@@ -4,7 +4,8 @@ primitive_executor:
     rate_hz: 1000.0               # fixed-rate loop; a tick computes torques for the newest new state
     state_timeout: 0.5            # s of wall time without a new state before learned primitives abort (stale_state)
     leg_bending_model: ""         # empty: the package's models/leg_bending (.npz + .json)
-    use_learned: true             # false: leg bending by the computed-torque law like the other primitives
+    leg_stretching_model: ""      # empty: the package's models/leg_stretching
+    use_learned: true             # false: no learned model (every primitive by the laws of the kinematic ones)
     fixed_base: false             # true when the simulator holds the pelvis (hold law = gravity only)
     time_step: 0.001              # s, the simulator's step (bounds the PD gains)
     feedback_delay: 0.008         # s: the PD gains are bounded for time_step + this (state-to-command delay;

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-LEARNED_PRIMITIVES = ("leg_bending", "leg_stretching")  # those with recipes in config/learning.yaml
+from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES
 
 
 def positive_int(text: str) -> int:

@@ -17,13 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.executor import ExecutorCore
 from humanoid_primitives.core.planner import WalkPlanner
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.simulator import HumanoidSim, SimState
-from humanoid_primitives.core.svr_model import SvrModel
+from humanoid_primitives.core.svr_model import load_learned
 from humanoid_primitives.scenario import WalkRecord, summarize
 
 FEEDBACK_DELAY_S = 0.008  # the executor node's default (config/primitive_executor.yaml)
@@ -61,7 +60,7 @@ def walk_in_process(
     ``use_learned``, ``step_adjustment``, ``learned_swing``: as the executor's and the
     planner's parameters."""
     model = sim.model
-    learned = SvrModel.load(paths.share_dir() / "models" / "leg_bending") if use_learned else None
+    learned = load_learned() if use_learned else []
     core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step,
                         feedback_delay=FEEDBACK_DELAY_S, step_adjustment=step_adjustment)  # fmt: skip
     try:

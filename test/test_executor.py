@@ -9,14 +9,13 @@ import json
 import numpy as np
 import pytest
 
-from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.executor import ExecutorCore
 from humanoid_primitives.core.planner import WalkPlanner
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import other_side
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
-from humanoid_primitives.core.svr_model import SvrModel
+from humanoid_primitives.core.svr_model import load_learned
 
 WALK_OPS = ("walk", "set", "stop", "stand")  # these go to the planner; the others to the executor core
 
@@ -27,8 +26,7 @@ def run(commands: dict[int, dict], seconds: float, balance: bool = True, planner
     Returns (fell, final state, statuses, core)."""
     sim = HumanoidSim(SimConfig.from_yaml())
     model = sim.model
-    learned = SvrModel.load(paths.share_dir() / "models" / "leg_bending")
-    core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step, feedback_delay=0.008)
+    core = ExecutorCore(model, PrimitiveLibrary.load(model=model), load_learned(), sim.time_step, feedback_delay=0.008)
     if not balance:
         core.walk = None  # the held-pelvis law: gravity and PD only
     state = sim.reset(model.standing_posture())
@@ -350,3 +348,24 @@ def test_stand_in_the_middle_of_a_dynamic_step_lands_the_foot_and_brings_the_bod
     assert any(s["status"] == "stopped" for s in statuses)
     assert state.foot_loads.min() > 100, "both feet carry the robot"
     assert np.linalg.norm(state.base_linear_velocity[:2]) < 0.15, "no longer walking (0.3 m/s and more)"
+
+
+def learned_command(identifier: str, primitive: str, start: float, side: str = "left"):
+    document = {"v": 1, "id": identifier, "primitive": primitive, "side": side, "intensity": 0.6, "duration": 0.5,
+                "start": start}  # fmt: skip
+    return protocol.parse_primitive_command(json.dumps(document))
+
+
+def test_learned_primitives_of_one_leg_may_follow_but_not_overlap(robot_model):
+    core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), load_learned(), 0.001, fixed_base=True)
+    try:
+        core.submit(learned_command("b1", "leg_bending", 1.0), 0.0)
+        core.submit(learned_command("s1", "leg_stretching", 1.5), 0.0)  # where the bending's time ends
+        assert all(run.learned for run in core.runs.values())
+        with pytest.raises(protocol.ProtocolError, match="drives these joints from 1.500 to 2.000 s") as caught:
+            core.submit(learned_command("b2", "leg_bending", 1.8), 0.0)
+        assert caught.value.field == "primitive"
+        core.submit(learned_command("r1", "leg_bending", 1.8, side="right"), 0.0)
+        assert core.runs["r1"].learned, "the other leg is free"
+    finally:
+        core.close()

@@ -61,7 +61,7 @@ class Graph:
         return self.status_of(identifier, status)
 
     def ankle(self, side="left") -> np.ndarray:
-        leg = self.executor_node.core.leg_bending.legs[side]
+        leg = self.executor_node.core.learned["leg_bending"].legs[side]
         return leg.ankle_position(self.sim.sim.read_state().q[leg.indices])
 
     def close(self) -> None:
@@ -97,6 +97,26 @@ def test_leg_bending_reaches_its_target_and_finishes(graph):
     assert graph.executor_node.core.learned_torque_share > 0.0
 
 
+def test_a_learned_bending_then_a_learned_stretching_make_the_papers_swing(graph):
+    """With the pelvis held, both learned models drive the leg in turn: the stretching
+    starts where the bending's time ends and takes the leg from it."""
+    start = round(graph.sim.sim.time_s + 0.1, 3)
+    entries = [bending("b1", intensity=0.9, start=start),
+               bending("s1", primitive="leg_stretching", start=round(start + 0.6, 3))]  # fmt: skip
+    commands = [{key: value for key, value in entry.items() if key != "v"} for entry in entries]
+    graph.send({"v": 1, "op": "schedule", "commands": commands})
+    bent = graph.wait_for("b1", "finished")["result"]
+    started = graph.wait_for("s1", "started")
+    assert started["learned"] and graph.wait_for("b1", "started")["learned"]
+    target = np.array(started["ankle_target_m"])
+    finished = graph.wait_for("s1", "finished")["result"]
+    assert bent["ankle_target_error_m"] < 0.02, "the bending reached (near) its target first"
+    assert finished["ankle_target_error_m"] < 0.01 and finished["fallback_share"] < 0.05
+    assert np.linalg.norm(graph.ankle() - target) < 0.01
+    bending_target = graph.executor_node.core.learned["leg_bending"].target("left", 0.9)
+    assert target[0] - bending_target[0] > 0.05, "the stretching took the ankle forward"
+
+
 def test_update_mid_movement_changes_the_outcome(graph):
     graph.send(bending(intensity=0.3))
     low_target = np.array(graph.wait_for("c1", "started")["ankle_target_m"])
@@ -105,7 +125,7 @@ def test_update_mid_movement_changes_the_outcome(graph):
     graph.send({"v": 1, "op": "update", "id": "c1", "intensity": 0.9})
     assert graph.wait_for("c1", "accepted")
     graph.wait_for("c1", "finished")
-    high_target = graph.executor_node.core.leg_bending.target("left", 0.9)
+    high_target = graph.executor_node.core.learned["leg_bending"].target("left", 0.9)
     reached = graph.ankle()
     assert np.linalg.norm(reached - high_target) < 0.015
     assert np.linalg.norm(reached - low_target) > 0.03, "the update changed where the ankle went"

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from sklearn.svm import SVR
 
+from humanoid_primitives import paths
 from humanoid_primitives.core.leg import SwingLeg, primitive_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
-from humanoid_primitives.core.svr_model import ModelFileError, SvrModel
+from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, ModelFileError, SvrModel, load_learned
 from humanoid_primitives.learning import dataset, train
 
 
@@ -176,6 +177,16 @@ def test_tampered_or_corrupted_model_is_refused(quick, tmp_path):
         SvrModel.load(path)
 
 
+def test_the_shipped_models_load_by_primitive_and_a_swapped_file_is_refused(tmp_path):
+    models = load_learned()
+    assert [m.meta["primitive"] for m in models] == list(LEARNED_PRIMITIVES)
+    shipped = paths.share_dir() / "models"
+    for suffix in (".npz", ".json"):  # the bending's files where the stretching's should be
+        (tmp_path / f"stretching{suffix}").write_bytes((shipped / f"leg_bending{suffix}").read_bytes())
+    with pytest.raises(ModelFileError, match="a model of 'leg_bending', expected leg_stretching"):
+        load_learned({"leg_stretching": tmp_path / "stretching"})
+
+
 def test_fast_evaluator_equals_sklearn(quick):
     recipe, data = quick
     rng = np.random.default_rng(0)
@@ -204,8 +215,6 @@ def test_fast_evaluator_equals_sklearn(quick):
 
 @pytest.mark.parametrize("primitive", ["leg_bending", "leg_stretching"])
 def test_shipped_model_loads_and_belongs_to_this_robot(robot_model, primitive):
-    from humanoid_primitives import paths
-
     model = SvrModel.load(paths.share_dir() / "models" / primitive)
     assert model.meta["robot_model_sha256"] == robot_model.sha256, "URDF changed: run `make models`"
     assert model.input_names == dataset.INPUT_NAMES and model.output_names == dataset.OUTPUT_NAMES

@@ -30,17 +30,22 @@ Torque laws:
   contribution is added to the reference posture and its velocity to the reference
   velocity, so they superpose as in the paper's Fig. 4. A finished one leaves its final
   contribution in the reference.
-* **Learned primitives** (leg bending): the SVR model gives the torques of its joints from
-  ``[I, S, v_ankle, q_leg, q̇_leg]`` (the model is trained on the left leg; the right leg
-  uses it mirrored); these replace the other laws on those joints, and on the ground the
-  leg's remaining joints keep the foot flat where it is. When an input is outside the
-  training domain, that tick uses the documented **fallback**: with a held pelvis the hold
-  law towards the leg posture that defines the intensity's ankle target, on the ground the
-  balance reflex's swing path (status ``fallback`` once per primitive, and the share of
-  fallback ticks in ``finished``). A learned primitive finishes once its duration has
-  passed and the ankle is slower than 2 cm/s (or after three times its duration); its
-  joints then hold where they are (with a held pelvis; on the ground the reflex's swing
-  path takes the leg on).
+* **Learned primitives** (leg bending; leg stretching with a held pelvis): the SVR model
+  gives the torques of its joints from ``[I, S, v_ankle, q_leg, q̇_leg]`` (the model is
+  trained on the left leg; the right leg uses it mirrored); these replace the other laws
+  on those joints, and on the ground the leg's remaining joints keep the foot flat where
+  it is. On the ground the stretching is the reflex's placement of the foot (its learned
+  target is a point in the air; the walk's swing ends at touchdown). When an input is
+  outside the training domain, that tick uses the documented **fallback**: with a held
+  pelvis the hold law towards the leg posture that defines the intensity's ankle target,
+  on the ground the balance reflex's swing path (status ``fallback`` once per primitive,
+  and the share of fallback ticks in ``finished``). A learned primitive finishes once its
+  duration has passed and the ankle is slower than 2 cm/s (or after three times its
+  duration); its joints then hold where they are (with a held pelvis; on the ground the
+  reflex's swing path takes the leg on). Two learned primitives of one leg may follow each
+  other (not overlap in their scheduled times): the one that starts takes the leg from one
+  still settling (``superseded_by`` in the earlier one's ``finished``), so that a learned
+  bending and a learned stretching make the paper's swing.
 
 Whenever the set of feet carrying load changes (a foot with more than
 :data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
@@ -51,6 +56,7 @@ Statuses are JSON texts (:func:`protocol.status_message`) collected in :attr:`ou
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,7 +84,7 @@ from humanoid_primitives.core.primitives import (
 )
 from humanoid_primitives.core.robot_model import SIDES, RobotModel
 from humanoid_primitives.core.simulator import SimState
-from humanoid_primitives.core.svr_model import SvrModel
+from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 
 SETTLED_ANKLE_SPEED_MPS = 0.02
 LEARNED_TIMEOUT_FACTOR = 3.0
@@ -92,18 +98,20 @@ TIME_TOLERANCE_S = 1e-4  # dynamic steps overlapping by less are none (the plann
 MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
 
 
-class LearnedLegBending:
-    """The learned leg-bending model of both legs (trained on ``meta['recipe']['side']``,
-    mirrored for the other), with the kinematics its inputs need."""
+class LearnedSwingPrimitive:
+    """A learned swing-leg primitive's model (``meta['primitive']``: leg bending or leg
+    stretching) for both legs (trained on ``meta['recipe']['side']``, mirrored for the
+    other), with the kinematics its inputs need."""
 
     def __init__(self, model: SvrModel, robot: RobotModel, library: PrimitiveLibrary, fixed: RigidBodyDynamics):
         self.model = model
+        self.primitive = model.meta["primitive"]
         recipe = model.meta["recipe"]
         self.trained_side = recipe["side"]
         self.intensity_range = tuple(recipe["intensity_range"])
         self.speed_range = tuple(recipe["speed_range"])
         self.legs = {side: SwingLeg(robot, side, dynamics=fixed) for side in SIDES}
-        amplitudes = library["leg_bending"].amplitudes(robot, self.trained_side)[self.legs[self.trained_side].indices]
+        amplitudes = library[self.primitive].amplitudes(robot, self.trained_side)[self.legs[self.trained_side].indices]
         self.target_posture = {}  # per side: (3,) rad at intensity 0 and the change per unit intensity
         reference = np.asarray(recipe["target_reference"], float)
         for side in SIDES:
@@ -168,8 +176,8 @@ class _Run:
 class ExecutorCore:
     """Turns primitive commands and states into torques (see the module text).
 
-    ``learned_leg_bending``: the learned leg-bending model (None: leg bending by the
-    computed-torque law like the other primitives).
+    ``learned``: the learned primitives' models (:func:`~humanoid_primitives.core.svr_model.load_learned`;
+    None or empty: every primitive by the laws of the kinematic ones).
     ``fixed_base``: the pelvis is held in the simulator (as in the data generation): the
     hold law compensates gravity only.
     ``step_adjustment``: the dynamic walk moves a flying foot's foothold to catch a
@@ -180,7 +188,7 @@ class ExecutorCore:
         self,
         model: RobotModel,
         library: PrimitiveLibrary,
-        learned_leg_bending: SvrModel | None,
+        learned: Iterable[SvrModel] | None,
         time_step: float,
         fixed_base: bool = False,
         hold_refresh_ticks: int = 10,
@@ -198,9 +206,12 @@ class ExecutorCore:
         self.step_adjustment = bool(step_adjustment)
         self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
         self._fixed = self.dynamics if fixed_base else RigidBodyDynamics(model, fixed_base=True)
-        self.leg_bending = (
-            None if learned_leg_bending is None else LearnedLegBending(learned_leg_bending, model, library, self._fixed)
-        )
+        self.learned: dict[str, LearnedSwingPrimitive] = {}
+        for svr in learned or ():
+            primitive = svr.meta.get("primitive")
+            if primitive not in LEARNED_PRIMITIVES:
+                raise ValueError(f"a learned model of {primitive!r}: only {', '.join(LEARNED_PRIMITIVES)} are learned")
+            self.learned[primitive] = LearnedSwingPrimitive(svr, model, library, self._fixed)
         # Gains are bounded for the step plus the state-to-command delay of the loop (a
         # torque computed from an old state acts like a longer explicit step).
         self.walk = None if fixed_base else self._new_walk_reflex()
@@ -295,14 +306,17 @@ class ExecutorCore:
         duration = definition.default_duration if command.duration is None else command.duration
         if self.walk is not None and command.primitive in WALK_PRIMITIVES:
             self._check_walk_compatible(command, start, duration, [*self.runs.values(), *others], now)
-        learned = command.primitive == "leg_bending" and self.leg_bending is not None
         amplitudes = definition.amplitudes(self.model, command.side)
+        # (on the ground a leg stretching is the reflex's placement on the ground)
+        learned = command.primitive in self.learned and (command.primitive != "leg_stretching" or self.walk is None)
         if learned:
-            self._check_learned_domain(command.intensity, duration, command.id)
-            joints = self.leg_bending.legs[command.side].indices
+            self._check_learned_domain(command.primitive, command.intensity, duration, command.id)
+            joints = self.learned[command.primitive].legs[command.side].indices
             for run in [*self.runs.values(), *others]:
-                if run.learned and run.command.side == command.side:
-                    raise error("primitive", f"{run.label} ({run.command.id}) already drives these joints")
+                overlap = min(run.end, start + duration) - max(run.start, start)
+                if run.learned and run.command.side == command.side and overlap > TIME_TOLERANCE_S:
+                    raise error("primitive", f"{run.label} ({run.command.id}) drives these joints from {run.start:.3f} "
+                                             f"to {run.end:.3f} s")  # fmt: skip
             return _Run(command, start, joints, True, intensity=command.intensity, duration=duration)
         activation = Activation(start, duration, command.intensity)
         instance = PrimitiveInstance(definition, command.side, activation, amplitudes)
@@ -347,18 +361,19 @@ class ExecutorCore:
         if not dynamic and not rides and pattern is not None and now < pattern.end:
             raise error("primitive", f"the dynamic walk comes to rest until {pattern.end:.3f} s")
 
-    def _check_learned_domain(self, intensity: float, duration: float, identifier: str) -> None:
+    def _check_learned_domain(self, primitive: str, intensity: float, duration: float, identifier: str) -> None:
         """The learned model was trained on a range of intensities and speeds: refuse others."""
-        low, high = self.leg_bending.intensity_range
+        learned = self.learned[primitive]
+        low, high = learned.intensity_range
         if not low <= intensity <= high:
             raise protocol.ProtocolError(
-                "intensity", f"the learned leg_bending knows [{low:g}, {high:g}], got {intensity:g}", identifier
+                "intensity", f"the learned {primitive} knows [{low:g}, {high:g}], got {intensity:g}", identifier
             )
-        shortest, longest = self.leg_bending.duration_range
+        shortest, longest = learned.duration_range
         if not shortest - 1e-9 <= duration <= longest + 1e-9:
             raise protocol.ProtocolError(
                 "duration",
-                f"the learned leg_bending knows [{shortest:.3f}, {longest:.3f}] s, got {duration:g}",
+                f"the learned {primitive} knows [{shortest:.3f}, {longest:.3f}] s, got {duration:g}",
                 identifier,
             )
 
@@ -372,7 +387,7 @@ class ExecutorCore:
         if run.learned:
             intensity = run.intensity if command.intensity is None else command.intensity
             duration = run.duration if command.duration is None else command.duration
-            self._check_learned_domain(intensity, duration, command.id)
+            self._check_learned_domain(run.command.primitive, intensity, duration, command.id)
             run.intensity, run.duration = intensity, duration
         elif run.command.primitive == "dynamic_step" and self.walk is not None:
             if run.started:
@@ -427,9 +442,11 @@ class ExecutorCore:
                 if self._dynamic_step_blocked(run):
                     continue
                 run.started = True
+                if run.learned:
+                    self._supersede(run, state)
                 details = {"primitive": run.command.primitive, "side": run.command.side, "learned": run.learned}
                 if run.learned:
-                    target = self.leg_bending.target(run.command.side, run.intensity)
+                    target = self.learned[run.command.primitive].target(run.command.side, run.intensity)
                     details["ankle_target_m"] = target.round(4).tolist()
                 if self.walk is not None:
                     details.update(self._start_walk_primitive(run, state))
@@ -498,6 +515,8 @@ class ExecutorCore:
         if landed is not None:
             refresh = True
             for run in list(self.runs.values()):
+                if run.command.id not in self.runs:
+                    continue  # (ended by a landing before it)
                 if run.started and run.command.primitive == "leg_stretching" and run.command.side == landed:
                     self._end(run, "finished", result={"touched_down": True, **self._landing(landed)})
                 if (
@@ -550,6 +569,12 @@ class ExecutorCore:
         swing = self.walk.swing
         return swing is not None and swing[0] == run.command.side and swing[1] == "bending"
 
+    def _supersede(self, run: _Run, state: SimState) -> None:
+        """A learned primitive that starts takes its leg from one still settling there."""
+        for other in list(self.runs.values()):
+            if other is not run and other.started and other.learned and other.command.side == run.command.side:
+                self._end(other, "finished", result=self._learned_result(other, state, superseded_by=run.command.id))
+
     def _hand_over(self, run: _Run, state: SimState) -> None:
         """The dynamic swing's second half begins (or there was none of this side): the
         learned bending ends and the reflex sets the foot down from where it is."""
@@ -560,13 +585,13 @@ class ExecutorCore:
         swing = self.walk.swing
         if swing is not None and swing[0] == side:
             self.walk.set_down_from(self.walk.balance.ankle(side, state), state.time_s)
-        self._end(run, "finished", result=self._bending_result(run, state, handed_over=True))
+        self._end(run, "finished", result=self._learned_result(run, state, handed_over=True))
 
-    def _bending_result(self, run: _Run, state: SimState, **extra) -> dict:
-        """What a learned leg bending reached: its ankle from the target, time, fallback share."""
-        side = run.command.side
-        ankle = self.leg_bending.legs[side].ankle_position(state.q[run.joints])
-        error = float(np.linalg.norm(ankle - self.leg_bending.target(side, run.intensity)))
+    def _learned_result(self, run: _Run, state: SimState, **extra) -> dict:
+        """What a learned primitive reached: its ankle from the target, time, fallback share."""
+        side, learned = run.command.side, self.learned[run.command.primitive]
+        ankle = learned.legs[side].ankle_position(state.q[run.joints])
+        error = float(np.linalg.norm(ankle - learned.target(side, run.intensity)))
         return {"ankle_target_error_m": round(error, 5), "t_prim_s": round(state.time_s - run.start, 4), **extra,
                 "fallback_share": round(run.fallback_ticks / max(run.ticks, 1), 4)}  # fmt: skip
 
@@ -681,7 +706,8 @@ class ExecutorCore:
         side, joints = run.command.side, run.joints
         speed = speed_from_duration(run.duration)
         q_leg, dq_leg = state.q[joints], state.dq[joints]
-        torques, in_domain, reason, velocity = self.leg_bending.evaluate(side, run.intensity, speed, q_leg, dq_leg)
+        learned = self.learned[run.command.primitive]
+        torques, in_domain, reason, velocity = learned.evaluate(side, run.intensity, speed, q_leg, dq_leg)
         run.ticks += 1
         run.in_domain = in_domain
         if not in_domain:
@@ -693,13 +719,13 @@ class ExecutorCore:
                 torques = reflex
             else:
                 kp, kd = self.controller.gains(())
-                target = self.leg_bending.target_leg_posture(side, run.intensity)
+                target = learned.target_leg_posture(side, run.intensity)
                 torques = self._hold_torque[joints] + kp[joints] * (target - q_leg) - kd[joints] * dq_leg
         elapsed = state.time_s - run.start
         settled = elapsed >= run.duration and float(np.linalg.norm(velocity)) < SETTLED_ANKLE_SPEED_MPS
         if settled or elapsed >= LEARNED_TIMEOUT_FACTOR * run.duration:
             self.hold_posture[joints] = q_leg
-            self._end(run, "finished", result=self._bending_result(run, state, settled=bool(settled)))
+            self._end(run, "finished", result=self._learned_result(run, state, settled=bool(settled)))
         return torques, not in_domain
 
     def _end(self, run: _Run, status: str, **fields) -> None:

@@ -28,6 +28,7 @@ import numpy as np
 from humanoid_primitives import paths
 
 MODEL_FORMAT = 1
+LEARNED_PRIMITIVES = ("leg_bending", "leg_stretching")  # those with recipes in config/learning.yaml
 ARRAYS = ("mean", "scale", "support_vectors", "support_sq_norms", "coefficients", "intercepts", "x_min", "x_max")
 
 
@@ -197,3 +198,17 @@ class SvrModel:
         if meta.get("format") != MODEL_FORMAT:
             raise ModelFileError(f"{path}: model format {meta.get('format')!r}, expected {MODEL_FORMAT}")
         return cls(arrays, meta)
+
+
+def load_learned(paths_by_primitive: dict[str, str | Path] | None = None) -> list[SvrModel]:
+    """The learned primitives' models: each of :data:`LEARNED_PRIMITIVES` from its path in
+    ``paths_by_primitive`` (missing or empty: the package's ``models/<primitive>``). A file
+    that holds another primitive's model is refused."""
+    models = []
+    for primitive in LEARNED_PRIMITIVES:
+        path = (paths_by_primitive or {}).get(primitive) or paths.share_dir() / "models" / primitive
+        model = SvrModel.load(path)
+        if model.meta.get("primitive") != primitive:
+            raise ModelFileError(f"{path}: a model of {model.meta.get('primitive')!r}, expected {primitive}")
+        models.append(model)
+    return models

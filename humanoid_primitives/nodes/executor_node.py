@@ -33,13 +33,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.executor import ExecutorCore
 from humanoid_primitives.core.loop import LoopTimer
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
-from humanoid_primitives.core.svr_model import SvrModel
+from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, load_learned
 from humanoid_primitives.nodes import messages
 from humanoid_primitives.nodes.common import (
     COMMAND_QOS,
@@ -60,7 +59,9 @@ class ExecutorNode(Node):
         self.state_timeout = typed_parameter(self, "state_timeout", 0.5, float)
         if not self.state_timeout > 0:
             raise ValueError(f"parameter state_timeout must be positive, got {self.state_timeout}")
-        model_path = typed_parameter(self, "leg_bending_model", "", str)
+        model_paths = {
+            primitive: typed_parameter(self, f"{primitive}_model", "", str) for primitive in LEARNED_PRIMITIVES
+        }
         use_learned = typed_parameter(self, "use_learned", True, bool)
         fixed_base = typed_parameter(self, "fixed_base", False, bool)
         time_step = typed_parameter(self, "time_step", 0.001, float)
@@ -73,7 +74,7 @@ class ExecutorNode(Node):
         urdf_path = typed_parameter(self, "urdf_path", "", str)
 
         model = RobotModel.load(urdf_path or None)
-        learned = SvrModel.load(model_path or paths.share_dir() / "models" / "leg_bending") if use_learned else None
+        learned = load_learned(model_paths) if use_learned else []
         library = PrimitiveLibrary.load(model=model)
         self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay, step_adjustment)
         self.sync = messages.LatestBaseSynchronizer(model.joint_names)
@@ -104,7 +105,7 @@ class ExecutorNode(Node):
         if own_thread:
             self.loop.start()
         self.get_logger().info(
-            f"{rate_hz:g} Hz loop, learned: {'leg_bending' if learned else 'none'}, "
+            f"{rate_hz:g} Hz loop, learned: {', '.join(self.core.learned) or 'none'}, "
             f"{'fixed' if fixed_base else 'floating'} base, state timeout {self.state_timeout * 1e3:g} ms"
         )
 
