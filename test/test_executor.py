@@ -177,6 +177,7 @@ def test_two_half_steps_of_the_planner_walk_on_the_ground():
     landings = [s for s in statuses if s.get("status") == "finished" and s["id"].endswith("stretching")]
     assert [s["result"]["touched_down"] for s in landings] == [True, True]
     assert all(s["result"]["landing_error_m"] < 0.05 for s in landings)
+    assert all(s["t"] - 0.002 < s["result"]["touchdown_s"] <= s["t"] for s in landings), "it ends at touchdown"
     swings = [s["side"] for s in statuses if s.get("status") == "started" and s["id"].endswith("bending")]
     assert swings == ["left", "right"], "the feet alternate"
     assert state.base_position[0] > 0.1, "the pelvis moved forward"

@@ -518,7 +518,7 @@ class ExecutorCore:
                 if run.command.id not in self.runs:
                     continue  # (ended by a landing before it)
                 if run.started and run.command.primitive == "leg_stretching" and run.command.side == landed:
-                    self._end(run, "finished", result={"touched_down": True, **self._landing(landed)})
+                    self._end(run, "finished", result=self._landing(landed))
                 if (
                     run.started
                     and run.command.primitive == "dynamic_step"
@@ -600,9 +600,7 @@ class ExecutorCore:
         the step when it landed more than :data:`LANDING_TOLERANCE_M` from its foothold."""
         walk = self.walk
         error = walk.landing_error_m(run.command.id)
-        anchor = walk.balance.anchors[run.command.side]
-        run.landing = {"touched_down": True, "touchdown_s": round(state.time_s, 4),
-                       "landed_at_m": anchor.round(4).tolist(), "landing_error_m": round(error, 5),
+        run.landing = {**self._touchdown(run.command.side), "landing_error_m": round(error, 5),
                        "step_adjustment_m": walk.step_adjustment.round(4).tolist()}  # fmt: skip
         if error > LANDING_TOLERANCE_M:
             self._end(run, "aborted", reason=f"landed {error:.3f} m from its foothold (over {LANDING_TOLERANCE_M:g} m)",
@@ -644,11 +642,17 @@ class ExecutorCore:
                 return {"landing_target_m": walk.swing[2].end.round(4).tolist()}
         return {}
 
+    def _touchdown(self, side: str) -> dict:
+        """A touchdown of ``side`` now, as a landing result reports it (both gaits)."""
+        anchor = self.walk.balance.anchors[side]
+        return {"touched_down": True, "touchdown_s": round(self.now, 4), "landed_at_m": anchor.round(4).tolist()}
+
     def _landing(self, side: str) -> dict:
-        """What a touchdown reached: where the foot landed against where it was sent."""
+        """What a leg stretching's touchdown reached: where the foot landed against where it
+        was sent."""
         planned = self._planned_landing.pop(side, None)
         anchor = self.walk.balance.anchors[side]
-        result = {"landed_at_m": anchor.round(4).tolist()}
+        result = self._touchdown(side)
         if planned is not None:
             result["landing_error_m"] = round(float(np.linalg.norm((anchor - planned)[:2])), 5)
         return result
