@@ -1,9 +1,11 @@
 """The executor core on the ground, without ROS: the balance reflex keeps the robot on one
 foot while the learned leg bending lifts the other (without it the robot falls), and the
-planner's walk runs through it half-step by half-step."""
+planner's walk runs through it half-step by half-step; and, with the pelvis held, two
+learned primitives of one leg in turn."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -357,16 +359,49 @@ def learned_command(identifier: str, primitive: str, start: float, side: str = "
     return protocol.parse_primitive_command(json.dumps(document))
 
 
-def test_learned_primitives_of_one_leg_may_follow_but_not_overlap(robot_model):
+@pytest.fixture
+def held_pelvis_core(robot_model):
     core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), load_learned(), 0.001, fixed_base=True)
-    try:
-        core.submit(learned_command("b1", "leg_bending", 1.0), 0.0)
-        core.submit(learned_command("s1", "leg_stretching", 1.5), 0.0)  # where the bending's time ends
-        assert all(run.learned for run in core.runs.values())
-        with pytest.raises(protocol.ProtocolError, match="drives these joints from 1.500 to 2.000 s") as caught:
-            core.submit(learned_command("b2", "leg_bending", 1.8), 0.0)
-        assert caught.value.field == "primitive"
-        core.submit(learned_command("r1", "leg_bending", 1.8, side="right"), 0.0)
-        assert core.runs["r1"].learned, "the other leg is free"
-    finally:
-        core.close()
+    yield core
+    core.close()
+
+
+def test_learned_primitives_of_one_leg_may_follow_but_not_overlap(held_pelvis_core):
+    core = held_pelvis_core
+    core.submit(learned_command("b1", "leg_bending", 1.0), 0.0)
+    core.submit(learned_command("s1", "leg_stretching", 1.5), 0.0)  # where the bending's time ends
+    assert all(run.learned for run in core.runs.values())
+    with pytest.raises(protocol.ProtocolError, match="drives these joints from 1.500 to 2.000 s") as caught:
+        core.submit(learned_command("b2", "leg_bending", 1.8), 0.0)
+    assert caught.value.field == "primitive"
+    with pytest.raises(protocol.ProtocolError, match="drives these joints from 1.500") as caught:
+        core.submit(protocol.parse_primitive_command('{"v": 1, "op": "update", "id": "b1", "duration": 0.8}'), 0.0)
+    assert caught.value.field == "duration" and core.runs["b1"].duration == 0.5, "the update changed nothing"
+    core.submit(learned_command("r1", "leg_bending", 1.8, side="right"), 0.0)
+    assert core.runs["r1"].learned, "the other leg is free"
+
+
+def test_a_learned_stretching_takes_the_leg_from_a_bending_still_settling(held_pelvis_core):
+    """The paper's swing with the pelvis held: the stretching, listed first, starts where the
+    bending's time ends and supersedes it (without that the bending, later in the
+    schedule, would keep driving the leg)."""
+    core = held_pelvis_core
+    config = dataclasses.replace(SimConfig.from_yaml(), fixed_base=True, base_lift=0.15)
+    with HumanoidSim(config, core.model) as sim:
+        state = sim.reset(core.model.standing_posture())
+        entries = [{"id": "s1", "primitive": "leg_stretching", "side": "left", "intensity": 0.6, "duration": 0.6,
+                    "start": 0.7},
+                   {"id": "b1", "primitive": "leg_bending", "side": "left", "intensity": 0.9, "duration": 0.6,
+                    "start": 0.1}]  # fmt: skip
+        core.submit(protocol.parse_primitive_command(json.dumps({"v": 1, "op": "schedule", "commands": entries})), 0.0)
+        ended = {}
+        while len(ended) < 2 and state.time_s < 3.0:
+            sim.step(core.step(state))
+            state = sim.read_state()
+            for status in map(json.loads, core.take_statuses()):
+                if status["status"] in ("finished", "aborted"):
+                    ended[status["id"]] = status
+    assert ended["b1"]["status"] == "finished" and ended["b1"]["result"]["superseded_by"] == "s1"
+    assert ended["b1"]["result"]["ankle_target_error_m"] < 0.01, "the bending had (nearly) arrived"
+    assert ended["s1"]["status"] == "finished" and ended["s1"]["result"]["ankle_target_error_m"] < 0.01
+    assert ended["s1"]["result"]["fallback_share"] == 0.0

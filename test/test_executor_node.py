@@ -98,23 +98,23 @@ def test_leg_bending_reaches_its_target_and_finishes(graph):
 
 
 def test_a_learned_bending_then_a_learned_stretching_make_the_papers_swing(graph):
-    """With the pelvis held, both learned models drive the leg in turn: the stretching
-    starts where the bending's time ends and takes the leg from it."""
+    """With the pelvis held, both learned models drive the leg in turn through the nodes:
+    the stretching starts where the bending's time ends and takes the leg from it."""
     start = round(graph.sim.sim.time_s + 0.1, 3)
     entries = [bending("b1", intensity=0.9, start=start),
                bending("s1", primitive="leg_stretching", start=round(start + 0.6, 3))]  # fmt: skip
     commands = [{key: value for key, value in entry.items() if key != "v"} for entry in entries]
     graph.send({"v": 1, "op": "schedule", "commands": commands})
     bent = graph.wait_for("b1", "finished")["result"]
+    ankle_bent = graph.ankle()
     started = graph.wait_for("s1", "started")
     assert started["learned"] and graph.wait_for("b1", "started")["learned"]
     target = np.array(started["ankle_target_m"])
     finished = graph.wait_for("s1", "finished")["result"]
-    assert bent["ankle_target_error_m"] < 0.02, "the bending reached (near) its target first"
+    assert bent["superseded_by"] == "s1" and bent["ankle_target_error_m"] < 0.02
     assert finished["ankle_target_error_m"] < 0.01 and finished["fallback_share"] < 0.05
     assert np.linalg.norm(graph.ankle() - target) < 0.01
-    bending_target = graph.executor_node.core.learned["leg_bending"].target("left", 0.9)
-    assert target[0] - bending_target[0] > 0.05, "the stretching took the ankle forward"
+    assert graph.ankle()[0] - ankle_bent[0] > 0.05, "the stretching took the ankle forward"
 
 
 def test_update_mid_movement_changes_the_outcome(graph):

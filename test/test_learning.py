@@ -185,6 +185,8 @@ def test_the_shipped_models_load_by_primitive_and_a_swapped_file_is_refused(tmp_
         (tmp_path / f"stretching{suffix}").write_bytes((shipped / f"leg_bending{suffix}").read_bytes())
     with pytest.raises(ModelFileError, match="a model of 'leg_bending', expected leg_stretching"):
         load_learned({"leg_stretching": tmp_path / "stretching"})
+    with pytest.raises(ValueError, match="no learned primitive leg_strech"):
+        load_learned({"leg_strech": tmp_path / "stretching"})
 
 
 def test_fast_evaluator_equals_sklearn(quick):

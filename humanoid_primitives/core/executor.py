@@ -26,7 +26,7 @@ Torque laws:
   knee flexion over one second. The legs' part of other kinematic primitives (weight
   acceptance, support stretching, inclination) is subsumed by
   the reflex, which places the legs itself; their other joints (trunk, arms) follow them.
-* **Kinematic primitives** (those without a learned model): their minimum-jerk
+* **Kinematic primitives** (those not run by a learned model): their minimum-jerk
   contribution is added to the reference posture and its velocity to the reference
   velocity, so they superpose as in the paper's Fig. 4. A finished one leaves its final
   contribution in the reference.
@@ -42,10 +42,12 @@ Torque laws:
   and the share of fallback ticks in ``finished``). A learned primitive finishes once its
   duration has passed and the ankle is slower than 2 cm/s (or after three times its
   duration); its joints then hold where they are (with a held pelvis; on the ground the
-  reflex's swing path takes the leg on). Two learned primitives of one leg may follow each
-  other (not overlap in their scheduled times): the one that starts takes the leg from one
-  still settling (``superseded_by`` in the earlier one's ``finished``), so that a learned
-  bending and a learned stretching make the paper's swing.
+  reflex's swing path takes the leg on). With the pelvis held two learned primitives of one
+  leg may follow each other (not overlap in their scheduled times, also after an
+  ``update``): the one that starts takes the leg from one still settling
+  (``superseded_by`` in the earlier one's ``finished``), so that a learned bending and a
+  learned stretching make the paper's swing. On the ground a leg has at most one learned
+  primitive scheduled at a time.
 
 Whenever the set of feet carrying load changes (a foot with more than
 :data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
@@ -211,6 +213,8 @@ class ExecutorCore:
             primitive = svr.meta.get("primitive")
             if primitive not in LEARNED_PRIMITIVES:
                 raise ValueError(f"a learned model of {primitive!r}: only {', '.join(LEARNED_PRIMITIVES)} are learned")
+            if primitive in self.learned:
+                raise ValueError(f"two learned models of {primitive}")
             self.learned[primitive] = LearnedSwingPrimitive(svr, model, library, self._fixed)
         # Gains are bounded for the step plus the state-to-command delay of the loop (a
         # torque computed from an old state acts like a longer explicit step).
@@ -229,6 +233,12 @@ class ExecutorCore:
         self._walk_started = False
         self._planned_landing: dict[str, np.ndarray] = {}  # side -> (3,) m, where a stretching foot is sent
         self._leg_joints = np.concatenate([self.walk.balance.legs[s].indices for s in SIDES]) if self.walk else []
+
+    @property
+    def model_driven(self) -> tuple[str, ...]:
+        """The primitives a learned model drives here: on the ground not the leg stretching
+        (the reflex places the foot on the ground; the model's target is in the air)."""
+        return tuple(primitive for primitive in self.learned if self.walk is None or primitive != "leg_stretching")
 
     def _new_walk_reflex(self) -> WalkReflex:
         posture = self.model.standing_posture(CROUCH_KNEE_FLEXION_RAD)
@@ -307,16 +317,10 @@ class ExecutorCore:
         if self.walk is not None and command.primitive in WALK_PRIMITIVES:
             self._check_walk_compatible(command, start, duration, [*self.runs.values(), *others], now)
         amplitudes = definition.amplitudes(self.model, command.side)
-        # (on the ground a leg stretching is the reflex's placement on the ground)
-        learned = command.primitive in self.learned and (command.primitive != "leg_stretching" or self.walk is None)
-        if learned:
+        if command.primitive in self.model_driven:
             self._check_learned_domain(command.primitive, command.intensity, duration, command.id)
             joints = self.learned[command.primitive].legs[command.side].indices
-            for run in [*self.runs.values(), *others]:
-                overlap = min(run.end, start + duration) - max(run.start, start)
-                if run.learned and run.command.side == command.side and overlap > TIME_TOLERANCE_S:
-                    raise error("primitive", f"{run.label} ({run.command.id}) drives these joints from {run.start:.3f} "
-                                             f"to {run.end:.3f} s")  # fmt: skip
+            self._check_leg_free(command, start, duration, [*self.runs.values(), *others], "primitive")
             return _Run(command, start, joints, True, intensity=command.intensity, duration=duration)
         activation = Activation(start, duration, command.intensity)
         instance = PrimitiveInstance(definition, command.side, activation, amplitudes)
@@ -361,6 +365,22 @@ class ExecutorCore:
         if not dynamic and not rides and pattern is not None and now < pattern.end:
             raise error("primitive", f"the dynamic walk comes to rest until {pattern.end:.3f} s")
 
+    def _check_leg_free(self, command, start: float, duration: float, runs: list[_Run], field: str) -> None:
+        """A learned primitive of ``command``'s leg from ``start`` for ``duration`` s: with
+        the pelvis held another learned one of that leg may come before or after it but not
+        overlap its scheduled time; on the ground none may be scheduled (a bending riding on
+        a dynamic step keeps the leg until the lift ends, whatever its duration)."""
+        for run in runs:
+            if not run.learned or run.command.side != command.side or run.command.id == command.id:
+                continue
+            overlap = min(run.end, start + duration) - max(run.start, start)
+            if self.walk is not None:
+                raise protocol.ProtocolError(field, f"{run.label} ({run.command.id}) already drives these joints",
+                                             command.id)  # fmt: skip
+            if overlap > TIME_TOLERANCE_S:
+                raise protocol.ProtocolError(field, f"{run.label} ({run.command.id}) drives these joints from "
+                                                    f"{run.start:.3f} to {run.end:.3f} s", command.id)  # fmt: skip
+
     def _check_learned_domain(self, primitive: str, intensity: float, duration: float, identifier: str) -> None:
         """The learned model was trained on a range of intensities and speeds: refuse others."""
         learned = self.learned[primitive]
@@ -388,6 +408,7 @@ class ExecutorCore:
             intensity = run.intensity if command.intensity is None else command.intensity
             duration = run.duration if command.duration is None else command.duration
             self._check_learned_domain(run.command.primitive, intensity, duration, command.id)
+            self._check_leg_free(run.command, run.start, duration, list(self.runs.values()), "duration")
             run.intensity, run.duration = intensity, duration
         elif run.command.primitive == "dynamic_step" and self.walk is not None:
             if run.started:
@@ -519,12 +540,7 @@ class ExecutorCore:
                     continue  # (ended by a landing before it)
                 if run.started and run.command.primitive == "leg_stretching" and run.command.side == landed:
                     self._end(run, "finished", result=self._landing(landed))
-                if (
-                    run.started
-                    and run.command.primitive == "dynamic_step"
-                    and run.landing is None
-                    and run.command.id in self.runs
-                ):
+                if run.started and run.command.primitive == "dynamic_step" and run.landing is None:
                     self._dynamic_landing(run, state)
         target = walk.target(t)
         balance = walk.balance
@@ -570,9 +586,11 @@ class ExecutorCore:
         return swing is not None and swing[0] == run.command.side and swing[1] == "bending"
 
     def _supersede(self, run: _Run, state: SimState) -> None:
-        """A learned primitive that starts takes its leg from one still settling there."""
+        """A learned primitive that starts takes its leg from one still settling there (past
+        its scheduled time: they may not overlap)."""
         for other in list(self.runs.values()):
-            if other is not run and other.started and other.learned and other.command.side == run.command.side:
+            settling = other.started and state.time_s >= other.end - TIME_TOLERANCE_S
+            if other is not run and other.learned and other.command.side == run.command.side and settling:
                 self._end(other, "finished", result=self._learned_result(other, state, superseded_by=run.command.id))
 
     def _hand_over(self, run: _Run, state: SimState) -> None:

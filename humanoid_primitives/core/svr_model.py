@@ -204,6 +204,9 @@ def load_learned(paths_by_primitive: dict[str, str | Path] | None = None) -> lis
     """The learned primitives' models: each of :data:`LEARNED_PRIMITIVES` from its path in
     ``paths_by_primitive`` (missing or empty: the package's ``models/<primitive>``). A file
     that holds another primitive's model is refused."""
+    unknown = set(paths_by_primitive or {}) - set(LEARNED_PRIMITIVES)
+    if unknown:
+        raise ValueError(f"no learned primitive {', '.join(sorted(unknown))}; learned: {', '.join(LEARNED_PRIMITIVES)}")
     models = []
     for primitive in LEARNED_PRIMITIVES:
         path = (paths_by_primitive or {}).get(primitive) or paths.share_dir() / "models" / primitive

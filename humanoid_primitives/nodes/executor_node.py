@@ -105,7 +105,7 @@ class ExecutorNode(Node):
         if own_thread:
             self.loop.start()
         self.get_logger().info(
-            f"{rate_hz:g} Hz loop, learned: {', '.join(self.core.learned) or 'none'}, "
+            f"{rate_hz:g} Hz loop, learned: {', '.join(self.core.model_driven) or 'none'}, "
             f"{'fixed' if fixed_base else 'floating'} base, state timeout {self.state_timeout * 1e3:g} ms"
         )
 
