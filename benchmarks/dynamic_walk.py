@@ -6,7 +6,7 @@ one row per walk beside the issue's goal (0.3 m/s) and the paper's pace (two hal
 in 2.3 s).
 
 Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...]
-       [--no-step-adjustment] [--figures DIR [--figure-steps 8]]
+       [--no-step-adjustment] [--learned-swing] [--figures DIR [--figure-steps 8]]
 (each walk as step intensity : half-step duration s; a dynamic step of intensity I lands
 I × 0.35 m ahead of the other foot; ``--figures`` also walks the first one
 ``--figure-steps`` half-steps and draws DIR/dynamic_walk_stick.png and
@@ -36,11 +36,12 @@ def command(steps: int, spec: str) -> dict:
     return {"v": 1, "op": "walk", "steps": steps, "gait": "dynamic", "intensity": intensity, "duration": duration}
 
 
-def walk(job: tuple[int, str, bool]) -> tuple[str, LockstepRun, float]:
-    steps, spec, step_adjustment = job
+def walk(job: tuple[int, str, bool, bool]) -> tuple[str, LockstepRun, float]:
+    steps, spec, step_adjustment, learned_swing = job
     started = time.perf_counter()
     with HumanoidSim(SimConfig.from_yaml()) as sim:
-        run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps, step_adjustment=step_adjustment)
+        run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps, step_adjustment=step_adjustment,
+                              learned_swing=learned_swing)  # fmt: skip
     return spec, run, time.perf_counter() - started
 
 
@@ -68,14 +69,19 @@ def main() -> None:
     parser.add_argument(
         "--no-step-adjustment", dest="step_adjustment", action="store_false", help="the executor's step_adjustment off"
     )
+    parser.add_argument(
+        "--learned-swing", action="store_true", help="the planner's learned_swing on (the learned bending rides)"
+    )
     args = parser.parse_args()
     with Pool(2) as pool:
-        results = pool.map(walk, [(args.steps, spec, args.step_adjustment) for spec in args.walks])
+        jobs = [(args.steps, spec, args.step_adjustment, args.learned_swing) for spec in args.walks]
+        results = pool.map(walk, jobs)
     adjustment = "on" if args.step_adjustment else "off"
-    print(f"dynamic walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment} "
+    swing = ", learned swing" if args.learned_swing else ""
+    print(f"dynamic walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment}{swing} "
           f"(goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")  # fmt: skip
     print(f"{'I':>5} {'D s':>5} {'step m':>7} {'half-steps':>11} {'outcome':>9} {'distance m':>11} {'drift m':>8} "
-          f"{'speed m/s':>10} {'landed m':>9} {'wall s':>7}  reason")  # fmt: skip
+          f"{'speed m/s':>10} {'learned':>8} {'landed m':>9} {'wall s':>7}  reason")  # fmt: skip
     for spec, run, wall in results:
         intensity, duration = spec.split(":")
         s = run.summary
@@ -84,7 +90,8 @@ def main() -> None:
         landed = f"{s['step_length_m']:.3f}" if s["step_length_m"] is not None else "-"
         length = float(intensity) * DYNAMIC_STEP_LENGTH_PER_INTENSITY_M
         print(f"{intensity:>5} {duration:>5} {length:7.3f} {done:>11} {outcome:>9} {s['distance_m']:11.3f} "
-              f"{s['lateral_drift_m']:8.3f} {s['speed_mps']:10.3f} {landed:>9} {wall:7.1f}  "
+              f"{s['lateral_drift_m']:8.3f} {s['speed_mps']:10.3f} {s['learned_torque_share']:8.3f} {landed:>9} "
+              f"{wall:7.1f}  "
               f"{(s['reason'] or '')[:70]}")  # fmt: skip
     print("step m: asked, ahead of the other foot; landed m: mean between landings; speed: pelvis distance over "
           "the time from the walk command to the walk's end (the first step starts 1 s after the command), or to "
