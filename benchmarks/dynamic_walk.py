@@ -27,7 +27,7 @@ from humanoid_primitives.lockstep import LockstepRun, walk_in_process
 from humanoid_primitives.recording import RecordedRun
 
 DEFAULT_WALKS = ("1.0:1.0", "0.3:1.0", "0.5:1.0", "0.7:1.0", "1.0:0.9", "1.0:1.05", "1.0:1.1", "1.0:1.2",
-                 "1.0:1.3", "1.0:1.5", "1.0:2.0", "0.5:1.5")  # fmt: skip
+                 "1.0:1.3", "1.0:1.4", "1.0:1.5", "0.5:1.5")  # fmt: skip
 GOAL_MPS = 0.3
 
 

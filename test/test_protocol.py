@@ -79,6 +79,7 @@ def test_the_rejection_status_carries_the_id_when_it_could_be_read():
         ('{"v": 1, "op": "run"}', "op"),
         ('{"v": 1, "op": "walk", "gait": "run"}', "gait"),
         ('{"v": 1, "op": "walk", "gait": "dynamic", "duration": 2.5}', "duration"),
+        ('{"v": 1, "op": "walk", "gait": "dynamic", "duration": 1.6}', "duration"),  # fell at 1.55-1.95 s
         ('{"v": 1, "op": "set", "gait": "dynamic"}', "gait"),
     ],
 )

@@ -344,7 +344,11 @@ DEFAULT_STEP_INTENSITY = 1.0
 GAITS = ("static", "dynamic")  # the quasi-static walk of the paper, the pendulum walk of dynamic steps
 DEFAULT_GAIT = "dynamic"
 DEFAULT_HALF_STEP_DURATION_S = {"static": 2.5, "dynamic": 1.0}
-HALF_STEP_DURATION_RANGE_S = {"static": (1.0, MAX_DURATION_S), "dynamic": (0.9, 2.0)}
+# The dynamic gait's half-steps: 0.85 s fell (0.65 s of single support), and so did 1.55-1.95 s
+# at step intensities of 0.6 and more (the lateral sway grew over the long double supports
+# until the robot fell sideways; benchmarks/dynamic_walk.py); 0.9-1.5 s walked 20 of 20 at
+# every intensity tried.
+HALF_STEP_DURATION_RANGE_S = {"static": (1.0, MAX_DURATION_S), "dynamic": (0.9, 1.5)}
 MAX_WALK_STEPS = 10_000
 
 
