@@ -8,23 +8,28 @@ and this script in another:
 
     .venv/bin/python examples/push_client.py --steps 10 --push-step 5 --phase 0.1 --force 0 100 0
 
-It sends a walk on /walk_commands, pushes the pelvis on /push (std_msgs/String, JSON)
+It sends a walk on /walk_commands (again, while the planner has not matched the executor
+yet), pushes the pelvis on /push (std_msgs/String, JSON)
 ``--phase`` s of sim time after the ``--push-step``-th half-step has started (its
 ``started`` status on /primitive_status), and prints the walk's outcome once it has ended:
 whether every half-step was completed, and how far each landed foot was moved to catch
-the push (``step_adjustment_m`` of the dynamic steps).
+the push (``step_adjustment_m`` of the dynamic steps). The statuses are kept for late
+joiners: it takes only those of its own walk (an id of its own, the planner's primitive ids
+prefixed by it).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import uuid
 
 import rclpy
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+from humanoid_primitives.core.planner import NO_EXECUTOR_REASON
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 
 ENDS = ("finished", "stopped", "aborted", "rejected")
@@ -37,7 +42,8 @@ class PushClient(Node):
         self.at_s: float | None = None  # sim time of the push, once its half-step has started
         self.started_steps = 0
         self.pushed, self.walk_end, self.adjustments = False, None, []
-        self.walk = {"v": 1, "op": "walk", "id": "pushed_walk", "steps": steps}
+        # an id of this run's own: the statuses are kept for late joiners, earlier runs' too
+        self.walk = {"v": 1, "op": "walk", "id": f"pushed_walk_{uuid.uuid4().hex[:8]}", "steps": steps}
         self._walk_pub = self.create_publisher(String, "/walk_commands", COMMAND_QOS)
         self._push_pub = self.create_publisher(String, "/push", COMMAND_QOS)
         self.create_subscription(Clock, "/clock", self._on_clock, 10)
@@ -61,11 +67,17 @@ class PushClient(Node):
 
     def _on_walk_status(self, msg: String) -> None:
         status = json.loads(msg.data)
-        if status.get("id") == self.walk["id"] and status["status"] in ENDS:
-            self.walk_end = status
+        if status.get("id") != self.walk["id"] or status["status"] not in ENDS:
+            return
+        if status["status"] == "rejected" and status.get("reason") == NO_EXECUTOR_REASON:
+            self.sent = False  # the planner has not matched the executor yet: send again
+            return
+        self.walk_end = status
 
     def _on_primitive_status(self, msg: String) -> None:
         status = json.loads(msg.data)
+        if not str(status.get("id")).startswith(self.walk["id"][:32] + "."):
+            return  # not a primitive of this walk (the planner names them "<walk id>.<n>-...")
         if status["status"] == "started" and status.get("primitive") == "dynamic_step":
             self.started_steps += 1
             if self.started_steps == self.push_step:

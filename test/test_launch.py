@@ -196,3 +196,23 @@ def test_the_dynamic_walk_through_the_launched_graph(tmp_path):
     assert summary["touchdowns"] == ["left", "right", "left", "right"]
     assert summary["distance_m"] > 1.0 and summary["step_length_m"] > 0.28
     assert abs(summary["lateral_drift_m"]) < 0.08
+
+
+@pytest.mark.slow
+def test_a_users_push_script_against_the_launched_graph():
+    """examples/push_client.py, as the README runs it, against `hp launch` (no scenario):
+    the pushed walk finishes, and the pushed step's foothold moved out to catch the push."""
+    launcher = start_launcher()
+    client = [sys.executable, os.path.join(os.path.dirname(__file__), "..", "examples", "push_client.py"),
+              "--steps", "6", "--push-step", "5", "--phase", "0.1", "--force", "0", "100", "0"]  # fmt: skip
+    try:
+        result = subprocess.run(client, capture_output=True, text=True, timeout=240)
+    finally:
+        launcher.send_signal(signal.SIGINT)
+        launcher.communicate(timeout=60)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "'status': 'finished'" in result.stdout and "'steps_completed': 6" in result.stdout, result.stdout
+    moved = [line for line in result.stdout.splitlines() if "foothold moved" in line]
+    assert len(moved) == 1 and "step5" in moved[0], result.stdout
+    adjustment = json.loads(moved[0].split("moved ")[1].split(" m")[0])
+    assert adjustment[1] > 0.03, "the left foot stepped out to catch a push to the left"
