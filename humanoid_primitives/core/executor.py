@@ -170,6 +170,10 @@ class _Run:
     def end(self) -> float:
         return self.start + self.duration
 
+    def overlap_s(self, start: float, duration: float) -> float:
+        """s its scheduled time shares with ``duration`` s from ``start`` (negative: apart)."""
+        return min(self.end, start + duration) - max(self.start, start)
+
     @property
     def label(self) -> str:
         return self.command.primitive + (f" ({self.command.side})" if self.command.side else "")
@@ -351,8 +355,8 @@ class ExecutorCore:
                 raise error("primitive", f"{run.label} ({run.command.id}) of the quasi-static walk is scheduled")
             if not dynamic and run.command.primitive == "dynamic_step":
                 raise error("primitive", f"the dynamic step {run.command.id} is scheduled")
-            overlap = min(run.end, start + duration) - max(run.start, start)
-            if dynamic and run.command.primitive == "dynamic_step" and overlap > TIME_TOLERANCE_S:
+            overlapping = run.overlap_s(start, duration) > TIME_TOLERANCE_S
+            if dynamic and run.command.primitive == "dynamic_step" and overlapping:
                 raise error("start", f"overlaps the dynamic step {run.command.id} ({run.start:.3f} to {run.end:.3f} s)")
         if dynamic:
             protocol.check_half_step_duration("dynamic", duration, command.id)
@@ -373,11 +377,10 @@ class ExecutorCore:
         for run in runs:
             if not run.learned or run.command.side != command.side or run.command.id == command.id:
                 continue
-            overlap = min(run.end, start + duration) - max(run.start, start)
             if self.walk is not None:
                 raise protocol.ProtocolError(field, f"{run.label} ({run.command.id}) already drives these joints",
                                              command.id)  # fmt: skip
-            if overlap > TIME_TOLERANCE_S:
+            if run.overlap_s(start, duration) > TIME_TOLERANCE_S:
                 raise protocol.ProtocolError(field, f"{run.label} ({run.command.id}) drives these joints from "
                                                     f"{run.start:.3f} to {run.end:.3f} s", command.id)  # fmt: skip
 
