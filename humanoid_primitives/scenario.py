@@ -31,7 +31,7 @@ from std_msgs.msg import String
 
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.planner import NO_EXECUTOR_REASON
+from humanoid_primitives.core.planner import CLOSING_ROLE, NO_EXECUTOR_REASON
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 from humanoid_primitives.recording import McapRecorder
 
@@ -111,31 +111,35 @@ class WalkObserver(WalkRecord, Node):
         self.walk_pub.publish(String(data=json.dumps(document)))
 
 
-def touchdowns(statuses: list[dict]) -> list[tuple[str, float]]:
-    """(side, x of the landed ankle in m) of every swing that ended at touchdown, in order."""
+def touchdowns(statuses: list[dict]) -> list[tuple[str, float, bool]]:
+    """(side, x of the landed ankle in m, whether it was the dynamic walk's closing step)
+    of every swing that ended at touchdown, in order."""
     sides = {s.get("id"): s.get("side") for s in statuses if s.get("status") == "started"}
     landed = []
     for status in statuses:
-        result = status.get("result")
+        result, identifier = status.get("result"), status.get("id")
         if status.get("status") == "finished" and isinstance(result, dict) and result.get("touched_down"):
             position = result.get("landed_at_m")
-            if isinstance(position, list) and len(position) == 3 and sides.get(status.get("id")) in ("left", "right"):
-                landed.append((sides[status["id"]], float(position[0])))
+            if isinstance(position, list) and len(position) == 3 and sides.get(identifier) in ("left", "right"):
+                closing = isinstance(identifier, str) and identifier.endswith(f"-{CLOSING_ROLE}")
+                landed.append((sides[identifier], float(position[0]), closing))
     return landed
 
 
 def summarize(observer: WalkRecord, steps_planned: int, fall_height_m: float = 0.6) -> dict:
     """The walk's figures (JSON-ready): distance and drift of the pelvis from the walk's
-    start to its end (the first 1 Hz pelvis sample at or after it: the robot stands still
-    then), or, after a fall, to the last sample before the fall (the fall itself is no
-    distance walked); falls, timing of the executor, primitive counts."""
+    start (the last 1 Hz pelvis sample at or before it: the robot stood still then) to its
+    end (the first sample at or after it), or, after a fall, to the last sample before the
+    fall (the fall itself is no distance walked); falls, timing of the executor, primitive
+    counts."""
     started = next((s for s in observer.walk_statuses if s["status"] == "started"), None)
     end = observer.walk_end()
     simulator = observer.diagnostics.get("/simulator_diagnostics", {})
     executor = observer.diagnostics.get("/executor_diagnostics", {})
     t0 = started["t"] if started else (observer.pelvis[0][0] if observer.pelvis else 0.0)
     t1 = end["t"] if end and end.get("t") is not None else (observer.pelvis[-1][0] if observer.pelvis else t0)
-    samples = [p for p in observer.pelvis if p[0] >= t0]
+    before = [k for k, p in enumerate(observer.pelvis) if p[0] <= t0]
+    samples = observer.pelvis[before[-1] if before else 0 :]
     fallen_at = simulator.get("fallen_at_s")
     if isinstance(fallen_at, int | float) and not isinstance(fallen_at, bool) and t0 <= fallen_at < t1:
         pelvis = np.array([p for p in samples if p[0] <= fallen_at]).reshape(-1, 4)
@@ -148,7 +152,7 @@ def summarize(observer: WalkRecord, steps_planned: int, fall_height_m: float = 0
     duration = max(float(t1 - t0), 0.0)
     kinds = [s["status"] for s in observer.primitive_statuses]
     landings = touchdowns(observer.primitive_statuses)
-    forward = np.diff([x for _, x in landings])
+    forward = np.diff([x for _, x, closing in landings if not closing])  # (the closing step is half of one)
     completed = observer.steps_completed()
     return {
         "steps_planned": steps_planned,
@@ -160,7 +164,7 @@ def summarize(observer: WalkRecord, steps_planned: int, fall_height_m: float = 0
         "speed_mps": round(distance / duration, 4) if duration > 0 else 0.0,
         "lateral_drift_m": round(float(pelvis[-1, 2] - pelvis[0, 2]), 4) if len(pelvis) else 0.0,
         "duration_s": round(duration, 3),
-        "touchdowns": [side for side, _ in landings],
+        "touchdowns": [side for side, _, _ in landings],
         "step_length_m": round(float(forward.mean()), 4) if len(forward) else None,
         "learned_torque_share": executor.get("learned_torque_share"),
         "torque_shares": executor.get("torque_shares"),

@@ -190,10 +190,11 @@ def test_two_half_steps_on_the_ground_through_the_launched_graph(tmp_path):
 @pytest.mark.slow
 def test_the_dynamic_walk_through_the_launched_graph(tmp_path):
     """Four dynamic half-steps, timed by the planner one step ahead, on the executor's
-    pendulum reference: no fall, the feet alternate, 0.3 m a step."""
+    pendulum reference: no fall, the feet alternate, 0.3 m a step, and the closing step
+    brings the rear foot beside the front one."""
     summary = walk_on_the_ground(tmp_path, 4, "dynamic")
     assert summary["outcome"] == "finished" and summary["steps_completed"] == 4 and not summary["fell"]
-    assert summary["touchdowns"] == ["left", "right", "left", "right"]
+    assert summary["touchdowns"] == ["left", "right", "left", "right", "left"]
     assert summary["distance_m"] > 1.0 and summary["step_length_m"] > 0.28
     assert abs(summary["lateral_drift_m"]) < 0.08
 

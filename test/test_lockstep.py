@@ -3,8 +3,12 @@ graph's parts and messages without ROS transport)."""
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
+
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.lockstep import walk_in_process
+from humanoid_primitives.scenario import touchdowns
 
 
 def test_four_dynamic_half_steps_walk_at_the_pace_of_the_goal():
@@ -12,10 +16,49 @@ def test_four_dynamic_half_steps_walk_at_the_pace_of_the_goal():
         run = walk_in_process(sim, {"v": 1, "op": "walk", "steps": 4, "gait": "dynamic"}, timeout_s=20.0)
     summary = run.summary
     assert summary["outcome"] == "finished" and not summary["fell"], summary
-    assert summary["steps_completed"] == 4 and summary["touchdowns"] == ["left", "right", "left", "right"]
+    assert summary["steps_completed"] == 4
+    assert summary["touchdowns"] == ["left", "right", "left", "right", "left"], "four steps and the closing one"
     assert summary["distance_m"] > 1.0, "four steps 0.35 m ahead of the other foot, the first one's half"
-    assert summary["duration_s"] == 5.0, "the first step 1 s after the command, then one a second"
+    assert summary["duration_s"] == 6.0, "the first step 1 s after the command, then one a second, and the closing"
+    assert summary["step_length_m"] > 0.3, "of the four steps (the closing one is half of one)"
     assert abs(summary["lateral_drift_m"]) < 0.06
+    *_, (_, front_x, _), (side, closing_x, closing) = touchdowns(run.record.primitive_statuses)
+    assert closing and side == "left" and abs(closing_x - front_x) < 0.05, "the feet side by side again"
+
+
+@pytest.mark.slow
+def test_a_second_walk_starts_as_the_first_did():
+    """Five dynamic half-steps, then, 1.3 s after that walk has finished, four more: both
+    finish. Each ends with the feet side by side and the arms in the standing posture
+    (before the closing step a next walk started from staggered feet and a half-swung arm
+    posture and fell in 11 of 30 trials)."""
+    second = {"v": 1, "op": "walk", "id": "second", "steps": 4}
+    ends: dict[str, float] = {}
+
+    def then_walk_again(state, record):
+        for status in record.walk_statuses:
+            if status["status"] in ("finished", "aborted") and status["id"] not in ends:
+                ends[status["id"]] = state.time_s
+        if "first" in ends and second["id"] not in {s["id"] for s in record.walk_statuses}:
+            return [second] if state.time_s >= ends["first"] + 1.3 else []
+        return []
+
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        standing = sim.model.standing_posture()
+        arms = [i for i, name in enumerate(sim.model.joint_names) if "shoulder" in name or "elbow" in name]
+        run = walk_in_process(sim, {"v": 1, "op": "walk", "id": "first", "steps": 5}, timeout_s=30.0, after_s=8.0,
+                              sample_every=10, on_tick=then_walk_again)  # fmt: skip
+    walks = {s["id"]: s for s in run.record.walk_statuses if s["status"] in ("finished", "aborted")}
+    assert [walks[w]["status"] for w in ("first", "second")] == ["finished", "finished"], walks
+    assert not run.record.fallen
+    landed = touchdowns(run.record.primitive_statuses)
+    assert [closing for *_, closing in landed] == [False] * 5 + [True] + [False] * 4 + [True]
+    for k in (5, 10):  # each walk's closing step lands beside the foot before it
+        assert landed[k][0] != landed[k - 1][0] and abs(landed[k][1] - landed[k - 1][1]) < 0.05, landed
+    t, q = run.samples["t"], run.samples["q"]
+    for name, end in ends.items():
+        settled = q[np.searchsorted(t, end + 0.5), arms]
+        assert np.abs(settled - standing[arms]).max() < 0.05, f"{name}: the arms back in the standing posture"
 
 
 def test_a_change_of_step_mid_walk_is_followed():

@@ -167,6 +167,8 @@ def test_the_planner_issues_the_phases_of_a_walk_in_order():
     assert [(c["primitive"], c["side"], c["intensity"]) for c in first] == [("weight_transfer", "right", 0.5)]
     out = finish(planner, out, "transfer", 1.2)
     assert {c["primitive"] for c in statuses(out, "primitive")} == {"leg_bending", "arm_swing"}
+    arms = next(c for c in statuses(out, "primitive") if c["primitive"] == "arm_swing")
+    assert (arms["side"], arms["intensity"]) == ("right", 0.5), "from standing to half the step intensity"
     bending = next(c for c in statuses(out, "primitive") if c["primitive"] == "leg_bending")
     assert bending["side"] == "left" and 0.4 <= bending["duration"] <= 0.9
     out = finish(planner, out, "bending", 1.6)
@@ -179,14 +181,18 @@ def test_the_planner_issues_the_phases_of_a_walk_in_order():
     assert {"weight_acceptance", "support_stretching", "inclination"} <= set(second)
     planner.command('{"v": 1, "op": "set", "intensity": 0.5}', 2.0)
     out = finish(planner, out, "transfer", 3.0)
-    assert next(c for c in statuses(out, "primitive") if c["primitive"] == "arm_swing")["intensity"] == 0.5
+    arms = next(c for c in statuses(out, "primitive") if c["primitive"] == "arm_swing")
+    assert (arms["side"], arms["intensity"]) == ("left", 0.75), "from 0.5 back to 0.25 forward: about standing"
     out = finish(planner, out, "bending", 3.4)
     out = finish(planner, out, "stretching", 3.8)  # no touchdown: stretching's end ends the swing
     assert [s["status"] for s in statuses(out, "walk")] == ["step"]
-    assert {c["primitive"] for c in statuses(out, "primitive")} == {"weight_transfer", "weight_acceptance",
-                                                                    "support_stretching"}  # fmt: skip
     closing = statuses(out, "primitive")
+    assert {c["primitive"] for c in closing} == {"weight_transfer", "weight_acceptance", "support_stretching",
+                                                 "arm_swing"}  # fmt: skip
+    arms = next(c for c in closing if c["primitive"] == "arm_swing")
+    assert (arms["side"], arms["intensity"]) == ("right", 0.25), "the arms come back to the standing posture"
     assert finish(planner, out, "transfer", 5.0) == [] and finish(planner, out, "acceptance", 5.0) == []
+    assert finish(planner, out, "arms", 5.0) == []
     out = planner.on_status({"id": next(c["id"] for c in closing if c["id"].endswith("support")),
                              "status": "finished"}, 5.0)  # fmt: skip
     end = statuses(out, "walk")[-1]
@@ -278,10 +284,17 @@ def test_the_planner_issues_a_dynamic_walk_one_timed_step_ahead():
     assert [(s["status"], s["side"], s["steps_completed"]) for s in statuses(out, "walk")] == [("step", "left", 1)]
     third = next_step(report(second, "started", 12.0))
     assert (third["side"], third["start"], third["intensity"], third["duration"]) == ("left", 13.0, 0.5, 1.2)
-    assert statuses(report(third, "started", 13.0), "primitive") == [], "three steps: no fourth"
+    closing = {c["primitive"]: c for c in statuses(report(third, "started", 13.0), "primitive")}
+    step = closing["dynamic_step"]
+    assert (step["side"], step["start"], step["intensity"]) == ("right", 14.2, 0.0), "three steps, then the closing"
+    assert step["id"].endswith("closing") and (closing["arm_swing"]["side"], closing["arm_swing"]["intensity"]) == (
+        "left", 0.25), "the arms: from a quarter right forward back to standing"  # fmt: skip
     report(second, "finished", 13.0)
     out = report(third, "finished", 14.2)
-    assert [s["status"] for s in statuses(out, "walk")] == ["step", "finished"] and not planner.walking
+    assert [s["status"] for s in statuses(out, "walk")] == ["step"] and planner.walking
+    out = report(step, "finished", 15.4)
+    assert [(s["status"], s["steps_completed"]) for s in statuses(out, "walk")] == [("finished", 3)]
+    assert not planner.walking
 
 
 def test_a_dynamic_walk_stops_after_the_step_already_issued():
@@ -291,9 +304,11 @@ def test_a_dynamic_walk_stops_after_the_step_already_issued():
     rejected = statuses(planner.command('{"v": 1, "op": "set", "duration": 2.5}', 1.1), "walk")[0]
     assert rejected["status"] == "rejected" and rejected["field"] == "duration", "out of the dynamic gait's range"
     assert statuses(planner.command('{"v": 1, "op": "stop"}', 1.2), "walk")[0]["status"] == "accepted"
-    assert statuses(planner.on_status({"id": second["id"], "status": "started"}, 2.0), "primitive") == []
+    closing = statuses(planner.on_status({"id": second["id"], "status": "started"}, 2.0), "primitive")[0]
+    assert closing["id"].endswith("closing") and closing["intensity"] == 0.0
     planner.on_status({"id": step["id"], "status": "finished"}, 2.0)
-    out = planner.on_status({"id": second["id"], "status": "finished"}, 3.0)
+    planner.on_status({"id": second["id"], "status": "finished"}, 3.0)
+    out = planner.on_status({"id": closing["id"], "status": "finished"}, 4.0)
     end = statuses(out, "walk")[-1]
     assert end["status"] == "stopped" and end["steps_completed"] == 2 and not planner.walking
 

@@ -33,6 +33,15 @@ def test_a_finished_walk_counts_the_pelvis_from_start_to_end():
     assert summary["duration_s"] == pytest.approx(5.5)
 
 
+def test_the_walk_is_measured_from_the_pelvis_before_its_start():
+    """The walk command comes between two 1 Hz samples: the robot stood still at the one
+    before (at the one after, the first weight transfer is on its way sideways)."""
+    pelvis = [(0.0, 0.0, 0.0, 0.9), (1.0, 0.0, 0.0, 0.9), (2.0, 0.0, -0.04, 0.9), (3.0, 0.3, 0.01, 0.9)]
+    ends = [{"status": "started", "t": 1.5}, {"status": "finished", "t": 2.5}]
+    summary = summarize(observed(pelvis, walk_statuses=ends), steps_planned=1)
+    assert summary["lateral_drift_m"] == pytest.approx(0.01) and summary["distance_m"] == pytest.approx(0.3)
+
+
 def test_a_fall_is_no_distance_walked():
     """The pelvis flies forward as the robot falls: distance and speed stop at the last
     sample before the fall."""

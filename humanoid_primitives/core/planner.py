@@ -25,8 +25,17 @@ starts :data:`DYNAMIC_FIRST_TRANSFER_S` after the walk command (the pressure mov
 the first support foot meanwhile), each next one where the one before ends, and each is
 issued when the one before has ``started``, so that the executor always plans its centre
 of mass over the next foothold too. A half-step is completed when its step is
-``finished``; a ``stop`` ends the walk after the step already issued; the executor brings
-the centre of mass to rest between the feet after the last.
+``finished``; a ``stop`` ends the walk after the step already issued. After the last a
+**closing step** (a ``dynamic_step`` of intensity 0, :data:`CLOSING_ROLE`, not counted in
+``steps_completed``) brings the rear foot beside the front one, and the executor brings the
+centre of mass to rest between the feet: the robot stands as it stood before the walk, so
+that the next walk starts as the first did. (A next walk from the staggered feet and the
+posture of a half-step fell in 3 of 10 trials.) The walk ends when the closing step is
+``finished``.
+
+Both gaits swing the arms **about the standing posture**: each half-step's ``arm_swing``
+takes the arm on the swing leg's other side forward to half the step intensity (and the
+other arm back), from where the arms are; the closing phase brings them back.
 
 Parameters are read when a primitive is issued, so a ``set`` applies from the next
 primitive on without stopping (dynamic: from the next step issued, the one after the
@@ -59,6 +68,8 @@ ANSWER_CHECK_PERIOD_S = 0.25
 NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
 DYNAMIC_FIRST_TRANSFER_S = 1.0  # s from the walk command to the first dynamic step
 DYNAMIC_BENDING_INTENSITY = 0.8  # learned_swing: the bending's ankle target is then 11 cm up, 5 cm ahead of the hip
+CLOSING_ROLE = "closing"  # the dynamic walk's closing step: its id ends in "-closing"
+ARM_SWING_SHARE = 0.5  # the arms swing to ± this × the step intensity (arm_swing's amplitudes) about standing
 
 
 class WalkPlanner:
@@ -86,6 +97,8 @@ class WalkPlanner:
         self._phase_ids: set[str] = set()  # the ids issued in the current phase, until they finish
         self._stretching = False
         self._steps_issued = 0  # dynamic: steps issued in this walk
+        self._closing_issued = False  # dynamic: the walk's closing step is issued
+        self._arm_offset = 0.0  # where the arm swings have taken the arms (+: the left one forward), in intensity
         self._next_start = 0.0  # dynamic: s, where the next step starts
 
     @property
@@ -125,6 +138,7 @@ class WalkPlanner:
             if self.gait == "dynamic":
                 self._enter("stepping")
                 self._steps_issued = 0
+                self._closing_issued = False
                 self._next_start = round(now + DYNAMIC_FIRST_TRANSFER_S, 6)
                 return out + self._dynamic_step()
             return out + self._double_support(now)
@@ -203,10 +217,21 @@ class WalkPlanner:
         low, high = BENDING_DURATION_RANGE_S
         bending = min(max(half, low), high)
         intensity = max(self.intensity, MIN_BENDING_INTENSITY)
-        return [
-            self._issue("bending", "leg_bending", self.swing_side, round(intensity, 4), bending),
-            self._issue("arms", "arm_swing", other_side(self.swing_side), self.intensity, 2 * half),
-        ]
+        out = [self._issue("bending", "leg_bending", self.swing_side, round(intensity, 4), bending)]
+        return out + self._arm_swing("arms", other_side(self.swing_side), 2 * half)
+
+    def _arm_swing(self, role: str, forward: str | None, duration: float, start: float | None = None):
+        """The ``arm_swing`` (a list of at most one command) that takes the ``forward``
+        side's arm forward to :data:`ARM_SWING_SHARE` × the step intensity and the other
+        arm as far back, from where the arms are; ``forward`` None: back to the standing
+        posture (nothing when they are there)."""
+        target = 0.0 if forward is None else ARM_SWING_SHARE * self.intensity * (1.0 if forward == "left" else -1.0)
+        intensity = round(min(abs(target - self._arm_offset), 1.0), 4)
+        if intensity == 0.0:
+            return []
+        side = "left" if target > self._arm_offset else "right"
+        self._arm_offset += intensity if side == "left" else -intensity
+        return [self._issue(role, "arm_swing", side, intensity, duration, start)]
 
     def _closing(self) -> list[tuple[str, str]]:
         self._enter("closing")
@@ -216,20 +241,23 @@ class WalkPlanner:
             self._issue("transfer", "weight_transfer", front, 0.5, span),
             self._issue("acceptance", "weight_acceptance", front, 0.5 * self.intensity, span),
             self._issue("support", "support_stretching", rear, 0.5 * self.intensity, span),
+            *self._arm_swing("arms", None, span),
         ]
 
-    def _dynamic_step(self) -> list[tuple[str, str]]:
-        """The next dynamic step (and arm swing), timed where the one before ends."""
+    def _dynamic_step(self, closing: bool = False) -> list[tuple[str, str]]:
+        """The next dynamic step (and arm swing), timed where the one before ends;
+        ``closing``: the walk's closing step (see the module text)."""
         start, side = self._next_start, self._dynamic_side(self._steps_issued)
         self._steps_issued += 1
         self._next_start = round(start + round(self.duration, 4), 6)  # from the start and duration as sent
         number = self._steps_issued
-        out = [self._issue(f"step{number}", "dynamic_step", side, self.intensity, self.duration, start)]
+        role, intensity = (CLOSING_ROLE, 0.0) if closing else (f"step{number}", self.intensity)
+        out = [self._issue(role, "dynamic_step", side, intensity, self.duration, start)]
         if self.learned_swing:
             lift_s = dynamic_single_support_s(self.duration) / 2
             out.append(self._issue(f"bending{number}", "leg_bending", side, DYNAMIC_BENDING_INTENSITY, lift_s, start))
-        out.append(self._issue(f"arms{number}", "arm_swing", other_side(side), self.intensity, self.duration, start))
-        return out
+        forward = None if closing else other_side(side)
+        return out + self._arm_swing(f"arms{number}", forward, self.duration, start)
 
     def _dynamic_side(self, step: int) -> str:
         """The swing side of the dynamic walk's step number ``step`` (from 0)."""
@@ -239,18 +267,22 @@ class WalkPlanner:
         return not self.stop_requested and (self.steps_planned is None or self._steps_issued < self.steps_planned)
 
     def _on_dynamic_status(self, role: str, kind: str, now: float) -> list[tuple[str, str]]:
+        if role == CLOSING_ROLE:
+            return self._end("stopped" if self.stop_requested else "finished", now) if kind == "finished" else []
         if not role.startswith("step"):
             return []
         if kind == "started":
-            return self._dynamic_step() if self._more_steps_wanted() else []
+            if self._more_steps_wanted():
+                return self._dynamic_step()
+            if not self._closing_issued:
+                self._closing_issued = True
+                return self._dynamic_step(closing=True)
+            return []
         if kind != "finished":
             return []
         side = self._dynamic_side(self.steps_completed)
         self.steps_completed += 1
-        out = [("walk", self._status("step", now, side=side))]
-        if not any(r.startswith("step") for r in self._pending.values()) and not self._more_steps_wanted():
-            out += self._end("stopped" if self.stop_requested else "finished", now)
-        return out
+        return [("walk", self._status("step", now, side=side))]
 
     def _half_step_done(self, now: float) -> list[tuple[str, str]]:
         self.steps_completed += 1
