@@ -168,7 +168,7 @@ def test_the_planner_issues_the_phases_of_a_walk_in_order():
     out = finish(planner, out, "transfer", 1.2)
     assert {c["primitive"] for c in statuses(out, "primitive")} == {"leg_bending", "arm_swing"}
     arms = next(c for c in statuses(out, "primitive") if c["primitive"] == "arm_swing")
-    assert (arms["side"], arms["intensity"]) == ("right", 0.5), "from standing to half the step intensity"
+    assert (arms["side"], arms["intensity"]) == ("right", 1.0), "the right arm forward by the step intensity"
     bending = next(c for c in statuses(out, "primitive") if c["primitive"] == "leg_bending")
     assert bending["side"] == "left" and 0.4 <= bending["duration"] <= 0.9
     out = finish(planner, out, "bending", 1.6)
@@ -182,7 +182,7 @@ def test_the_planner_issues_the_phases_of_a_walk_in_order():
     planner.command('{"v": 1, "op": "set", "intensity": 0.5}', 2.0)
     out = finish(planner, out, "transfer", 3.0)
     arms = next(c for c in statuses(out, "primitive") if c["primitive"] == "arm_swing")
-    assert (arms["side"], arms["intensity"]) == ("left", 0.75), "from 0.5 back to 0.25 forward: about standing"
+    assert (arms["side"], arms["intensity"]) == ("left", 0.5), "the left arm forward by the new step intensity"
     out = finish(planner, out, "bending", 3.4)
     out = finish(planner, out, "stretching", 3.8)  # no touchdown: stretching's end ends the swing
     assert [s["status"] for s in statuses(out, "walk")] == ["step"]
@@ -190,7 +190,7 @@ def test_the_planner_issues_the_phases_of_a_walk_in_order():
     assert {c["primitive"] for c in closing} == {"weight_transfer", "weight_acceptance", "support_stretching",
                                                  "arm_swing"}  # fmt: skip
     arms = next(c for c in closing if c["primitive"] == "arm_swing")
-    assert (arms["side"], arms["intensity"]) == ("right", 0.25), "the arms come back to the standing posture"
+    assert (arms["side"], arms["intensity"]) == ("left", 0.5), "the arms come back to the standing posture"
     assert finish(planner, out, "transfer", 5.0) == [] and finish(planner, out, "acceptance", 5.0) == []
     assert finish(planner, out, "arms", 5.0) == []
     out = planner.on_status({"id": next(c["id"] for c in closing if c["id"].endswith("support")),
@@ -288,7 +288,7 @@ def test_the_planner_issues_a_dynamic_walk_one_timed_step_ahead():
     step = closing["dynamic_step"]
     assert (step["side"], step["start"], step["intensity"]) == ("right", 14.2, 0.0), "three steps, then the closing"
     assert step["id"].endswith("closing") and (closing["arm_swing"]["side"], closing["arm_swing"]["intensity"]) == (
-        "left", 0.25), "the arms: from a quarter right forward back to standing"  # fmt: skip
+        "left", 0.5), "the arms: from the right one half forward back to standing"  # fmt: skip
     report(second, "finished", 13.0)
     out = report(third, "finished", 14.2)
     assert [s["status"] for s in statuses(out, "walk")] == ["step"] and planner.walking

@@ -33,9 +33,11 @@ that the next walk starts as the first did. (A next walk from the staggered feet
 posture of a half-step fell in 3 of 10 trials.) The walk ends when the closing step is
 ``finished``.
 
-Both gaits swing the arms **about the standing posture**: each half-step's ``arm_swing``
-takes the arm on the swing leg's other side forward to half the step intensity (and the
-other arm back), from where the arms are; the closing phase brings them back.
+Each half-step's ``arm_swing`` swings the arm on the swing leg's other side forward by the
+step intensity (and the other arm back) from where the arms are: the arms go between the
+standing posture and one side's extreme (a swing about the standing posture, tried, made
+the 0.9 s dynamic walk fall after 10 half-steps). The closing phase of both gaits brings
+them back to the standing posture.
 
 Parameters are read when a primitive is issued, so a ``set`` applies from the next
 primitive on without stopping (dynamic: from the next step issued, the one after the
@@ -69,7 +71,6 @@ NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: 
 DYNAMIC_FIRST_TRANSFER_S = 1.0  # s from the walk command to the first dynamic step
 DYNAMIC_BENDING_INTENSITY = 0.8  # learned_swing: the bending's ankle target is then 11 cm up, 5 cm ahead of the hip
 CLOSING_ROLE = "closing"  # the dynamic walk's closing step: its id ends in "-closing"
-ARM_SWING_SHARE = 0.5  # the arms swing to ± this × the step intensity (arm_swing's amplitudes) about standing
 
 
 class WalkPlanner:
@@ -221,15 +222,17 @@ class WalkPlanner:
         return out + self._arm_swing("arms", other_side(self.swing_side), 2 * half)
 
     def _arm_swing(self, role: str, forward: str | None, duration: float, start: float | None = None):
-        """The ``arm_swing`` (a list of at most one command) that takes the ``forward``
-        side's arm forward to :data:`ARM_SWING_SHARE` × the step intensity and the other
-        arm as far back, from where the arms are; ``forward`` None: back to the standing
-        posture (nothing when they are there)."""
-        target = 0.0 if forward is None else ARM_SWING_SHARE * self.intensity * (1.0 if forward == "left" else -1.0)
-        intensity = round(min(abs(target - self._arm_offset), 1.0), 4)
+        """The ``arm_swing`` (a list of at most one command) that swings the ``forward``
+        side's arm forward by the step intensity and the other arm back, from where the
+        arms are; ``forward`` None: back to the standing posture (nothing when they are
+        there)."""
+        if forward is None:
+            side, intensity = ("right" if self._arm_offset > 0 else "left"), abs(self._arm_offset)
+        else:
+            side, intensity = forward, self.intensity
+        intensity = round(min(intensity, 1.0), 4)
         if intensity == 0.0:
             return []
-        side = "left" if target > self._arm_offset else "right"
         self._arm_offset += intensity if side == "left" else -intensity
         return [self._issue(role, "arm_swing", side, intensity, duration, start)]
 
