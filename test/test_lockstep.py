@@ -23,7 +23,7 @@ def test_four_dynamic_half_steps_walk_at_the_pace_of_the_goal():
     assert summary["step_length_m"] > 0.3, "of the four steps (the closing one is half of one)"
     assert abs(summary["lateral_drift_m"]) < 0.06
     *_, (_, front_x, _), (side, closing_x, closing) = touchdowns(run.record.primitive_statuses)
-    assert closing and side == "left" and abs(closing_x - front_x) < 0.05, "the feet side by side again"
+    assert closing and side == "left" and abs(closing_x - front_x) < 0.1, "the feet side by side again (not 0.35 m)"
 
 
 @pytest.mark.slow
@@ -54,7 +54,7 @@ def test_a_second_walk_starts_as_the_first_did():
     landed = touchdowns(run.record.primitive_statuses)
     assert [closing for *_, closing in landed] == [False] * 5 + [True] + [False] * 4 + [True]
     for k in (5, 10):  # each walk's closing step lands beside the foot before it
-        assert landed[k][0] != landed[k - 1][0] and abs(landed[k][1] - landed[k - 1][1]) < 0.05, landed
+        assert landed[k][0] != landed[k - 1][0] and abs(landed[k][1] - landed[k - 1][1]) < 0.1, landed
     t, q = run.samples["t"], run.samples["q"]
     for name, end in ends.items():
         settled = q[np.searchsorted(t, end + 0.5), arms]

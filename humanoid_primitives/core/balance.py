@@ -48,7 +48,7 @@ from humanoid_primitives.core.simulator import SimState
 class BalanceGains:
     """Gains of :class:`ContactForceBalance` (SI units)."""
 
-    com_frequency: float = 5.0  # rad/s, ω of the centre-of-mass servo
+    com_frequency: float = 6.0  # rad/s, ω of the centre-of-mass servo (5: 10 of 20 dynamic walks fell)
     com_damping_ratio: float = 1.0
     friction: float = 0.6  # friction coefficient the force split assumes (the ground's is 0.9)
     max_horizontal_share: float = 0.15  # |F_xy| ≤ this · m g
@@ -359,6 +359,11 @@ DYNAMIC_STEP_LENGTH_PER_INTENSITY_M = 0.35  # dynamic_step: the foot lands this 
 DYNAMIC_SINGLE_SUPPORT_S = (0.7, 0.8)
 DYNAMIC_MIN_DOUBLE_SUPPORT_S = 0.2
 DYNAMIC_SWING_LIFT_M = 0.04  # a dynamic step's swing foot at mid-swing
+# The set-down's forward motion ends at this share of it (interpolated over the single
+# support, s): with the whole set-down, single supports of 0.8 s (half-steps of 1.1 s and
+# more) landed about 0.1 s early and 5-9 cm short of the foothold; ending it earlier at 0.7 s
+# single supports made the 0.9 and 1.0 s walks fall.
+DYNAMIC_SET_DOWN_REACH = ((0.7, 0.8), (1.0, 0.65))
 LANDING_TOLERANCE_M = 0.15  # a dynamic step landing farther than this from its foothold failed
 # Step adjustment (see WalkReflex.adjust_step): once a push is detected (the DCM offset it
 # gave beyond STEP_ADJUSTMENT_DETECTION_M, x and y), the flying foot's foothold moves by the
@@ -632,7 +637,9 @@ class WalkReflex:
         end[:2] = footstep.foothold - (balance.sole_centre(side)[:2] - start[:2])  # the ankle over that sole centre
         middle, half = (start + end) / 2, (footstep.touchdown - footstep.lift_off) / 2
         lift = FootPath(footstep.lift_off, half, start, middle, 0.0, DYNAMIC_SWING_LIFT_M)
-        self._set_down = FootPath(footstep.lift_off + half, half, middle, end, DYNAMIC_SWING_LIFT_M, 0.0, DESCENT_MPS)
+        reach = float(np.interp(2 * half, *DYNAMIC_SET_DOWN_REACH))
+        self._set_down = FootPath(footstep.lift_off + half, half, middle, end, DYNAMIC_SWING_LIFT_M, 0.0, DESCENT_MPS,
+                                  horizontal_window=(0.0, reach))  # fmt: skip
         self.support, self.swing, self._swing_key = (other_side(side),), (side, "bending", lift), key
         self._planned_foothold, self.step_adjustment, self._catching = footstep.foothold.copy(), np.zeros(2), True
 
