@@ -30,8 +30,9 @@ of mass over the next foothold too. A half-step is completed when its step is
 ``steps_completed``) brings the rear foot beside the front one, and the executor brings the
 centre of mass to rest between the feet: the robot stands as it stood before the walk, so
 that the next walk starts as the first did. (A next walk from the staggered feet and the
-posture of a half-step fell in 3 of 10 trials.) The walk ends when the closing step is
-``finished``.
+posture of a half-step fell in 11 of 30 trials, in 0 of 25 after a closing step.) The walk
+ends when the closing step is ``finished``. A ``stand`` sends no closing step: the feet stay
+where they are.
 
 Each half-step's ``arm_swing`` swings the arm on the swing leg's other side forward by the
 step intensity (and the other arm back) from where the arms are: the arms go between the
