@@ -1,0 +1,92 @@
+"""How often the dynamic walk falls when it starts from other states than the one the
+envelope (``benchmarks/dynamic_walk.py``) always starts from, in-process (lockstep).
+
+* **Start times**: one walk of ``--steps`` half-steps for each standing time in
+  ``--stands`` (s from the reset to the walk command) and each half-step duration in
+  ``--durations``: the simulation is deterministic, so a different start time is a
+  different (slightly perturbed) starting state.
+* **Second walks**: ``--first`` half-steps, then, ``wait`` s after that walk has ended,
+  ``--second`` more, for each wait in ``--waits``: the second walk starts from the stance
+  and posture the first one left.
+
+Usage: python benchmarks/walk_robustness.py [--steps 20] [--durations 1.0 1.3]
+       [--stands 1.0 1.25 ...] [--first 6] [--second 6] [--waits 1.0 1.25 ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+from multiprocessing import Pool
+
+from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
+from humanoid_primitives.lockstep import walk_in_process
+
+DEFAULT_STANDS = (1.0, 1.1, 1.25, 1.35, 1.5, 1.6, 1.75, 1.85, 2.0, 2.1, 2.25, 2.4, 2.5, 2.6, 2.75, 2.9, 3.0, 3.25,
+                  3.5, 4.0)  # fmt: skip
+DEFAULT_WAITS = (1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 2.4, 2.5, 2.6, 2.7, 2.8, 2.9,
+                 3.0, 3.25, 3.5, 4.0, 5.0)  # fmt: skip
+
+
+def walk_from(job: tuple[float, float, int]) -> tuple[float, float, int, bool]:
+    """One walk of ``steps`` half-steps of ``duration`` s sent ``stand`` s after the reset:
+    (stand, duration, half-steps completed, fell)."""
+    stand, duration, steps = job
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        run = walk_in_process(sim, {"v": 1, "op": "walk", "steps": steps, "duration": duration}, stand_s=stand,
+                              timeout_s=stand + 10.0 + 2.0 * steps * duration, after_s=2.0)  # fmt: skip
+    return stand, duration, run.summary["steps_completed"], run.record.fallen
+
+
+def walk_twice(job: tuple[float, int, int]) -> tuple[float, str, bool]:
+    """``first`` half-steps, then ``second`` more ``wait`` s after the first walk ended:
+    (wait, how the second walk ended, fell)."""
+    wait, first, second = job
+    ended: dict[str, float] = {}
+
+    def then_again(state, record):
+        for status in record.walk_statuses:
+            if status["status"] in ("finished", "stopped", "aborted") and status["id"] not in ended:
+                ended[status["id"]] = state.time_s
+        sent = any(s["id"] == "second" for s in record.walk_statuses)
+        if "first" in ended and not sent and state.time_s >= ended["first"] + wait:
+            return [{"v": 1, "op": "walk", "id": "second", "steps": second}]
+        return []
+
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        after_s = wait + 2.0 * second + 5.0  # the run goes on this long after the first walk's end
+        run = walk_in_process(sim, {"v": 1, "op": "walk", "id": "first", "steps": first}, on_tick=then_again,
+                              timeout_s=10.0 + 2.5 * (first + second) + wait, after_s=after_s)  # fmt: skip
+    end = next((s["status"] for s in run.record.walk_statuses if s["id"] == "second"
+                and s["status"] in ("finished", "stopped", "aborted")), "not ended")  # fmt: skip
+    return wait, end, run.record.fallen
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--durations", type=float, nargs="+", default=[1.0, 1.3], help="s per half-step")
+    parser.add_argument("--stands", type=float, nargs="+", default=list(DEFAULT_STANDS), help="s before the walk")
+    parser.add_argument("--first", type=int, default=6)
+    parser.add_argument("--second", type=int, default=6)
+    parser.add_argument("--waits", type=float, nargs="+", default=list(DEFAULT_WAITS), help="s between the walks")
+    args = parser.parse_args()
+    with Pool(2) as pool:
+        starts = pool.map(walk_from, [(s, d, args.steps) for d in args.durations for s in args.stands])
+        seconds = pool.map(walk_twice, [(w, args.first, args.second) for w in args.waits])
+    print(f"dynamic walk (I = 1.0) in-process: {args.steps} half-steps from {len(args.stands)} start times")
+    print("  D s   fell   of   fell at (start s: half-steps completed)")
+    for duration in args.durations:
+        runs = [r for r in starts if r[1] == duration]
+        falls = [f"{stand:g}: {completed}" for stand, _, completed, fell in runs if fell]
+        print(f"{duration:5.2f} {len(falls):6d} {len(runs):4d}   {', '.join(falls) or '-'}")
+    falls = [w for w, _, fell in seconds if fell]
+    print(f"second walk of {args.second} half-steps after a first of {args.first}, {len(args.waits)} waits "
+          f"({min(args.waits):g}-{max(args.waits):g} s): fell {len(falls)} of {len(seconds)}"
+          + (f" (after waits {', '.join(f'{w:g}' for w in falls)} s)" if falls else ""))  # fmt: skip
+    unfinished = [f"{w:g} s: {end}" for w, end, fell in seconds if end != "finished" and not fell]
+    if unfinished:
+        print(f"second walks that did not finish without a fall: {', '.join(unfinished)}")
+
+
+if __name__ == "__main__":
+    main()
