@@ -385,6 +385,7 @@ STEP_ADJUSTMENT_FREEZE_S = 0.1
 CROUCH_KNEE_FLEXION_RAD = 0.7
 SUPPORT_LOAD_N = 30.0  # N: a foot with more normal force carries the robot (a stretching swing foot: has landed)
 DESCENT_MPS = 0.05  # a swing foot still in the air after stretching keeps going down at this speed
+OVERDUE_S = 0.1  # a dynamic step's foot still in the air this long after its touchdown time has missed its foothold
 
 
 def dynamic_single_support_s(duration: float) -> float:
@@ -547,13 +548,15 @@ class WalkReflex:
         mass stays where its path is now, and a swinging foot goes straight down from
         ``ankle`` ((3,) m, where it is) until it touches the ground. Dynamic (a body in
         motion cannot stop dead): a foot on its way goes on to its foothold and the
-        reference comes to rest between the feet after it; a foot overdue goes straight
-        down and the reference comes to rest where the feet are."""
+        reference comes to rest between the feet after it (also a foot due to land within
+        :data:`OVERDUE_S`: the stand at a step's touchdown time fell when it was taken as
+        overdue); a foot overdue goes straight down and the reference comes to rest where
+        the feet are."""
         if self.pattern is not None:
             self._forget_push()
             self._catching = False  # the foot on its way lands where it is sent now; the reference rests there
             footstep = self.footsteps.get(self._swing_key) if self._swing_key is not None else None
-            overdue = footstep is None or t >= footstep.touchdown
+            overdue = footstep is None or t >= footstep.touchdown + OVERDUE_S
             if overdue:
                 self._swing_key, self._set_down = None, None
             self.plan(t, [])  # (a foot in the air on time stays in the plan)
