@@ -29,7 +29,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from humanoid_primitives.core.planner import NO_EXECUTOR_REASON
+from humanoid_primitives.core.planner import NO_EXECUTOR_REASON, issued_for_walk
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 
 ENDS = ("finished", "stopped", "aborted", "rejected")
@@ -76,8 +76,8 @@ class PushClient(Node):
 
     def _on_primitive_status(self, msg: String) -> None:
         status = json.loads(msg.data)
-        if not str(status.get("id")).startswith(self.walk["id"][:32] + "."):
-            return  # not a primitive of this walk (the planner names them "<walk id>.<n>-...")
+        if not issued_for_walk(status.get("id"), self.walk["id"]):
+            return  # not a primitive of this walk
         if status["status"] == "started" and status.get("primitive") == "dynamic_step":
             self.started_steps += 1
             if self.started_steps == self.push_step:

@@ -31,7 +31,7 @@ from std_msgs.msg import String
 
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.planner import CLOSING_ROLE, NO_EXECUTOR_REASON
+from humanoid_primitives.core.planner import NO_EXECUTOR_REASON, is_closing_step
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 from humanoid_primitives.recording import McapRecorder
 
@@ -121,8 +121,7 @@ def touchdowns(statuses: list[dict]) -> list[tuple[str, float, bool]]:
         if status.get("status") == "finished" and isinstance(result, dict) and result.get("touched_down"):
             position = result.get("landed_at_m")
             if isinstance(position, list) and len(position) == 3 and sides.get(identifier) in ("left", "right"):
-                closing = isinstance(identifier, str) and identifier.endswith(f"-{CLOSING_ROLE}")
-                landed.append((sides[identifier], float(position[0]), closing))
+                landed.append((sides[identifier], float(position[0]), is_closing_step(identifier)))
     return landed
 
 

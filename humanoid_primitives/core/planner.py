@@ -71,7 +71,20 @@ ANSWER_CHECK_PERIOD_S = 0.25
 NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
 DYNAMIC_FIRST_TRANSFER_S = 1.0  # s from the walk command to the first dynamic step
 DYNAMIC_BENDING_INTENSITY = 0.8  # learned_swing: the bending's ankle target is then 11 cm up, 5 cm ahead of the hip
-CLOSING_ROLE = "closing"  # the dynamic walk's closing step: its id ends in "-closing"
+WALK_ID_CHARS = 32  # a primitive command id begins with at most this much of its walk's id
+CLOSING_ROLE = "closing"  # the dynamic walk's closing step (see is_closing_step)
+
+
+def is_closing_step(identifier: object) -> bool:
+    """Whether a primitive command id is a dynamic walk's closing step (the planner names
+    its commands ``<walk id, at most WALK_ID_CHARS of it>.<walk number>-<half-steps completed>-<role>``)."""
+    return isinstance(identifier, str) and identifier.endswith(f"-{CLOSING_ROLE}")
+
+
+def issued_for_walk(identifier: object, walk_id: str) -> bool:
+    """Whether a primitive command id is one the planner issued for the walk ``walk_id``
+    (the format of :func:`is_closing_step`)."""
+    return isinstance(identifier, str) and identifier.startswith(f"{walk_id[:WALK_ID_CHARS]}.")
 
 
 class WalkPlanner:
@@ -99,7 +112,6 @@ class WalkPlanner:
         self._phase_ids: set[str] = set()  # the ids issued in the current phase, until they finish
         self._stretching = False
         self._steps_issued = 0  # dynamic: steps issued in this walk
-        self._closing_issued = False  # dynamic: the walk's closing step is issued
         self._arm_offset = 0.0  # where the arm swings have taken the arms (+: the left one forward), in intensity
         self._next_start = 0.0  # dynamic: s, where the next step starts
 
@@ -140,7 +152,6 @@ class WalkPlanner:
             if self.gait == "dynamic":
                 self._enter("stepping")
                 self._steps_issued = 0
-                self._closing_issued = False
                 self._next_start = round(now + DYNAMIC_FIRST_TRANSFER_S, 6)
                 return out + self._dynamic_step()
             return out + self._double_support(now)
@@ -178,7 +189,8 @@ class WalkPlanner:
     def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float,
                start: float | None = None):  # fmt: skip
         # the walk's number keeps the ids of a walk apart from a former one of the same name
-        identifier = f"{self.walk_id[:32]}.{self._walks}-{self.steps_completed}-{role}"
+        # (is_closing_step reads this format)
+        identifier = f"{self.walk_id[:WALK_ID_CHARS]}.{self._walks}-{self.steps_completed}-{role}"
         self._pending[identifier] = role
         self._unanswered[identifier] = None
         self._phase_ids.add(identifier)
@@ -278,8 +290,7 @@ class WalkPlanner:
         if kind == "started":
             if self._more_steps_wanted():
                 return self._dynamic_step()
-            if not self._closing_issued:
-                self._closing_issued = True
+            if CLOSING_ROLE not in self._pending.values():
                 return self._dynamic_step(closing=True)
             return []
         if kind != "finished":
