@@ -32,6 +32,7 @@ urdf: $(STAMP)
 models: $(STAMP)
 	$(BIN)/hp train leg_bending --dataset data/leg_bending
 	$(BIN)/hp train leg_stretching
+	$(BIN)/hp train inclination
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info .pytest_cache

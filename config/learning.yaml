@@ -72,3 +72,39 @@ leg_stretching:
       C: 100.0
       epsilon: 0.1
       gamma_grid: [0.05, 0.1]
+
+# The trunk's part of the inclination of the overall system, learned with the same
+# pipeline: the lumbar pitch joint (core.chains.TrunkLean) leans the upper body to where
+# `inclination` at I takes it from upright; its task point is its own angle (rad), so the
+# inputs are [I, S, q, dq]. The legs' part (hips, ankles) is the balance reflex's on the
+# ground.
+inclination:
+  default:
+    side: null                 # the trunk has no side
+    movements: 178
+    seed: 20260303
+    sample_period: 0.001
+    start_ranges:
+      lumbar_y: [-0.20, 0.35]
+    intensity_range: [0.1, 1.0]
+    speed_range: [0.0, 0.6]    # durations 0.55-1.10 s (the static walk's inclination takes 0.9 s)
+    target_reference: [0.0]
+    hold: 0.05
+    start_speed_spread: 1.0    # rad/s: on the ground the walk shakes the trunk (touchdowns: up to 2 rad/s)
+    ankle_motion: attractor    # the task point's motion (here: the joint angles')
+    ik_gain: 40.0
+    training:
+      subsample: 0.10
+      held_out_movements: 0.2
+      C: 100.0
+      epsilon: 0.1
+      gamma_grid: [0.02, 0.05, 0.1]
+  quick:
+    inherit: default
+    movements: 12
+    training:
+      subsample: 0.10
+      held_out_movements: 0.25
+      C: 100.0
+      epsilon: 0.1
+      gamma_grid: [0.05, 0.1]

@@ -5,6 +5,7 @@ primitive_executor:
     state_timeout: 0.5            # s of wall time without a new state before learned primitives abort (stale_state)
     leg_bending_model: ""         # empty: the package's models/leg_bending (.npz + .json)
     leg_stretching_model: ""      # empty: the package's models/leg_stretching
+    inclination_model: ""         # empty: the package's models/inclination
     use_learned: true             # false: no learned model (every primitive by the laws of the kinematic ones)
     fixed_base: false             # true when the simulator holds the pelvis (hold law = gravity only)
     time_step: 0.001              # s, the simulator's step (bounds the PD gains)

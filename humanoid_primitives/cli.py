@@ -152,14 +152,15 @@ def _evaluate(args: argparse.Namespace) -> int:
     if recipe.primitive != args.primitive:
         print(f"hp: that model is of {recipe.primitive}, not {args.primitive}", file=sys.stderr)
         return 2
-    evaluation = evaluate.SwingPrimitiveEvaluation(model, recipe)
+    evaluation = evaluate.PrimitiveEvaluation(model, recipe)
+    unit = evaluation.unit
     try:
         cases = evaluate.PAPER_CASES if recipe.primitive == "leg_bending" else ()  # the paper's are bendings
         paper = [evaluation.trial(c["start"], c["intensity"], c["speed"]) for c in cases]
         random = evaluation.random_trials(args.trials, args.seed)
     finally:
         evaluation.close()
-    document = evaluate.report(paper, random, args.seed)
+    document = evaluate.report(paper, random, args.seed, unit)
     if document["paper_cases"]:
         print(f"{'case':28} {'error':>9} {'paper':>9} {'t_prim':>8} {'paper':>8}")
     for case in document["paper_cases"]:
@@ -170,15 +171,17 @@ def _evaluate(args: argparse.Namespace) -> int:
     stats = document["random"]
     if stats["n"]:
         print(
-            f"{stats['n']} random trials (seed {args.seed}): median {100 * stats['median_error_m']:.2f} cm, "
-            f"p90 {100 * stats['p90_error_m']:.2f} cm, max {100 * stats['max_error_m']:.2f} cm, "
+            f"{stats['n']} random trials (seed {args.seed}): "
+            f"median {evaluate.format_error(stats[f'median_error_{unit}'], unit)}, "
+            f"p90 {evaluate.format_error(stats[f'p90_error_{unit}'], unit)}, "
+            f"max {evaluate.format_error(stats[f'max_error_{unit}'], unit)}, "
             f"median t_prim {stats['median_t_prim_s']:.2f} s"
         )
     if args.json:
         evaluate.write_json(args.json, document)
         print(f"wrote {args.json}")
     png = args.png or Path(f"{args.primitive}.png")
-    print(f"wrote {plots.plot_leg_primitive(png, paper, random, recipe.primitive)}")
+    print(f"wrote {plots.plot_learned_primitive(png, paper, random, recipe.primitive, evaluation.leg)}")
     return 0
 
 

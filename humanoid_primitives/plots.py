@@ -178,34 +178,54 @@ def plot_stick(
     return Path(path)
 
 
-def plot_leg_primitive(path: Path, paper_trials: list, random_trials: list, primitive: str = "leg_bending") -> Path:
-    """Ankle paths of a learned swing primitive in closed loop in the sagittal plane (like
-    the paper's Figs. 5 and 7): start (circle), intensity target (cross), where the ankle
-    ended (dot); the paper's cases (leg bending only) on the left."""
+def plot_learned_primitive(path: Path, paper_trials: list, random_trials: list, primitive: str, chain) -> Path:
+    """Paths of a learned primitive's task point in closed loop (like the paper's Figs. 5
+    and 7): for a leg the ankle in the sagittal plane, for the trunk its lean against time
+    (1 ms samples); start (circle), intensity target (cross), where it ended (dot); the
+    paper's cases (leg bending only) on the left."""
+    from humanoid_primitives.learning.evaluate import format_error
+
+    unit = chain.TASK_UNIT
+    if unit == "m":
+        labels = ("ankle x, forward of the pelvis (m)", "ankle z, relative to the pelvis (m)")
+    else:
+        labels = ("time (s)", f"{chain.JOINTS[0]}, the trunk's lean (rad)")
+
+    def planar(points: np.ndarray) -> np.ndarray:
+        """(k, 2) plotted coordinates of task-point samples (k, 3) or (k, 1)."""
+        if points.shape[1] == 3:
+            return points[:, [0, 2]]
+        return np.column_stack([np.arange(len(points)) * 0.001, points[:, 0]])
+
     panels = [(paper_trials, "the paper's two cases")] if paper_trials else []
     panels.append((random_trials, "random trials"))
     figure, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.6), squeeze=False)
     for axis, (trials, title) in zip(axes[0], panels):
         for trial in trials:
-            line = axis.plot(trial.path[:, 0], trial.path[:, 2], linewidth=1.0, alpha=0.8)[0]
+            points = planar(trial.path)
+            if len(trial.target) == 3:
+                target = planar(trial.target[None])[0]
+            else:  # a lean: at the end of its time axis
+                target = np.array([points[-1, 0], trial.target[0]])
+            line = axis.plot(points[:, 0], points[:, 1], linewidth=1.0, alpha=0.8)[0]
             colour = line.get_color()
-            axis.plot(*trial.path[0, [0, 2]], "o", color=colour, markersize=5, fillstyle="none")
-            axis.plot(*trial.target[[0, 2]], "x", color=colour, markersize=7)
-            axis.plot(*trial.path[-1, [0, 2]], ".", color=colour, markersize=8)
+            axis.plot(*points[0], "o", color=colour, markersize=5, fillstyle="none")
+            axis.plot(*target, "x", color=colour, markersize=7)
+            axis.plot(*points[-1], ".", color=colour, markersize=8)
             if trials is paper_trials:
                 label = f"I={trial.intensity:.2f}, S={trial.speed:.2f}: "
-                label += f"{100 * trial.error_m:.1f} cm, {trial.t_prim_s:.2f} s"
-                axis.annotate(
-                    label, trial.target[[0, 2]], textcoords="offset points", xytext=(6, 6), fontsize=8, color=colour
-                )
-        errors = np.array([t.error_m for t in trials]) * 100
+                label += f"{format_error(trial.error, unit)}, {trial.t_prim_s:.2f} s"
+                axis.annotate(label, target, textcoords="offset points", xytext=(6, 6), fontsize=8, color=colour)
+        errors = np.array([t.error for t in trials])
         if len(errors):
-            title += f": median {np.median(errors):.1f} cm, max {errors.max():.1f} cm (n={len(errors)})"
+            title += f": median {format_error(np.median(errors), unit)}, max {format_error(errors.max(), unit)}"
+            title += f" (n={len(errors)})"
         axis.set_title(title, fontsize=10)
-        axis.set_xlabel("ankle x, forward of the pelvis (m)")
-        axis.set_aspect("equal", adjustable="datalim")
+        axis.set_xlabel(labels[0])
+        if unit == "m":
+            axis.set_aspect("equal", adjustable="datalim")
         axis.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("ankle z, relative to the pelvis (m)")
+    axes[0, 0].set_ylabel(labels[1])
     name = primitive.replace("_", " ")
     figure.suptitle(f"Learned {name} in closed loop: o start, x target of the intensity, . reached")
     save_figure(figure, path)

@@ -22,11 +22,17 @@ from humanoid_primitives.core.svr_model import load_learned
 WALK_OPS = ("walk", "set", "stop", "stand")  # these go to the planner; the others to the executor core
 
 
-def run(commands: dict[int, dict], seconds: float, balance: bool = True, planner: WalkPlanner | None = None):
+def run(
+    commands: dict[int, dict],
+    seconds: float,
+    balance: bool = True,
+    planner: WalkPlanner | None = None,
+    sim_class: type[HumanoidSim] = HumanoidSim,
+):
     """Step the simulator with the executor's torques; ``commands`` by step index (walk
     commands go to ``planner``, whose primitive commands go to the core).
     Returns (fell, final state, statuses, core)."""
-    sim = HumanoidSim(SimConfig.from_yaml())
+    sim = sim_class(SimConfig.from_yaml())
     model = sim.model
     core = ExecutorCore(model, PrimitiveLibrary.load(model=model), load_learned(), sim.time_step, feedback_delay=0.008)
     if not balance:
@@ -405,3 +411,31 @@ def test_a_learned_stretching_takes_the_leg_from_a_bending_still_settling(held_p
     assert ended["b1"]["result"]["ankle_target_error_m"] < 0.01, "the bending had (nearly) arrived"
     assert ended["s1"]["status"] == "finished" and ended["s1"]["result"]["ankle_target_error_m"] < 0.01
     assert ended["s1"]["result"]["fallback_share"] == 0.0
+
+
+def test_learned_inclination_leans_the_trunk_on_the_ground_without_chatter():
+    """The trunk's learned inclination standing on both feet: the lumbar torque comes from
+    its model (no fallback), the upper body ends at the intensity's lean, and its input is
+    the lean in the world (lumbar plus pelvis pitch): fed the lumbar angle relative to the
+    free pelvis, the learned damping made the joint chatter at about 110 Hz."""
+    lumbar_speeds = []
+
+    class Recording(HumanoidSim):
+        def read_state(self):
+            state = super().read_state()
+            lumbar_speeds.append(state.dq[self.model.joint_index["lumbar_y"]])
+            return state
+
+    commands = {1500: {"id": "i", "primitive": "inclination", "intensity": 0.8, "duration": 0.8}}
+    fell, _, statuses, core = run(commands, 3.5, sim_class=Recording)
+    assert not fell
+    started = next(s for s in statuses if s["id"] == "i" and s["status"] == "started")
+    finished = next(s for s in statuses if s["id"] == "i" and s["status"] == "finished")
+    assert started["learned"] and started["trunk_target_rad"] == [pytest.approx(0.8 * 0.06, abs=1e-4)]
+    assert finished["result"]["fallback_share"] == 0.0
+    assert finished["result"]["trunk_target_error_rad"] < 0.01
+    assert not any(s["status"] == "fallback" for s in statuses if s["id"] == "i")
+    during = np.array(lumbar_speeds[1500:2700])
+    sign_changes_per_s = np.count_nonzero(np.diff(np.sign(during)) != 0) / 1.2
+    assert sign_changes_per_s < 40, f"the lumbar chatters: {sign_changes_per_s:.0f} sign changes of its speed per s"
+    assert core.torque_shares["learned"] > 0

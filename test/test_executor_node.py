@@ -61,7 +61,7 @@ class Graph:
         return self.status_of(identifier, status)
 
     def ankle(self, side="left") -> np.ndarray:
-        leg = self.executor_node.core.learned["leg_bending"].legs[side]
+        leg = self.executor_node.core.learned["leg_bending"].chains[side]
         return leg.ankle_position(self.sim.sim.read_state().q[leg.indices])
 
     def close(self) -> None:

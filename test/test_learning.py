@@ -1,6 +1,7 @@
-"""The learned swing primitives on quick datasets: the leg model, the dataset and its
-sidecar, training, model files, and the fast evaluator against scikit-learn (leg bending;
-leg stretching goes through the same pipeline from its own recipe)."""
+"""The learned primitives on quick datasets: the leg model, the dataset and its sidecar,
+training, model files, and the fast evaluator against scikit-learn (leg bending; leg
+stretching and the trunk's inclination go through the same pipeline from their own
+recipes)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ import pytest
 from sklearn.svm import SVR
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.leg import SwingLeg, primitive_target
+from humanoid_primitives.core.chains import TrunkLean, chain_class, primitive_target
+from humanoid_primitives.core.leg import SwingLeg
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, ModelFileError, SvrModel, load_learned
@@ -45,7 +47,7 @@ def test_leg_jacobian_matches_finite_differences(leg):
 def test_primitive_target_rises_with_intensity(robot_model, leg):
     library = PrimitiveLibrary.load(model=robot_model)
     reference = np.array([0.0, -0.25, 0.5])
-    heights = [primitive_target(leg, library, i, reference)[2] for i in (0.0, 0.5, 1.0)]
+    heights = [primitive_target(leg, library, i, reference, "leg_bending")[2] for i in (0.0, 0.5, 1.0)]
     assert heights[0] < heights[1] < heights[2]
 
 
@@ -65,6 +67,33 @@ def test_the_stretching_recipe_runs_through_the_same_pipeline(leg, robot_model):
         rows = data.X[data.movement == movement]
         target = primitive_target(leg, library, rows[0, 0], np.array(recipe.target_reference), "leg_stretching")
         assert np.linalg.norm(leg.ankle_position(rows[-1, 5:8]) - target) < 2e-3
+
+
+def test_the_trunk_recipe_runs_through_the_same_pipeline(robot_model):
+    """The inclination's trunk lean: movements from rest end settled at the intensity's
+    lean, the inputs are [I, S, q, dq] of the lumbar joint, and the torques are the
+    inverse dynamics of the upper body with the pelvis held (upright and still: its
+    weight's moment alone)."""
+    recipe = dataclasses.replace(dataset.Recipe.load("quick", "inclination"), movements=3, start_speed_spread=0.0)
+    data = dataset.generate(recipe, workers=1)
+    assert data.meta["inputs"] == list(TrunkLean.INPUT_NAMES) and data.X.shape[1] == 4 and data.Y.shape[1] == 1
+    library = PrimitiveLibrary.load(model=robot_model)
+    trunk = TrunkLean(robot_model)
+    try:
+        for movement in range(3):
+            rows = data.X[data.movement == movement]
+            target = primitive_target(trunk, library, rows[0, 0], recipe.target_reference, "inclination")
+            assert 0.0 < target[0] <= 0.06 + 1e-12, "a forward lean, at most the library's 0.06 rad"
+            assert abs(rows[-1, 2] - target[0]) < 2e-3 and abs(rows[-1, 3]) < dataset.SETTLED_SPEED
+        still = trunk.torques(np.zeros(1), np.zeros(1), np.zeros(1))
+        leaning = trunk.torques(np.array([0.2]), np.zeros(1), np.zeros(1))
+        assert leaning[0] < still[0] < 0.0, "leaning forward, the upper body's weight pulls further forward"
+    finally:
+        trunk.close()
+    with pytest.raises(ValueError, match="recipe quick: side must be absent"):
+        dataclasses.replace(recipe, side="left")
+    with pytest.raises(ValueError, match="target_reference must be 1 finite angles"):
+        dataclasses.replace(recipe, target_reference=[0.0, 0.0, 0.0])
 
 
 @pytest.mark.parametrize(
@@ -104,13 +133,13 @@ def test_a_movement_from_rest_follows_a_straight_ankle_line_to_its_target(quick,
     for movement in range(3):
         rows = data.X[data.movement == movement]
         positions = np.array([leg.ankle_position(q) for q in rows[:, 5:8]])
-        target = primitive_target(leg, library, rows[0, 0], np.array(recipe.target_reference))
+        target = primitive_target(leg, library, rows[0, 0], np.array(recipe.target_reference), "leg_bending")
         assert np.linalg.norm(positions[-1] - target) < 2e-3
         direction = (target - positions[0]) / np.linalg.norm(target - positions[0])
         offsets = positions - positions[0]
         off_line = offsets - np.outer(offsets @ direction, direction)
         assert np.abs(off_line).max() < 2e-3, "the ankle stays on its straight line"
-        assert np.linalg.norm(rows[-1, 2:5]) < dataset.SETTLED_SPEED_MPS, "settled at the end"
+        assert np.linalg.norm(rows[-1, 2:5]) < dataset.SETTLED_SPEED, "settled at the end"
 
 
 def test_inverse_dynamics_torques_reproduce_the_motion_in_the_simulator(quick, leg, robot_model):
@@ -206,7 +235,7 @@ def test_fast_evaluator_equals_sklearn(quick):
         scale,
         X.min(0),
         X.max(0),
-        {"gamma": 0.07, "inputs": dataset.INPUT_NAMES, "outputs": dataset.OUTPUT_NAMES},
+        {"gamma": 0.07, "inputs": SwingLeg.INPUT_NAMES, "outputs": SwingLeg.OUTPUT_NAMES},
     )
     tests = data.X[rng.choice(len(data.X), 200, replace=False)]
     expected = np.column_stack([svr.predict((tests - mean) / scale) for svr in svrs])
@@ -215,11 +244,12 @@ def test_fast_evaluator_equals_sklearn(quick):
     np.testing.assert_allclose(model.predict_many(tests), expected, rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("primitive", ["leg_bending", "leg_stretching"])
+@pytest.mark.parametrize("primitive", LEARNED_PRIMITIVES)
 def test_shipped_model_loads_and_belongs_to_this_robot(robot_model, primitive):
     model = SvrModel.load(paths.share_dir() / "models" / primitive)
     assert model.meta["robot_model_sha256"] == robot_model.sha256, "URDF changed: run `make models`"
-    assert model.input_names == dataset.INPUT_NAMES and model.output_names == dataset.OUTPUT_NAMES
+    chain = chain_class(primitive)
+    assert model.input_names == chain.INPUT_NAMES and model.output_names == chain.OUTPUT_NAMES
     assert model.meta["C"] == 100.0 and model.meta["epsilon"] == 0.1
     expected = dataset.Recipe.load("default", primitive).as_dict()
     assert model.meta["recipe"] == expected, "recipe changed: run `make models`"
@@ -259,3 +289,22 @@ def test_closed_loop_evaluation_of_the_shipped_model(tmp_path):
         assert 0.0 < case["t_prim_s"] < 3.0
     assert {"median_error_m", "p90_error_m", "max_error_m"} <= set(report["random"])
     assert (tmp_path / "leg.png").stat().st_size > 10_000
+
+
+def test_closed_loop_evaluation_of_the_shipped_inclination(tmp_path):
+    """The same test for the trunk: the learned torque alone leans the upper body to the
+    intensity's lean, errors reported in rad."""
+    import subprocess
+    import sys
+
+    report_path = tmp_path / "report.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "humanoid_primitives", "evaluate", "inclination", "--trials", "3", "--seed", "5",
+         "--json", str(report_path), "--png", str(tmp_path / "trunk.png")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    report = json.loads(report_path.read_text())
+    assert report["unit"] == "rad" and report["paper_cases"] == [] and report["random"]["n"] == 3
+    assert report["random"]["max_error_rad"] < np.radians(0.5), report["random"]
+    assert "deg" in result.stdout and (tmp_path / "trunk.png").stat().st_size > 10_000

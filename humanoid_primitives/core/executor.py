@@ -30,24 +30,28 @@ Torque laws:
   contribution is added to the reference posture and its velocity to the reference
   velocity, so they superpose as in the paper's Fig. 4. A finished one leaves its final
   contribution in the reference.
-* **Learned primitives** (leg bending; leg stretching with a held pelvis): the SVR model
-  gives the torques of its joints from ``[I, S, v_ankle, q_leg, q̇_leg]`` (the model is
-  trained on the left leg; the right leg uses it mirrored); these replace the other laws
-  on those joints, and on the ground the leg's remaining joints keep the foot flat where
-  it is. On the ground the stretching is the reflex's placement of the foot (its learned
-  target is a point in the air; the walk's swing ends at touchdown). When an input is
-  outside the training domain, that tick uses the documented **fallback**: with a held
-  pelvis the hold law towards the leg posture that defines the intensity's ankle target,
-  on the ground the balance reflex's swing path (status ``fallback`` once per primitive,
-  and the share of fallback ticks in ``finished``). A learned primitive finishes once its
-  duration has passed and the ankle is slower than 2 cm/s (or after three times its
-  duration); its joints then hold where they are (with a held pelvis; on the ground the
-  reflex's swing path takes the leg on). With the pelvis held two learned primitives of one
-  leg may follow each other (not overlap in their scheduled times, also after an
-  ``update``): the one that starts takes the leg from one still settling
-  (``superseded_by`` in the earlier one's ``finished``), so that a learned bending and a
-  learned stretching make the paper's swing. On the ground a leg has at most one learned
-  primitive scheduled at a time.
+* **Learned primitives** (leg bending; leg stretching with a held pelvis; the trunk's part
+  of the inclination): the SVR model gives the torques of its chain's joints
+  (:mod:`~humanoid_primitives.core.chains`) from ``[I, S, v_ankle, q_leg, q̇_leg]`` (the
+  model is trained on the left leg; the right leg uses it mirrored), or for the
+  inclination from ``[I, S, q, q̇]`` of the lumbar joint, which leans the upper body (the
+  kinematic inclination's hips and ankles are the reflex's on the ground; with the pelvis
+  held they do not move); these replace the other laws on those joints, and on the
+  ground a swing leg's remaining joints keep the foot flat where it is. On the ground the
+  stretching is the reflex's placement of the foot (its learned target is a point in the
+  air; the walk's swing ends at touchdown). When an input is outside the training domain,
+  that tick uses the documented **fallback**: with a held pelvis the hold law towards the
+  chain's posture that defines the intensity's target, on the ground the balance reflex's
+  own torques on those joints (status ``fallback`` once per primitive, and the share of
+  fallback ticks in ``finished``). A learned primitive finishes once its duration has
+  passed and its task point is slower than 2 cm/s (the trunk: 0.02 rad/s), or after three
+  times its duration; its joints then hold where they are (with a held pelvis, and the
+  trunk on the ground; a leg on the ground: the reflex's swing path takes it on). With the
+  pelvis held two learned primitives of one leg may follow each other (not overlap in
+  their scheduled times, also after an ``update``): the one that starts takes the leg from
+  one still settling (``superseded_by`` in the earlier one's ``finished``), so that a
+  learned bending and a learned stretching make the paper's swing. On the ground a leg
+  (and the trunk) has at most one learned primitive scheduled at a time.
 
 Whenever the set of feet carrying load changes (a foot with more than
 :data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
@@ -74,9 +78,9 @@ from humanoid_primitives.core.balance import (
     ReferenceVelocity,
     WalkReflex,
 )
+from humanoid_primitives.core.chains import chain_class
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
-from humanoid_primitives.core.leg import SwingLeg
 from humanoid_primitives.core.primitives import (
     Activation,
     PrimitiveInstance,
@@ -88,7 +92,7 @@ from humanoid_primitives.core.robot_model import SIDES, RobotModel
 from humanoid_primitives.core.simulator import SimState
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 
-SETTLED_ANKLE_SPEED_MPS = 0.02
+SETTLED_TASK_SPEED = 0.02  # m/s (the ankle), rad/s (the trunk): a learned primitive has arrived
 LEARNED_TIMEOUT_FACTOR = 3.0
 CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
 STATIC_WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the quasi-static walk's
@@ -97,54 +101,66 @@ MAX_START_AHEAD_S = 600.0
 DYNAMIC_MAX_AHEAD_S = 10.0  # a dynamic step starts at most this far ahead (each plan spans it)
 DYNAMIC_FIRST_LEAD_S = 0.5  # the first dynamic step of a walk starts at least this far ahead
 TIME_TOLERANCE_S = 1e-4  # dynamic steps overlapping by less are none (the planner's rounding)
-MIRROR = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the right
 
 
-class LearnedSwingPrimitive:
-    """A learned swing-leg primitive's model (``meta['primitive']``: leg bending or leg
-    stretching) for both legs (trained on ``meta['recipe']['side']``, mirrored for the
-    other), with the kinematics its inputs need."""
+class LearnedPrimitive:
+    """A learned primitive's model (``meta['primitive']``) with the chain it drives
+    (:func:`~humanoid_primitives.core.chains.chain_class`): a leg primitive for both legs
+    (trained on ``meta['recipe']['side']``, mirrored for the other), the trunk's
+    inclination for its one chain (side None). ``task``, ``unit``: the name and unit of the
+    task point (ankle, m; trunk, rad)."""
 
     def __init__(self, model: SvrModel, robot: RobotModel, library: PrimitiveLibrary, fixed: RigidBodyDynamics):
         self.model = model
         self.primitive = model.meta["primitive"]
         recipe = model.meta["recipe"]
+        chain = chain_class(self.primitive)
+        self.task, self.unit = chain.TASK, chain.TASK_UNIT
         self.trained_side = recipe["side"]
         self.intensity_range = tuple(recipe["intensity_range"])
         self.speed_range = tuple(recipe["speed_range"])
-        self.legs = {side: SwingLeg(robot, side, dynamics=fixed) for side in SIDES}
-        amplitudes = library[self.primitive].amplitudes(robot, self.trained_side)[self.legs[self.trained_side].indices]
-        self.target_posture = {}  # per side: (3,) rad at intensity 0 and the change per unit intensity
+        self.chains = {side: chain(robot, side, dynamics=fixed) for side in (SIDES if chain.SIDED else (None,))}
+        indices = self.chains[self.trained_side].indices
+        amplitudes = library[self.primitive].amplitudes(robot, self.trained_side)[indices]
         reference = np.asarray(recipe["target_reference"], float)
-        for side in SIDES:
-            sign = 1.0 if side == self.trained_side else MIRROR
-            self.target_posture[side] = (sign * reference, sign * amplitudes)
-        self._input = np.empty(len(model.input_names))
+        self._signs = {}  # per side: the signs of (joint vectors, task vectors) from the trained side
+        self.target_posture = {}  # per side: (n,) rad at intensity 0 and the change per unit intensity
+        for side in self.chains:
+            same = side == self.trained_side
+            signs = (np.ones(len(indices)), np.ones(len(indices))) if same else (chain.MIRROR_Q, chain.MIRROR_TASK)
+            self._signs[side] = signs
+            self.target_posture[side] = (signs[0] * reference, signs[0] * amplitudes)
 
     @property
     def duration_range(self) -> tuple[float, float]:
         return duration_from_speed(self.speed_range[1]), duration_from_speed(self.speed_range[0])
 
-    def target_leg_posture(self, side: str, intensity: float) -> np.ndarray:
-        """(3,) rad: the leg posture whose ankle is the target of ``intensity``."""
+    def target_joint_posture(self, side: str | None, intensity: float) -> np.ndarray:
+        """(n,) rad: the chain's posture whose task point is the target of ``intensity``."""
         base, change = self.target_posture[side]
         return base + intensity * change
 
-    def target(self, side: str, intensity: float) -> np.ndarray:
-        """(3,) m: the ankle target in the pelvis frame."""
-        return self.legs[side].ankle_position(self.target_leg_posture(side, intensity))
+    def target(self, side: str | None, intensity: float) -> np.ndarray:
+        """The task-point target: the ankle in the pelvis frame (3,) m, the trunk's lean (1,) rad."""
+        return self.chains[side].task_position(self.target_joint_posture(side, intensity))
 
-    def evaluate(self, side: str, intensity: float, speed: float, q_leg: np.ndarray, dq_leg: np.ndarray):
-        """(torques (3,) N·m, in_domain, reason, ankle velocity (3,) m/s in the pelvis frame)."""
-        velocity = self.legs[side].jacobian(q_leg) @ dq_leg
-        sign = 1.0 if side == self.trained_side else MIRROR
-        x = self._input
-        x[0], x[1] = intensity, speed
-        x[2:5] = velocity * (1.0 if side == self.trained_side else np.array([1.0, -1.0, 1.0]))
-        x[5:8] = sign * q_leg
-        x[8:11] = sign * dq_leg
-        prediction = self.model.evaluate(x)
-        return sign * prediction.outputs, prediction.in_domain, prediction.reason, velocity
+    def target_error(self, side: str | None, intensity: float, q: np.ndarray, state) -> float:
+        """The task point of the chain's joints ``q`` in ``state`` from the target of
+        ``intensity`` (m, rad)."""
+        chain = self.chains[side]
+        q, _ = chain.training_frame(q, np.zeros_like(q), state)
+        return float(np.linalg.norm(chain.task_position(q) - self.target(side, intensity)))
+
+    def evaluate(self, side: str | None, intensity: float, speed: float, q: np.ndarray, dq: np.ndarray, state):
+        """(torques (n,) N·m, in_domain, reason, task-point velocity (m/s in the pelvis
+        frame, rad/s)) for the chain's joints ``q``, ``dq`` in ``state`` (its pelvis)."""
+        chain = self.chains[side]
+        q, dq = chain.training_frame(q, dq, state)
+        velocity = chain.jacobian(q) @ dq
+        joint_sign, task_sign = self._signs[side]
+        prediction = self.model.evaluate(chain.inputs(intensity, speed, joint_sign * q, joint_sign * dq,
+                                                      task_sign * velocity))  # fmt: skip
+        return joint_sign * prediction.outputs, prediction.in_domain, prediction.reason, velocity
 
 
 @dataclass
@@ -212,14 +228,14 @@ class ExecutorCore:
         self.step_adjustment = bool(step_adjustment)
         self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
         self._fixed = self.dynamics if fixed_base else RigidBodyDynamics(model, fixed_base=True)
-        self.learned: dict[str, LearnedSwingPrimitive] = {}
+        self.learned: dict[str, LearnedPrimitive] = {}
         for svr in learned or ():
             primitive = svr.meta.get("primitive")
             if primitive not in LEARNED_PRIMITIVES:
                 raise ValueError(f"a learned model of {primitive!r}: only {', '.join(LEARNED_PRIMITIVES)} are learned")
             if primitive in self.learned:
                 raise ValueError(f"two learned models of {primitive}")
-            self.learned[primitive] = LearnedSwingPrimitive(svr, model, library, self._fixed)
+            self.learned[primitive] = LearnedPrimitive(svr, model, library, self._fixed)
         # Gains are bounded for the step plus the state-to-command delay of the loop (a
         # torque computed from an old state acts like a longer explicit step).
         self.walk = None if fixed_base else self._new_walk_reflex()
@@ -323,7 +339,7 @@ class ExecutorCore:
         amplitudes = definition.amplitudes(self.model, command.side)
         if command.primitive in self.model_driven:
             self._check_learned_domain(command.primitive, command.intensity, duration, command.id)
-            joints = self.learned[command.primitive].legs[command.side].indices
+            joints = self.learned[command.primitive].chains[command.side].indices
             self._check_leg_free(command, start, duration, [*self.runs.values(), *others], "primitive")
             return _Run(command, start, joints, True, intensity=command.intensity, duration=duration)
         activation = Activation(start, duration, command.intensity)
@@ -470,8 +486,9 @@ class ExecutorCore:
                     self._supersede(run, state)
                 details = {"primitive": run.command.primitive, "side": run.command.side, "learned": run.learned}
                 if run.learned:
-                    target = self.learned[run.command.primitive].target(run.command.side, run.intensity)
-                    details["ankle_target_m"] = target.round(4).tolist()
+                    learned = self.learned[run.command.primitive]
+                    target = learned.target(run.command.side, run.intensity)
+                    details[f"{learned.task}_target_{learned.unit}"] = target.round(4).tolist()
                 if self.walk is not None:
                     details.update(self._start_walk_primitive(run, state))
                 self.outbox.append(protocol.status_message("started", run.command.id, t, **details))
@@ -493,7 +510,7 @@ class ExecutorCore:
             tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
         else:
             tau = self._walk_torques(state, q_ref, refresh)
-        learned_sum = fallback_sum = 0.0
+        learned_sum = fallback_sum = learned_on_legs = 0.0
         for run in list(self.runs.values()):
             if not run.started or run.command.id not in self.runs:
                 continue
@@ -503,10 +520,13 @@ class ExecutorCore:
             if run.learned:
                 torques, fell_back = self._learned_torques(run, state, tau[run.joints])
                 tau[run.joints] = torques
+                applied = float(np.abs(torques).sum())
                 if fell_back:
-                    fallback_sum += float(np.abs(torques).sum())
+                    fallback_sum += applied
                 else:
-                    learned_sum += float(np.abs(torques).sum())
+                    learned_sum += applied
+                if run.command.side is not None:  # a leg's
+                    learned_on_legs += applied
             elif run.command.primitive == "dynamic_step" and self.walk is not None:
                 continue  # it ends before the starts
             elif t >= run.instance.activation.end and not self._awaits_completion(run, t):
@@ -523,7 +543,7 @@ class ExecutorCore:
         total = float(np.abs(tau).sum())
         reflex_sum = 0.0  # on the ground the legs' torques (those not learned) are the balance reflex's
         if self.walk is not None:
-            reflex_sum = float(np.abs(tau[self._leg_joints]).sum()) - learned_sum - fallback_sum
+            reflex_sum = float(np.abs(tau[self._leg_joints]).sum()) - learned_on_legs
         self.torque_sums["learned"] += learned_sum
         self.torque_sums["fallback"] += fallback_sum
         self.torque_sums["reflex"] += reflex_sum
@@ -609,11 +629,12 @@ class ExecutorCore:
         self._end(run, "finished", result=self._learned_result(run, state, handed_over=True))
 
     def _learned_result(self, run: _Run, state: SimState, **extra) -> dict:
-        """What a learned primitive reached: its ankle from the target, time, fallback share."""
-        side, learned = run.command.side, self.learned[run.command.primitive]
-        ankle = learned.legs[side].ankle_position(state.q[run.joints])
-        error = float(np.linalg.norm(ankle - learned.target(side, run.intensity)))
-        return {"ankle_target_error_m": round(error, 5), "t_prim_s": round(state.time_s - run.start, 4), **extra,
+        """What a learned primitive reached: its task point from the target
+        (``ankle_target_error_m``, ``trunk_target_error_rad``), time, fallback share."""
+        learned = self.learned[run.command.primitive]
+        error = learned.target_error(run.command.side, run.intensity, state.q[run.joints], state)
+        return {f"{learned.task}_target_error_{learned.unit}": round(error, 5),
+                "t_prim_s": round(state.time_s - run.start, 4), **extra,
                 "fallback_share": round(run.fallback_ticks / max(run.ticks, 1), 4)}  # fmt: skip
 
     def _dynamic_landing(self, run: _Run, state: SimState) -> None:
@@ -730,9 +751,9 @@ class ExecutorCore:
         reflex's own (``reflex``), with a held pelvis the hold law towards the target."""
         side, joints = run.command.side, run.joints
         speed = speed_from_duration(run.duration)
-        q_leg, dq_leg = state.q[joints], state.dq[joints]
+        q_chain, dq_chain = state.q[joints], state.dq[joints]
         learned = self.learned[run.command.primitive]
-        torques, in_domain, reason, velocity = learned.evaluate(side, run.intensity, speed, q_leg, dq_leg)
+        torques, in_domain, reason, velocity = learned.evaluate(side, run.intensity, speed, q_chain, dq_chain, state)
         run.ticks += 1
         run.in_domain = in_domain
         if not in_domain:
@@ -744,12 +765,12 @@ class ExecutorCore:
                 torques = reflex
             else:
                 kp, kd = self.controller.gains(())
-                target = learned.target_leg_posture(side, run.intensity)
-                torques = self._hold_torque[joints] + kp[joints] * (target - q_leg) - kd[joints] * dq_leg
+                target = learned.target_joint_posture(side, run.intensity)
+                torques = self._hold_torque[joints] + kp[joints] * (target - q_chain) - kd[joints] * dq_chain
         elapsed = state.time_s - run.start
-        settled = elapsed >= run.duration and float(np.linalg.norm(velocity)) < SETTLED_ANKLE_SPEED_MPS
+        settled = elapsed >= run.duration and float(np.linalg.norm(velocity)) < SETTLED_TASK_SPEED
         if settled or elapsed >= LEARNED_TIMEOUT_FACTOR * run.duration:
-            self.hold_posture[joints] = q_leg
+            self.hold_posture[joints] = q_chain
             self._end(run, "finished", result=self._learned_result(run, state, settled=bool(settled)))
         return torques, not in_domain
 

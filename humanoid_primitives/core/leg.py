@@ -14,19 +14,29 @@ import math
 import numpy as np
 
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
-from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
 
 LEG_JOINTS = ("hip_x", "hip_y", "knee")
 
 
 class SwingLeg:
-    """One leg's learned joints on a fixed-base model.
+    """One leg's learned joints on a fixed-base model (a learned chain, see
+    :mod:`humanoid_primitives.core.chains`; its task point is the ankle).
 
     ``posture``: (n_joints,) rad, the angles of all other joints. Leg vectors ``q_leg``,
     ``dq_leg``, ``ddq_leg`` are (3,) in :data:`LEG_JOINTS` order (rad, rad/s, rad/s²).
     Positions are in the pelvis frame (m).
     """
+
+    JOINTS = LEG_JOINTS
+    SIDED = True
+    TASK = "ankle"
+    TASK_UNIT = "m"
+    INPUT_NAMES = ("intensity", "speed", "v_ankle_x", "v_ankle_y", "v_ankle_z", "q_hip_x", "q_hip_y", "q_knee",
+                   "dq_hip_x", "dq_hip_y", "dq_knee")  # fmt: skip
+    OUTPUT_NAMES = ("tau_hip_x", "tau_hip_y", "tau_knee")
+    MIRROR_Q = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the other side
+    MIRROR_TASK = np.array([1.0, -1.0, 1.0])  # the ankle: sideways changes sign
 
     def __init__(
         self,
@@ -57,6 +67,8 @@ class SwingLeg:
         """(3,) m: the ankle in the pelvis frame."""
         return self.dynamics.link_pose(self.ankle_link, self.full(q_leg))[0]
 
+    task_position = ankle_position
+
     def jacobian(self, q_leg: np.ndarray) -> np.ndarray:
         """(3, 3): d(ankle position) / d(q_leg)."""
         full = self.dynamics.point_jacobian(self.ankle_link, self.full(q_leg))
@@ -70,20 +82,25 @@ class SwingLeg:
         dq[self.indices], ddq[self.indices] = dq_leg, ddq_leg
         return self.dynamics.inverse_dynamics(self.full(q_leg), dq, ddq)[6 + self.indices]
 
+    @staticmethod
+    def inputs(intensity: float, speed: float, q_leg: np.ndarray, dq_leg: np.ndarray, velocity: np.ndarray):
+        """(11,) ``[I, S, v_ankle (3), q_leg (3), q̇_leg (3)]``; ``velocity`` = J q̇ (m/s)."""
+        return np.concatenate([[intensity, speed], velocity, q_leg, dq_leg])
+
+    def valid(self, q_leg: np.ndarray, min_knee: float) -> bool:
+        """Within the joint range and the knee bent at least ``min_knee`` rad (a straighter
+        knee makes the Jacobian singular)."""
+        return bool(q_leg[2] >= min_knee and np.all(q_leg >= self.lower) and np.all(q_leg <= self.upper))
+
+    @staticmethod
+    def training_frame(q_leg: np.ndarray, dq_leg: np.ndarray, state) -> tuple[np.ndarray, np.ndarray]:
+        """The leg's joint vectors as the model saw them: unchanged (the swing leg's
+        state relative to the pelvis)."""
+        return q_leg, dq_leg
+
     def close(self) -> None:
         if self._owns_dynamics:
             self.dynamics.close()
-
-
-def primitive_target(
-    leg: SwingLeg, library: PrimitiveLibrary, intensity: float, reference: np.ndarray, primitive: str = "leg_bending"
-) -> np.ndarray:
-    """(3,) m: the ankle target of a learned swing primitive at ``intensity``: where the
-    library's ``primitive`` at that intensity takes the ankle from the ``reference`` leg
-    posture (3,) rad. A larger bending puts the target higher (and further forward); a
-    larger stretching, from the bent leg, further forward and lower."""
-    amplitudes = library[primitive].amplitudes(leg.model, leg.side)[leg.indices]
-    return leg.ankle_position(np.asarray(reference, float) + intensity * amplitudes)
 
 
 # ------------------------------------------------------------------ whole-leg kinematics

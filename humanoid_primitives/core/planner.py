@@ -66,6 +66,7 @@ INCLINATION_INTENSITY = 0.35
 MIN_BENDING_INTENSITY = 0.2
 CANCEL_ALL = json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})
 BENDING_DURATION_RANGE_S = (0.4, 0.9)
+INCLINATION_DURATION_RANGE_S = (0.6, 0.9)  # within the learned inclination's (0.55-1.10 s)
 ANSWER_TIMEOUT_S = 1.0  # s (sim time): a primitive command with no status by then was lost
 ANSWER_CHECK_PERIOD_S = 0.25
 NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
@@ -216,7 +217,9 @@ class WalkPlanner:
             out.append(self._issue("acceptance", "weight_acceptance", support, self.intensity, span))
             out.append(self._issue("support", "support_stretching", swing, self.intensity, span))
         if self.steps_completed == 1:
-            out.append(self._issue("inclination", "inclination", None, INCLINATION_INTENSITY, span))
+            low, high = INCLINATION_DURATION_RANGE_S
+            lean = min(max(span, low), high)
+            out.append(self._issue("inclination", "inclination", None, INCLINATION_INTENSITY, lean))
         return out
 
     @property

@@ -28,7 +28,8 @@ import numpy as np
 from humanoid_primitives import paths
 
 MODEL_FORMAT = 1
-LEARNED_PRIMITIVES = ("leg_bending", "leg_stretching")  # those with recipes in config/learning.yaml
+LEARNED_PRIMITIVES = ("leg_bending", "leg_stretching", "inclination")  # recipes in config/learning.yaml;
+# the joints each drives: core.chains
 ARRAYS = ("mean", "scale", "support_vectors", "support_sq_norms", "coefficients", "intercepts", "x_min", "x_max")
 
 

@@ -1,7 +1,10 @@
-"""The training set of a learned swing primitive (leg bending, and leg stretching from its
-own recipe), generated as in the paper's section IV (steps 1–6).
+"""The training set of a learned primitive (leg bending; leg stretching and the trunk's
+inclination from their own recipes), generated as in the paper's section IV (steps 1–6).
 
-For each movement: a random starting posture of the swing leg's hip x, hip y and knee
+Each primitive drives a chain of three joints with a task point
+(:mod:`humanoid_primitives.core.chains`): the swing leg's hip x, hip y and knee with the
+ankle, or the spine's lumbar pitch joint with its angle. Below, "ankle" stands for the
+task point. For each movement: a random starting posture of the chain's joints
 (step 1; optionally with random joint speeds, so that the learned law sees states off the
 nominal paths), a random intensity I and speed S (step 2), and the ankle's desired motion
 toward the intensity's target (step 3), one of:
@@ -15,15 +18,16 @@ toward the intensity's target (step 3), one of:
   one law for every state, the torque it needs is a function of the state alone (the
   paper's "vector field" of ref. [7]).
 
-At every 1 ms sample (step 4) the joint accelerations follow from the 3×3 leg Jacobian,
+At every 1 ms sample (step 4) the joint accelerations follow from the 3×3 Jacobian,
 q̈ = J⁻¹(a − J̇q̇), the driving torques from inverse dynamics of the robot with the pelvis
 held (eq. 3; the foot is in the air), and the state is integrated. A movement ends after a
 short hold once settled at the target (step 5); then the next (step 6). Movements that
 leave the joint range, come near the straight-knee singularity or do not settle are
 rejected and counted.
 
-Each sample's inputs are ``[I, S, v_ankle (3), q_L (3), q̇_L (3)]`` (dimension 11) and its
-outputs the torques at hip x, hip y and knee (dimension 3).
+Each sample's inputs are the chain's (a leg: ``[I, S, v_ankle (3), q_L (3), q̇_L (3)]``,
+dimension 11; the trunk: ``[I, S, q, q̇]``, dimension 4) and its outputs the torques at its
+joints (a leg: 3, the trunk: 1).
 """
 
 from __future__ import annotations
@@ -39,28 +43,26 @@ import numpy as np
 import yaml
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.leg import LEG_JOINTS, SwingLeg, primitive_target
+from humanoid_primitives.core.chains import chain_class, primitive_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed, s_profile
 from humanoid_primitives.core.robot_model import SIDES, RobotModel
 
-INPUT_NAMES = ("intensity", "speed", "v_ankle_x", "v_ankle_y", "v_ankle_z", "q_hip_x", "q_hip_y", "q_knee",
-               "dq_hip_x", "dq_hip_y", "dq_knee")  # fmt: skip
-OUTPUT_NAMES = ("tau_hip_x", "tau_hip_y", "tau_knee")
 DATASET_FORMAT = 1
 ATTRACTOR_SETTLING = 5.83  # ω·duration: a critically damped approach is within 2 % after the duration
 MAX_DURATION_FACTOR = 4.0  # a movement that has not settled after 4 durations is rejected
-SETTLED_DISTANCE_M = 0.002
-SETTLED_SPEED_MPS = 0.01
+SETTLED_DISTANCE = 0.002  # m for the ankle, rad for the trunk
+SETTLED_SPEED = 0.01  # m/s, rad/s
 ANKLE_MOTIONS = ("attractor", "min_jerk")
 MAX_ATTEMPTS = 100  # rejected movements in a row before a recipe is declared unusable
 
 
 @dataclass
 class Recipe:
-    """A training recipe from ``config/learning.yaml`` (see the comments there)."""
+    """A training recipe from ``config/learning.yaml`` (see the comments there). ``side``
+    is None for a chain without sides (the trunk); ``min_knee`` applies to legs."""
 
     name: str
-    side: str
+    side: str | None
     movements: int
     seed: int
     sample_period: float
@@ -72,7 +74,7 @@ class Recipe:
     start_speed_spread: float
     ankle_motion: str
     ik_gain: float
-    min_knee: float
+    min_knee: float = 0.0
     training: dict = field(default_factory=dict)
     primitive: str = "leg_bending"  # the section of config/learning.yaml the recipe is in
 
@@ -96,21 +98,29 @@ class Recipe:
 
         for name in ("sample_period", "hold", "start_speed_spread", "ik_gain", "min_knee"):
             check(is_number(getattr(self, name)), name, "a finite number")
-        check(self.side in SIDES, "side", f"one of {SIDES}")
+        try:
+            chain = chain_class(self.primitive)
+        except KeyError as error:
+            raise ValueError(f"recipe {self.name}: {error.args[0]}") from None
+        if chain.SIDED:
+            check(self.side in SIDES, "side", f"one of {SIDES}")
+        else:
+            check(self.side is None, "side", f"absent ({self.primitive} has no side)")
         check(isinstance(self.movements, int) and self.movements >= 1, "movements", "a whole number >= 1")
         check(self.sample_period > 0, "sample_period", "> 0 s")
         check(
             isinstance(self.start_ranges, dict)
-            and set(self.start_ranges) == set(LEG_JOINTS)
+            and set(self.start_ranges) == set(chain.JOINTS)
             and all(is_range(r) for r in self.start_ranges.values()),
             "start_ranges",
-            f"[low, high] rad for each of {LEG_JOINTS}",
+            f"[low, high] rad for each of {chain.JOINTS}",
         )
         check(is_range(self.intensity_range, 0.0, 1.0) and self.intensity_range[0] > 0, "intensity_range", "in (0, 1]")
         check(is_range(self.speed_range, 0.0, 1.0), "speed_range", "[low, high] in [0, 1]")
         reference = self.target_reference
-        check(isinstance(reference, list | tuple) and len(reference) == 3 and all(map(is_number, reference)),
-              "target_reference", "3 finite angles (rad)")  # fmt: skip
+        joints = len(chain.JOINTS)
+        check(isinstance(reference, list | tuple) and len(reference) == joints and all(map(is_number, reference)),
+              "target_reference", f"{joints} finite angles (rad)")  # fmt: skip
         check(self.hold >= 0, "hold", ">= 0 s")
         check(self.start_speed_spread >= 0, "start_speed_spread", ">= 0 rad/s")
         check(self.ankle_motion in ANKLE_MOTIONS, "ankle_motion", f"one of {ANKLE_MOTIONS}")
@@ -130,7 +140,7 @@ class Recipe:
             body = base
         fields_ = {f for f in cls.__dataclass_fields__ if f not in ("name", "primitive")}  # those two: not in the file
         unknown = set(body) - fields_
-        missing = fields_ - set(body) - {"training"}
+        missing = fields_ - set(body) - {"training", "min_knee"}
         if unknown or missing:
             raise ValueError(f"{path}: recipe {recipe}: unknown {sorted(unknown)}, missing {sorted(missing)}")
         return cls(name=recipe, primitive=primitive, **body)
@@ -141,7 +151,7 @@ class Recipe:
 
 @dataclass
 class Dataset:
-    """X: (N, 11) inputs, Y: (N, 3) N·m outputs, movement: (N,) movement index of each sample."""
+    """X: (N, n_inputs) inputs, Y: (N, n_outputs) N·m outputs, movement: (N,) movement index of each sample."""
 
     X: np.ndarray
     Y: np.ndarray
@@ -151,18 +161,19 @@ class Dataset:
 
 def sample_start(recipe: Recipe, rng: np.random.Generator) -> np.ndarray:
     """(3,) rad: a random starting posture of the learned joints within the recipe's ranges."""
-    return np.array([rng.uniform(*recipe.start_ranges[joint]) for joint in LEG_JOINTS])
+    return np.array([rng.uniform(*recipe.start_ranges[joint]) for joint in chain_class(recipe.primitive).JOINTS])
 
 
-def _movement(leg: SwingLeg, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Generator):
-    """One movement's samples (inputs, outputs), or None when it is rejected."""
+def _movement(leg, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Generator):
+    """One movement's samples (inputs, outputs) of the chain ``leg``, or None when it is
+    rejected."""
     q = sample_start(recipe, rng)
-    dq = rng.normal(0.0, recipe.start_speed_spread, 3)  # perturbed starts (0: at rest)
+    dq = rng.normal(0.0, recipe.start_speed_spread, len(q))  # perturbed starts (0: at rest)
     intensity = rng.uniform(*recipe.intensity_range)
     speed = rng.uniform(*recipe.speed_range)
     duration = duration_from_speed(speed)
     target = primitive_target(leg, library, intensity, np.array(recipe.target_reference), recipe.primitive)
-    start = leg.ankle_position(q)
+    start = leg.task_position(q)
     if np.linalg.norm(target - start) < 0.01:
         return None
     if recipe.ankle_motion == "min_jerk":
@@ -173,17 +184,17 @@ def _movement(leg: SwingLeg, library: PrimitiveLibrary, recipe: Recipe, rng: np.
     rows, taus = [], []
     settled_for = 0.0
     for k in range(int(MAX_DURATION_FACTOR * duration / dt)):
-        if q[2] < recipe.min_knee or np.any(q < leg.lower) or np.any(q > leg.upper):
+        if not leg.valid(q, recipe.min_knee):
             return None
         jacobian = leg.jacobian(q)
-        position, velocity = leg.ankle_position(q), jacobian @ dq
+        position, velocity = leg.task_position(q), jacobian @ dq
         acceleration = desired(k * dt, position, velocity)
         h = 1e-5
         drift = (leg.jacobian(q + h * dq) @ dq - velocity) / h  # J̇ q̇
         ddq = np.linalg.solve(jacobian, acceleration - drift)
-        rows.append(np.concatenate([[intensity, speed], velocity, q, dq]))
+        rows.append(leg.inputs(intensity, speed, q, dq, velocity))
         taus.append(leg.torques(q, dq, ddq))
-        if np.linalg.norm(target - position) < SETTLED_DISTANCE_M and np.linalg.norm(velocity) < SETTLED_SPEED_MPS:
+        if np.linalg.norm(target - position) < SETTLED_DISTANCE and np.linalg.norm(velocity) < SETTLED_SPEED:
             settled_for += dt
             if settled_for >= recipe.hold:
                 break
@@ -205,8 +216,8 @@ def _min_jerk_line(start: np.ndarray, target: np.ndarray, duration: float, gain:
         s, ds, dds = s_profile(min(t / duration, 1.0))
         moving = t < duration
         p_ref = start + (target - start) * s
-        v_ref = (target - start) * ds / duration if moving else np.zeros(3)
-        a_ref = (target - start) * dds / duration**2 if moving else np.zeros(3)
+        v_ref = (target - start) * ds / duration if moving else np.zeros_like(start)
+        a_ref = (target - start) * dds / duration**2 if moving else np.zeros_like(start)
         return a_ref + gain**2 * (p_ref - position) + 2.0 * gain * (v_ref - velocity)
 
     return acceleration
@@ -228,7 +239,7 @@ def _generate_chunk(args) -> tuple[list, int]:
     recipe = Recipe(**recipe_dict)
     model = RobotModel.load()
     library = PrimitiveLibrary.load(model=model)
-    leg = SwingLeg(model, recipe.side)
+    leg = chain_class(recipe.primitive)(model, recipe.side)
     results, rejected = [], 0
     for seed in seeds:
         rng = np.random.default_rng(seed)
@@ -276,8 +287,8 @@ def generate(recipe: Recipe, workers: int | None = None, progress: bool = False)
         "primitive": recipe.primitive,
         "recipe": recipe.as_dict(),
         "robot_model_sha256": model.sha256,
-        "inputs": list(INPUT_NAMES),
-        "outputs": list(OUTPUT_NAMES),
+        "inputs": list(chain_class(recipe.primitive).INPUT_NAMES),
+        "outputs": list(chain_class(recipe.primitive).OUTPUT_NAMES),
         "counts": {
             "movements": recipe.movements,
             "samples": int(len(X)),

@@ -1,10 +1,12 @@
-"""Closed-loop evaluation of a learned swing primitive (the paper's Fig. 7 test).
+"""Closed-loop evaluation of a learned primitive (the paper's Fig. 7 test).
 
 In the simulator, with the pelvis held as in the data generation, the three learned joints
-get only the SVR torques, computed every millisecond from the current state; all other
+(the trunk: its one) get only the SVR torques, computed every millisecond from the current state; all other
 joints hold their posture (PD within the explicit-stability bound plus gravity). Measured:
-the distance between the intensity's ankle target and where the ankle ends up, and the
-movement time t_prim (until the ankle speed stays below 2 cm/s).
+the distance between the intensity's target of the task point (the ankle, or for the
+trunk its joint angles: :mod:`humanoid_primitives.core.chains`) and where it ends up, in
+the task point's unit (m or rad), and the movement time t_prim (until its speed stays
+below 2 cm/s, or 0.02 rad/s).
 
 The paper gives its starting angles as hip about x, hip about y and knee: 0°, 40°, 10° and
 0°, 30°, 15°. It does not give its sign convention; here they are read as hip flexion (the
@@ -20,15 +22,15 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from humanoid_primitives import paths
+from humanoid_primitives.core.chains import chain_class, primitive_target
 from humanoid_primitives.core.control import bounded_gains, gains_by_pattern
 from humanoid_primitives.core.dynamics import RigidBodyDynamics
-from humanoid_primitives.core.leg import SwingLeg, primitive_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import SvrModel
 from humanoid_primitives.learning.dataset import Recipe, sample_start
 
-SETTLED_SPEED_MPS = 0.02
+SETTLED_SPEED = 0.02  # m/s, rad/s
 PELVIS_LIFT_M = 0.15  # the held pelvis is raised so that the swing foot never touches the ground
 PAPER_CASES = (
     # intensity, speed S, start (hip x, hip y, knee) in rad, the paper's error (m) and t_prim (s)
@@ -44,16 +46,16 @@ class Trial:
     intensity: float
     speed: float
     start: list[float]
-    error_m: float
+    error: float  # in the task point's unit (m, rad)
     t_prim_s: float
     outside_domain_share: float
-    path: np.ndarray  # (k, 3) m, ankle in the pelvis frame
-    target: np.ndarray  # (3,) m
+    path: np.ndarray  # (k, 3 or 1): the task point (the ankle in the pelvis frame, m; the trunk's lean, rad)
+    target: np.ndarray  # (3,) or (1,)
 
 
-class SwingPrimitiveEvaluation:
-    """Runs closed-loop trials of a learned swing primitive's model (leg bending, leg
-    stretching)."""
+class PrimitiveEvaluation:
+    """Runs closed-loop trials of a learned primitive's model (leg bending, leg stretching,
+    inclination)."""
 
     def __init__(self, model: SvrModel, recipe: Recipe) -> None:
         self.model = model
@@ -61,7 +63,8 @@ class SwingPrimitiveEvaluation:
         self.sim = HumanoidSim(dataclasses.replace(SimConfig.from_yaml(), fixed_base=True, base_lift=PELVIS_LIFT_M))
         robot = self.sim.model
         self.library = PrimitiveLibrary.load(model=robot)
-        self.leg = SwingLeg(robot, recipe.side)
+        self.leg = chain_class(recipe.primitive)(robot, recipe.side)
+        self.unit = self.leg.TASK_UNIT
         self.fixed = RigidBodyDynamics(robot, fixed_base=True)
         self.posture = robot.standing_posture()
         kp, kd = gains_by_pattern(robot)
@@ -77,20 +80,20 @@ class SwingPrimitiveEvaluation:
         )
         duration = duration_from_speed(speed)
         steps = int(max(3.0 * duration, 1.5) / self.sim.time_step)
-        path, speeds, outside = np.empty((steps, 3)), np.empty(steps), 0
+        path, speeds, outside = np.empty((steps, len(start))), np.empty(steps), 0
         for k in range(steps):
-            q_leg, dq_leg = state.q[self.leg.indices], state.dq[self.leg.indices]
+            q_leg, dq_leg = self.leg.training_frame(state.q[self.leg.indices], state.dq[self.leg.indices], state)
             jacobian = self.leg.jacobian(q_leg)
             velocity = jacobian @ dq_leg
-            prediction = self.model.evaluate(np.concatenate([[intensity, speed], velocity, q_leg, dq_leg]))
+            prediction = self.model.evaluate(self.leg.inputs(intensity, speed, q_leg, dq_leg, velocity))
             outside += not prediction.in_domain
             tau = self.fixed.generalized_gravity(state.q)[6:] + self.kp * (self.posture - state.q) - self.kd * state.dq
             tau[self.leg.indices] = prediction.outputs
             self.sim.step(tau)
             state = self.sim.read_state()
-            path[k] = self.leg.ankle_position(state.q[self.leg.indices])
+            path[k] = self.leg.task_position(state.q[self.leg.indices])
             speeds[k] = np.linalg.norm(self.leg.jacobian(state.q[self.leg.indices]) @ state.dq[self.leg.indices])
-        moving = np.flatnonzero(speeds >= SETTLED_SPEED_MPS)
+        moving = np.flatnonzero(speeds >= SETTLED_SPEED)
         t_prim = (moving[-1] + 1) * self.sim.time_step if len(moving) else 0.0
         return Trial(
             intensity, speed, start.tolist(), float(np.linalg.norm(path[-1] - target)), float(t_prim),
@@ -113,25 +116,33 @@ class SwingPrimitiveEvaluation:
         self.leg.close()
 
 
-def report(paper_trials: list[Trial], random_trials: list[Trial], seed: int) -> dict:
-    errors = np.array([t.error_m for t in random_trials])
+def report(paper_trials: list[Trial], random_trials: list[Trial], seed: int, unit: str = "m") -> dict:
+    """The evaluation as JSON: errors named ``error_m`` (the ankle) or ``error_rad`` (the trunk)."""
+    errors = np.array([t.error for t in random_trials])
     return {
+        "unit": unit,
         "paper_cases": [
-            {"intensity": t.intensity, "speed": t.speed, "start_rad": t.start, "error_m": t.error_m,
+            {"intensity": t.intensity, "speed": t.speed, "start_rad": t.start, f"error_{unit}": t.error,
              "t_prim_s": t.t_prim_s, "paper_error_m": case["paper_error_m"], "paper_t_prim_s": case["paper_t_prim_s"],
              "outside_domain_share": t.outside_domain_share}
             for t, case in zip(paper_trials, PAPER_CASES)
         ],
         "random": {
             "n": len(random_trials), "seed": seed,
-            "median_error_m": float(np.median(errors)) if len(errors) else None,
-            "p90_error_m": float(np.percentile(errors, 90)) if len(errors) else None,
-            "max_error_m": float(errors.max()) if len(errors) else None,
+            f"median_error_{unit}": float(np.median(errors)) if len(errors) else None,
+            f"p90_error_{unit}": float(np.percentile(errors, 90)) if len(errors) else None,
+            f"max_error_{unit}": float(errors.max()) if len(errors) else None,
             "median_t_prim_s": float(np.median([t.t_prim_s for t in random_trials])) if len(errors) else None,
-            "trials": [{k: v for k, v in asdict(t).items() if k not in ("path", "target")} for t in random_trials],
+            "trials": [{(f"error_{unit}" if k == "error" else k): v for k, v in asdict(t).items()
+                        if k not in ("path", "target")} for t in random_trials],
         },
     }  # fmt: skip
 
 
 def write_json(path, document: dict) -> None:
     paths.write_atomically(path, (json.dumps(document, indent=2) + "\n").encode())
+
+
+def format_error(value: float, unit: str) -> str:
+    """A task-point error for people: the ankle's in cm, the trunk's in degrees."""
+    return f"{100 * value:.2f} cm" if unit == "m" else f"{np.degrees(value):.2f} deg"
