@@ -427,7 +427,7 @@ def test_learned_inclination_leans_the_trunk_on_the_ground_without_chatter():
             return state
 
     commands = {1500: {"id": "i", "primitive": "inclination", "intensity": 0.8, "duration": 0.8}}
-    fell, _, statuses, core = run(commands, 3.5, sim_class=Recording)
+    fell, state, statuses, core = run(commands, 3.5, sim_class=Recording)
     assert not fell
     started = next(s for s in statuses if s["id"] == "i" and s["status"] == "started")
     finished = next(s for s in statuses if s["id"] == "i" and s["status"] == "finished")
@@ -439,3 +439,26 @@ def test_learned_inclination_leans_the_trunk_on_the_ground_without_chatter():
     sign_changes_per_s = np.count_nonzero(np.diff(np.sign(during)) != 0) / 1.2
     assert sign_changes_per_s < 40, f"the lumbar chatters: {sign_changes_per_s:.0f} sign changes of its speed per s"
     assert core.torque_shares["learned"] > 0
+    # After it finished its model holds the lean (a second later it is still there) ...
+    assert finished["result"]["held_by_model"] and finished["t"] < 3.0
+    lumbar = core.learned["inclination"].chains[None]
+    lean, _ = lumbar.training_frame(state.q[lumbar.indices], state.dq[lumbar.indices], state)
+    assert abs(lean[0] - 0.8 * 0.06) < 0.01, f"the lean a second after: {lean[0]:.3f} rad"
+    # ... until a stale state hands the trunk to the posture hold, where it is.
+    core.abort_learned("joint state stale")
+    assert core.hold_posture[lumbar.indices] == pytest.approx(state.q[lumbar.indices], abs=1e-3)
+
+
+def test_a_dynamic_step_hands_a_held_lean_to_the_posture_hold():
+    """Held in the world through the pendulum walk, the learned lean fed the pelvis's pitch
+    back onto it (walks fell): a dynamic step's start ends the hold."""
+    commands = {
+        500: {"id": "i", "primitive": "inclination", "intensity": 0.5, "duration": 0.6},
+        2000: {"id": "d", "primitive": "dynamic_step", "side": "left", "intensity": 0.5, "duration": 1.0,
+               "start": 2.6},
+    }  # fmt: skip
+    fell, _, statuses, core = run(commands, 2.5)
+    assert not fell and core.lean_held_by_model, "before the step the model holds the lean"
+    fell, state, statuses, core = run(commands, 2.7)
+    assert any(s["id"] == "d" and s["status"] == "started" for s in statuses)
+    assert not fell and not core.lean_held_by_model

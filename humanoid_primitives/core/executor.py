@@ -45,8 +45,16 @@ Torque laws:
   own torques on those joints (status ``fallback`` once per primitive, and the share of
   fallback ticks in ``finished``). A learned primitive finishes once its duration has
   passed and its task point is slower than 2 cm/s (the trunk: 0.02 rad/s), or after three
-  times its duration; its joints then hold where they are (with a held pelvis, and the
-  trunk on the ground; a leg on the ground: the reflex's swing path takes it on). With the
+  times its duration; a leg's joints then hold where they are (with a held pelvis; on the
+  ground the reflex's swing path takes the leg on). A finished inclination's lean is then
+  **held by its model** (the model at its target: the torque it learned to hold the lean
+  still, ``held_by_model`` in ``finished``), as a kinematic one leaves its lean in the
+  reference, until the next inclination starts; ticks outside the training domain take
+  the fallback law, and a reset, a stale state, an aborted inclination or the start of a
+  dynamic step end the hold (the posture hold takes the trunk where it is: held in the
+  world through the pendulum walk, the lean fed the pelvis's pitch back onto it, and the
+  0.9 s walk of the envelope fell after 6 half-steps, 2 of 20 walks at 1.0 s from other
+  start times fell; without the hold none). With the
   pelvis held two learned primitives of one leg may follow each other (not overlap in
   their scheduled times, also after an ``update``): the one that starts takes the leg from
   one still settling (``superseded_by`` in the earlier one's ``finished``), so that a
@@ -163,6 +171,16 @@ class LearnedPrimitive:
         return joint_sign * prediction.outputs, prediction.in_domain, prediction.reason, velocity
 
 
+@dataclass(frozen=True)
+class _LearnedHold:
+    """A finished learned inclination whose model goes on holding its lean."""
+
+    primitive: str
+    intensity: float
+    speed: float
+    joints: np.ndarray
+
+
 @dataclass
 class _Run:
     """A started or pending primitive."""
@@ -252,6 +270,7 @@ class ExecutorCore:
         self._reference_velocity = ReferenceVelocity(self.walk.balance.legs, time_step) if self.walk else None
         self._walk_started = False
         self._planned_landing: dict[str, np.ndarray] = {}  # side -> (3,) m, where a stretching foot is sent
+        self._held_lean: _LearnedHold | None = None  # the trunk's lean, held by its model after it finished
         self._leg_joints = np.concatenate([self.walk.balance.legs[s].indices for s in SIDES]) if self.walk else []
 
     @property
@@ -529,7 +548,7 @@ class ExecutorCore:
                     learned_on_legs += applied
             elif run.command.primitive == "dynamic_step" and self.walk is not None:
                 continue  # it ends before the starts
-            elif t >= run.instance.activation.end and not self._awaits_completion(run, t):
+            elif t >= run.instance.activation.end and not self._awaits_completion(run, t):  # (kinematic)
                 if self._still_swinging(run):  # waited three durations: no touchdown will come
                     self._end(run, "aborted", reason=f"no touchdown within {LEARNED_TIMEOUT_FACTOR:g} × its duration")
                     continue
@@ -540,6 +559,16 @@ class ExecutorCore:
                     continue
                 self.hold_posture += run.instance.contribution(t)[0]
                 self._end(run, "finished", result=self._kinematic_result(run, state, q_ref))
+        held = self._held_lean
+        if held is not None and not any(r.started and r.learned and r.command.side is None for r in self.runs.values()):
+            torques, in_domain, _, _ = self._model_torques(
+                held.primitive, None, held.intensity, held.speed, state, tau[held.joints]
+            )
+            tau[held.joints] = torques
+            if in_domain:
+                learned_sum += float(np.abs(torques).sum())
+            else:
+                fallback_sum += float(np.abs(torques).sum())
         total = float(np.abs(tau).sum())
         reflex_sum = 0.0  # on the ground the legs' torques (those not learned) are the balance reflex's
         if self.walk is not None:
@@ -664,6 +693,7 @@ class ExecutorCore:
         walk, side, primitive, t = self.walk, run.command.side, run.command.primitive, state.time_s
         intensity = run.intensity if run.learned else run.instance.activation.intensity
         if primitive == "dynamic_step":
+            self._release_lean(state)
             if run.command.id not in walk.footsteps:
                 walk.plan(t, self._dynamic_steps())
             walk.step_off(run.command.id)
@@ -746,14 +776,31 @@ class ExecutorCore:
         loads = state.foot_loads
         return tuple(side for side, load in zip(SIDES, loads) if load > SUPPORT_LOAD_N)
 
-    def _learned_torques(self, run: _Run, state: SimState, reflex: np.ndarray) -> tuple[np.ndarray, bool]:
-        """The model's torques on ``run.joints``, or the fallback: on the ground the walk
+    def _model_torques(
+        self, primitive: str, side: str | None, intensity: float, speed: float, state: SimState, reflex: np.ndarray
+    ) -> tuple[np.ndarray, bool, str, np.ndarray]:
+        """(torques on the chain's joints, in_domain, reason, task-point velocity): the
+        model's, or outside its training domain the fallback: on the ground the walk
         reflex's own (``reflex``), with a held pelvis the hold law towards the target."""
-        side, joints = run.command.side, run.joints
-        speed = speed_from_duration(run.duration)
+        learned = self.learned[primitive]
+        joints = learned.chains[side].indices
         q_chain, dq_chain = state.q[joints], state.dq[joints]
-        learned = self.learned[run.command.primitive]
-        torques, in_domain, reason, velocity = learned.evaluate(side, run.intensity, speed, q_chain, dq_chain, state)
+        torques, in_domain, reason, velocity = learned.evaluate(side, intensity, speed, q_chain, dq_chain, state)
+        if not in_domain:
+            if self.walk is not None:
+                torques = reflex
+            else:
+                kp, kd = self.controller.gains(())
+                target = learned.target_joint_posture(side, intensity)
+                torques = self._hold_torque[joints] + kp[joints] * (target - q_chain) - kd[joints] * dq_chain
+        return torques, in_domain, reason, velocity
+
+    def _learned_torques(self, run: _Run, state: SimState, reflex: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The model's torques on ``run.joints``, or the fallback (:meth:`_model_torques`);
+        ends the run once it has arrived."""
+        side, joints, primitive = run.command.side, run.joints, run.command.primitive
+        speed = speed_from_duration(run.duration)
+        torques, in_domain, reason, velocity = self._model_torques(primitive, side, run.intensity, speed, state, reflex)
         run.ticks += 1
         run.in_domain = in_domain
         if not in_domain:
@@ -761,17 +808,15 @@ class ExecutorCore:
             if not run.fallback_reported:
                 run.fallback_reported = True
                 self.outbox.append(protocol.status_message("fallback", run.command.id, state.time_s, reason=reason))
-            if self.walk is not None:
-                torques = reflex
-            else:
-                kp, kd = self.controller.gains(())
-                target = learned.target_joint_posture(side, run.intensity)
-                torques = self._hold_torque[joints] + kp[joints] * (target - q_chain) - kd[joints] * dq_chain
         elapsed = state.time_s - run.start
         settled = elapsed >= run.duration and float(np.linalg.norm(velocity)) < SETTLED_TASK_SPEED
         if settled or elapsed >= LEARNED_TIMEOUT_FACTOR * run.duration:
-            self.hold_posture[joints] = q_chain
-            self._end(run, "finished", result=self._learned_result(run, state, settled=bool(settled)))
+            self.hold_posture[joints] = state.q[joints]
+            extra = {"settled": bool(settled)}
+            if side is None:  # the trunk: its model holds the lean from now on
+                self._held_lean = _LearnedHold(primitive, run.intensity, speed, joints)
+                extra["held_by_model"] = True
+            self._end(run, "finished", result=self._learned_result(run, state, **extra))
         return torques, not in_domain
 
     def _end(self, run: _Run, status: str, **fields) -> None:
@@ -787,6 +832,8 @@ class ExecutorCore:
         if status == "aborted" and run.started:
             if run.learned:
                 self.hold_posture[run.joints] = self._last_state.q[run.joints]
+                if run.command.side is None:
+                    self._held_lean = None  # the posture hold takes the trunk where it is
             else:
                 self.hold_posture += run.instance.contribution(self.now)[0]
         del self.runs[run.command.id]
@@ -799,16 +846,31 @@ class ExecutorCore:
     def _restart(self) -> None:
         self._end_all("the simulation was reset")
         self.hold_posture = None
+        self._held_lean = None
         if self._reference_velocity is not None:
             self._reference_velocity.reset()
         self._walk_started = False  # the walk reflex starts again from the new standing state
         self._planned_landing.clear()
 
     def abort_learned(self, reason: str) -> None:
-        """End every started learned primitive (e.g. the state went stale)."""
+        """End every started learned primitive and a lean held by its model (e.g. the state
+        went stale): the posture hold takes over."""
         for run in list(self.runs.values()):
             if run.learned and run.started:
                 self._end(run, "aborted", reason=reason)
+        if self._last_state is not None:
+            self._release_lean(self._last_state)
+
+    def _release_lean(self, state: SimState) -> None:
+        """A lean held by its model goes to the posture hold, where the trunk is."""
+        if self._held_lean is not None:
+            self.hold_posture[self._held_lean.joints] = state.q[self._held_lean.joints]
+            self._held_lean = None
+
+    @property
+    def lean_held_by_model(self) -> bool:
+        """A finished learned inclination's model holds the trunk's lean now."""
+        return self._held_lean is not None
 
     @property
     def torque_shares(self) -> dict[str, float]:

@@ -217,10 +217,14 @@ class WalkPlanner:
             out.append(self._issue("acceptance", "weight_acceptance", support, self.intensity, span))
             out.append(self._issue("support", "support_stretching", swing, self.intensity, span))
         if self.steps_completed == 1:
-            low, high = INCLINATION_DURATION_RANGE_S
-            lean = min(max(span, low), high)
-            out.append(self._issue("inclination", "inclination", None, INCLINATION_INTENSITY, lean))
+            out.append(self._inclination(span))
         return out
+
+    def _inclination(self, span: float) -> tuple[str, str]:
+        """The walk's trunk lean, over ``span`` s kept within :data:`INCLINATION_DURATION_RANGE_S`
+        (the learned inclination's durations)."""
+        low, high = INCLINATION_DURATION_RANGE_S
+        return self._issue("inclination", "inclination", None, INCLINATION_INTENSITY, min(max(span, low), high))
 
     @property
     def _half_swing(self) -> float:
