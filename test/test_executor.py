@@ -351,12 +351,17 @@ def test_cancelling_the_dynamic_walk_before_its_first_step_keeps_the_body_betwee
 
 @pytest.mark.parametrize("tick", [2800, 3300])  # the swing foot rising, then coming down
 def test_stand_in_the_middle_of_a_dynamic_step_lands_the_foot_and_brings_the_body_to_rest(tick):
+    """The foot in the air lands at its foothold, the step issued after it becomes the
+    closing step: the robot stops within that half-step, its feet side by side."""
     commands = {1500: {"op": "walk", "gait": "dynamic", "duration": 1.0}, tick: {"op": "stand"}}
     fell, state, statuses, core = run(commands, 6.0, planner=WalkPlanner())
     assert not fell
-    assert any(s["status"] == "stopped" for s in statuses)
+    stopped = next(s for s in statuses if s["status"] == "stopped")
+    assert stopped["t"] == pytest.approx(4.5, abs=0.05), "at the end of the step after the stand"
     assert state.foot_loads.min() > 100, "both feet carry the robot"
     assert np.linalg.norm(state.base_linear_velocity[:2]) < 0.15, "no longer walking (0.3 m/s and more)"
+    soles = [core.walk.balance.sole_centre(side) for side in ("left", "right")]
+    assert abs(soles[0][0] - soles[1][0]) < 0.1, "the feet side by side"
 
 
 def learned_command(identifier: str, primitive: str, start: float, side: str = "left"):

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.planner import WalkPlanner
+from humanoid_primitives.core.planner import CANCEL_ALL, WalkPlanner
 
 
 def test_a_start_command_parses_with_defaults():
@@ -311,6 +311,43 @@ def test_a_dynamic_walk_stops_after_the_step_already_issued():
     out = planner.on_status({"id": closing["id"], "status": "finished"}, 4.0)
     end = statuses(out, "walk")[-1]
     assert end["status"] == "stopped" and end["steps_completed"] == 2 and not planner.walking
+
+
+def test_a_dynamic_stand_makes_the_step_already_issued_the_closing_one():
+    """A body at 0.3 m/s cannot stop dead: the step issued and not started becomes the
+    closing step, its arm swing one back to standing; the walk ends when it has finished."""
+    planner = WalkPlanner("left")
+    first = statuses(planner.command('{"v": 1, "op": "walk", "gait": "dynamic"}', 0.0), "primitive")
+    step = first[0]
+    issued = {c["primitive"]: c for c in statuses(planner.on_status({"id": step["id"], "status": "started"}, 1.0),
+                                                  "primitive")}  # fmt: skip
+    second, arms = issued["dynamic_step"], issued["arm_swing"]
+    out = planner.command('{"v": 1, "op": "stand"}', 1.5)
+    assert [s["status"] for s in statuses(out, "walk")] == ["accepted"] and planner.walking
+    sent = statuses(out, "primitive")
+    assert sent[0] == {"v": 1, "op": "update", "id": second["id"], "intensity": 0.0}
+    assert sent[1] == {"v": 1, "op": "cancel", "id": arms["id"]}
+    back = sent[2]  # the first step's swing left the right arm forward: it comes back over the second step's time
+    assert (back["primitive"], back["side"], back["intensity"], back["start"]) == ("arm_swing", "left", 1.0, 2.0)
+    assert planner.on_status({"id": second["id"], "status": "accepted", "op": "update"}, 1.5) == []
+    assert planner.on_status({"id": arms["id"], "status": "aborted", "reason": "cancelled"}, 1.5) == []
+    assert statuses(planner.on_status({"id": second["id"], "status": "started"}, 2.0), "primitive") == []
+    planner.on_status({"id": step["id"], "status": "finished"}, 2.0)
+    end = statuses(planner.on_status({"id": second["id"], "status": "finished"}, 3.0), "walk")[-1]
+    assert end["status"] == "stopped" and end["steps_completed"] == 1 and not planner.walking
+
+
+def test_a_dynamic_stand_cancels_everything_before_the_first_step_or_when_refused():
+    planner = WalkPlanner("left")
+    planner.command('{"v": 1, "op": "walk", "gait": "dynamic"}', 0.0)
+    out = planner.command('{"v": 1, "op": "stand"}', 0.5)  # the first step has not started: nothing moves yet
+    assert ("primitive", CANCEL_ALL) in out and statuses(out, "walk")[-1]["status"] == "stopped"
+    step = statuses(planner.command('{"v": 1, "op": "walk", "gait": "dynamic"}', 2.0), "primitive")[0]
+    second = statuses(planner.on_status({"id": step["id"], "status": "started"}, 3.0), "primitive")[0]
+    planner.command('{"v": 1, "op": "stand"}', 3.99)
+    out = planner.on_status({"id": second["id"], "status": "rejected", "field": "id", "reason": "has lifted"}, 4.0)
+    assert ("primitive", CANCEL_ALL) in out, "too late to change it: everything stops as it is"
+    assert statuses(out, "walk")[-1]["status"] == "stopped" and not planner.walking
 
 
 def test_with_learned_swing_each_dynamic_step_comes_with_the_learned_bending():

@@ -31,8 +31,14 @@ of mass over the next foothold too. A half-step is completed when its step is
 centre of mass to rest between the feet: the robot stands as it stood before the walk, so
 that the next walk starts as the first did. (A next walk from the staggered feet and the
 posture of a half-step fell in 11 of 30 trials, in 0 of 25 after a closing step.) The walk
-ends when the closing step is ``finished``. A ``stand`` sends no closing step: the feet stay
-where they are.
+ends when the closing step is ``finished``. A ``stand`` stops at once: the step already
+issued and not yet started becomes the closing step (an ``update`` to intensity 0, its arm
+swing replaced by one back to standing), so the robot stops within that half-step with its
+feet side by side and the walk ends ``stopped`` when it has finished (a body at 0.3 m/s
+cannot stop dead: with everything cancelled and the feet staggered, 4 of 8 stands just
+after a touchdown fell 3-4 s later). Before the first step has started, once the closing
+step flies, or if the executor refuses the update, a ``stand`` cancels everything and the
+executor holds the posture it is in.
 
 Each half-step's ``arm_swing`` swings the arm on the swing leg's other side forward by the
 step intensity (and the other arm back) from where the arms are: the arms go between the
@@ -115,6 +121,8 @@ class WalkPlanner:
         self._steps_issued = 0  # dynamic: steps issued in this walk
         self._arm_offset = 0.0  # where the arm swings have taken the arms (+: the left one forward), in intensity
         self._next_start = 0.0  # dynamic: s, where the next step starts
+        self._last_step: dict | None = None  # dynamic: the step issued last (id, start, duration, arms, started)
+        self._stand_update: str | None = None  # dynamic: the step a stand made the closing one, until answered
 
     @property
     def walking(self) -> bool:
@@ -153,6 +161,7 @@ class WalkPlanner:
             if self.gait == "dynamic":
                 self._enter("stepping")
                 self._steps_issued = 0
+                self._last_step, self._stand_update = None, None
                 self._next_start = round(now + DYNAMIC_FIRST_TRANSFER_S, 6)
                 return out + self._dynamic_step()
             return out + self._double_support(now)
@@ -167,10 +176,37 @@ class WalkPlanner:
         if command.op == "stop":
             self.stop_requested = True
             return [("walk", self._status("accepted", now, op="stop"))]
-        # stand: everything ends now; the executor holds the posture it is in
         out = [("walk", self._status("accepted", now, op="stand"))]
+        if self.gait == "dynamic":
+            closing = self._stand_dynamic()
+            if closing is not None:  # the walk ends when that step has finished
+                return out + closing
+        # stand: everything ends now; the executor holds the posture it is in
         out.append(("primitive", CANCEL_ALL))
         return out + self._end("stopped", now)
+
+    def _stand_dynamic(self) -> list[tuple[str, str]] | None:
+        """A ``stand`` in the dynamic walk: the step issued last and not yet started becomes
+        the closing step (see the module text); None when the stand must cancel everything
+        (no step has started yet, or the last one flies)."""
+        last = self._last_step
+        if last is None or last["started"] or self.steps_completed == 0 and last["number"] == 1:
+            return None
+        self.stop_requested = True
+        if self._pending.get(last["id"]) == CLOSING_ROLE:
+            return []  # the closing step is on its way already
+        self._pending[last["id"]] = CLOSING_ROLE
+        self._stand_update = last["id"]
+        self._unanswered[last["id"]] = None
+        update = {"v": protocol.PROTOCOL_VERSION, "op": "update", "id": last["id"], "intensity": 0.0}
+        out = [("primitive", json.dumps(update))]
+        if last["arms"] is not None:  # that step's arm swing never starts: the arms are where the one before left them
+            arms_id, swung = last["arms"]
+            self._pending.pop(arms_id, None)
+            self._unanswered.pop(arms_id, None)
+            self._arm_offset -= swung
+            out.append(("primitive", json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "id": arms_id})))
+        return out + self._arm_swing(f"arms{last['number']}-stand", None, last["duration"], last["start"])
 
     def _status(self, status: str, now: float, **fields) -> str:
         return protocol.status_message(status, self.walk_id, now, steps_completed=self.steps_completed, **fields)
@@ -276,11 +312,16 @@ class WalkPlanner:
         number = self._steps_issued
         role, intensity = (CLOSING_ROLE, 0.0) if closing else (f"step{number}", self.intensity)
         out = [self._issue(role, "dynamic_step", side, intensity, self.duration, start)]
+        step_id = json.loads(out[0][1])["id"]
         if self.learned_swing:
             lift_s = dynamic_single_support_s(self.duration) / 2
             out.append(self._issue(f"bending{number}", "leg_bending", side, DYNAMIC_BENDING_INTENSITY, lift_s, start))
-        forward = None if closing else other_side(side)
-        return out + self._arm_swing(f"arms{number}", forward, self.duration, start)
+        offset = self._arm_offset
+        arms = self._arm_swing(f"arms{number}", None if closing else other_side(side), self.duration, start)
+        swing = (json.loads(arms[0][1])["id"], self._arm_offset - offset) if arms else None
+        self._last_step = {"id": step_id, "number": number, "start": start, "duration": round(self.duration, 4),
+                           "arms": swing, "started": False}  # fmt: skip
+        return out + arms
 
     def _dynamic_side(self, step: int) -> str:
         """The swing side of the dynamic walk's step number ``step`` (from 0)."""
@@ -325,10 +366,17 @@ class WalkPlanner:
             return []
         self._unanswered.pop(identifier, None)  # any status of a command answers it
         kind = status.get("status")
+        if kind == "rejected" and identifier == self._stand_update:  # too late to make it the closing step
+            self._stand_update = None
+            return [("primitive", CANCEL_ALL), *self._end("stopped", now)]
         if kind in ("rejected", "aborted"):
             reason = f"{identifier} {kind}: {status.get('field', '')} {status.get('reason', '')}".strip()
             return self._abort(now, reason)
+        if identifier == self._stand_update and kind == "accepted" and status.get("op") == "update":
+            self._stand_update = None  # it is the closing step now
         if self.gait == "dynamic":
+            if kind == "started" and self._last_step is not None and identifier == self._last_step["id"]:
+                self._last_step["started"] = True
             role = self._pending[identifier] if kind != "finished" else self._pending.pop(identifier)
             return self._on_dynamic_status(role, kind, now)
         if kind != "finished":
