@@ -189,6 +189,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--new-intensity", type=float, help="step intensity sent by --change-after")
     parser.add_argument("--new-duration", type=float, help="s per half-step sent by --change-after")
+    parser.add_argument(
+        "--stand-after",
+        type=int,
+        metavar="K",
+        help="--walk: after K half-steps send stand (the walk then ends stopped; exit 0 if no fall)",
+    )
     parser.add_argument("--report", metavar="FILE", help="write the --walk summary as JSON")
     parser.add_argument(
         "--output",
@@ -230,6 +236,9 @@ def run(args: argparse.Namespace, out=None) -> int:
         return 2
     if args.walk is not None and args.change_after is not None and args.new_intensity is args.new_duration is None:
         print("hp launch: --change-after needs --new-intensity or --new-duration", file=sys.stderr)
+        return 2
+    if args.walk is not None and args.stand_after is not None and not 0 <= args.stand_after < args.walk:
+        print(f"hp launch: --stand-after must be in [0, --walk), got {args.stand_after}", file=sys.stderr)
         return 2
     options = LaunchOptions(args.domain_id, args.clock_mode, args.spin_executor, args.gui, overrides)
     launcher = Launcher(options, out)

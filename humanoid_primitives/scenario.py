@@ -294,12 +294,18 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
             if value is not None:
                 change[key] = value
 
+    stand_after = getattr(args, "stand_after", None)
+    to_send = []  # (after this many half-steps, the walk command to send then)
+    if change is not None:
+        to_send.append((args.change_after, change))
+    if stand_after is not None:
+        to_send.append((stand_after, {"v": protocol.PROTOCOL_VERSION, "op": "stand", "id": "scenario"}))
+
     def ended() -> bool:
-        nonlocal change
-        if change is not None and observer.steps_completed() >= args.change_after:
-            observer.send(change)
-            launcher.say("scenario", f"sent {json.dumps(change)}")
-            change = None
+        for entry in [e for e in to_send if observer.steps_completed() >= e[0]]:
+            observer.send(entry[1])
+            launcher.say("scenario", f"sent {json.dumps(entry[1])}")
+            to_send.remove(entry)
         return observer.walk_end() is not None or observer.fallen
 
     _wait(executor, ended, timeout, give_up)
@@ -319,4 +325,5 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
                 launcher.say("figures", f"wrote {path}")
         except (OSError, ValueError) as error:
             launcher.say("figures", f"failed: {error}")
-    return 0 if summary["outcome"] == "finished" and not summary["fell"] else 1
+    expected = "finished" if stand_after is None else "stopped"
+    return 0 if summary["outcome"] == expected and not summary["fell"] else 1

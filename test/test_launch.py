@@ -165,11 +165,11 @@ def test_the_walk_scenario_prints_a_summary_and_writes_a_report_a_recording_and_
         assert (tmp_path / figure).stat().st_size > 10_000, output[-2000:]
 
 
-def walk_on_the_ground(tmp_path, steps: int, gait: str) -> dict:
+def walk_on_the_ground(tmp_path, steps: int, gait: str, *options: str) -> dict:
     """The ``--walk`` scenario through the launched graph, without figures: its report."""
     report = tmp_path / "walk.json"
     launcher = start_launcher("--walk", str(steps), "--gait", gait, "--report", str(report), "--output", str(tmp_path),
-                              "--no-figures")  # fmt: skip
+                              "--no-figures", *options)  # fmt: skip
     output, _ = launcher.communicate(timeout=300)
     assert launcher.returncode == 0, output[-3000:]
     return json.loads(report.read_text())
@@ -197,6 +197,19 @@ def test_the_dynamic_walk_through_the_launched_graph(tmp_path):
     assert summary["touchdowns"] == ["left", "right", "left", "right", "left"]
     assert summary["distance_m"] > 1.0 and summary["step_length_m"] > 0.28
     assert abs(summary["lateral_drift_m"]) < 0.08
+
+
+@pytest.mark.slow
+def test_a_stand_in_the_dynamic_walk_through_the_launched_graph(tmp_path):
+    """``--stand-after 2``: the stand comes as the third half-step lifts its foot. Whether
+    the planner has seen that step start (the fourth becomes the closing step, its arm
+    swing cancelled) or not (the third is due: it runs and the closing step follows it),
+    three steps land, then the closing one, and the walk ends ``stopped`` (the scenario's
+    expected outcome: exit 0) without a fall."""
+    summary = walk_on_the_ground(tmp_path, 6, "dynamic", "--stand-after", "2")
+    assert summary["outcome"] == "stopped" and summary["steps_completed"] == 3 and not summary["fell"]
+    assert summary["touchdowns"] == ["left", "right", "left", "right"], "three steps and the closing one"
+    assert summary["primitives_aborted"] <= 1, "at most the arm swing of a step made the closing one"
 
 
 @pytest.mark.slow

@@ -344,10 +344,27 @@ def test_a_dynamic_stand_cancels_everything_before_the_first_step_or_when_refuse
     assert ("primitive", CANCEL_ALL) in out and statuses(out, "walk")[-1]["status"] == "stopped"
     step = statuses(planner.command('{"v": 1, "op": "walk", "gait": "dynamic"}', 2.0), "primitive")[0]
     second = statuses(planner.on_status({"id": step["id"], "status": "started"}, 3.0), "primitive")[0]
-    planner.command('{"v": 1, "op": "stand"}', 3.99)
-    out = planner.on_status({"id": second["id"], "status": "rejected", "field": "id", "reason": "has lifted"}, 4.0)
-    assert ("primitive", CANCEL_ALL) in out, "too late to change it: everything stops as it is"
+    assert statuses(planner.command('{"v": 1, "op": "stand"}', 3.5), "primitive")[0]["op"] == "update"
+    out = planner.on_status({"id": second["id"], "status": "rejected", "field": "id", "reason": "has lifted"}, 3.5)
+    assert ("primitive", CANCEL_ALL) in out, "refused: everything stops as it is"
     assert statuses(out, "walk")[-1]["status"] == "stopped" and not planner.walking
+
+
+def test_a_dynamic_stand_lets_a_step_due_now_run_and_closes_after_it():
+    """Through the graph an update sent as a step starts could come after its foot has
+    lifted (and be refused): a step due within the margin goes on, as after a stop."""
+    planner = WalkPlanner("left")
+    step = statuses(planner.command('{"v": 1, "op": "walk", "gait": "dynamic"}', 0.0), "primitive")[0]
+    second = statuses(planner.on_status({"id": step["id"], "status": "started"}, 1.0), "primitive")[0]
+    assert second["start"] == 2.0
+    out = planner.command('{"v": 1, "op": "stand"}', 1.95)
+    assert statuses(out, "primitive") == [] and planner.walking, "nothing changes: the second step is due"
+    closing = statuses(planner.on_status({"id": second["id"], "status": "started"}, 2.0), "primitive")[0]
+    assert closing["id"].endswith("closing") and closing["intensity"] == 0.0 and closing["start"] == 3.0
+    planner.on_status({"id": step["id"], "status": "finished"}, 2.0)
+    planner.on_status({"id": second["id"], "status": "finished"}, 3.0)
+    end = statuses(planner.on_status({"id": closing["id"], "status": "finished"}, 4.0), "walk")[-1]
+    assert end["status"] == "stopped" and end["steps_completed"] == 2
 
 
 def test_with_learned_swing_each_dynamic_step_comes_with_the_learned_bending():

@@ -36,9 +36,11 @@ issued and not yet started becomes the closing step (an ``update`` to intensity 
 swing replaced by one back to standing), so the robot stops within that half-step with its
 feet side by side and the walk ends ``stopped`` when it has finished (a body at 0.3 m/s
 cannot stop dead: with everything cancelled and the feet staggered, 4 of 8 stands just
-after a touchdown fell 3-4 s later). Before the first step has started, once the closing
-step flies, or if the executor refuses the update, a ``stand`` cancels everything and the
-executor holds the posture it is in.
+after a touchdown fell 3-4 s later). A step due within :data:`STAND_UPDATE_MARGIN_S` is
+left to run (through the graph the update could come after its foot lifted) and the
+closing step follows it, as after a ``stop``. Before the first step is due, or if the
+executor refuses the update, a ``stand`` cancels everything and the executor holds the
+posture it is in.
 
 Each half-step's ``arm_swing`` swings the arm on the swing leg's other side forward by the
 step intensity (and the other arm back) from where the arms are: the arms go between the
@@ -73,6 +75,7 @@ MIN_BENDING_INTENSITY = 0.2
 CANCEL_ALL = json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})
 BENDING_DURATION_RANGE_S = (0.4, 0.9)
 INCLINATION_DURATION_RANGE_S = (0.6, 0.9)  # within the learned inclination's (0.55-1.10 s)
+STAND_UPDATE_MARGIN_S = 0.1  # s: a stand leaves a dynamic step due sooner than this to run, and closes after it
 ANSWER_TIMEOUT_S = 1.0  # s (sim time): a primitive command with no status by then was lost
 ANSWER_CHECK_PERIOD_S = 0.25
 NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
@@ -178,23 +181,29 @@ class WalkPlanner:
             return [("walk", self._status("accepted", now, op="stop"))]
         out = [("walk", self._status("accepted", now, op="stand"))]
         if self.gait == "dynamic":
-            closing = self._stand_dynamic()
+            closing = self._stand_dynamic(now)
             if closing is not None:  # the walk ends when that step has finished
                 return out + closing
         # stand: everything ends now; the executor holds the posture it is in
         out.append(("primitive", CANCEL_ALL))
         return out + self._end("stopped", now)
 
-    def _stand_dynamic(self) -> list[tuple[str, str]] | None:
+    def _stand_dynamic(self, now: float) -> list[tuple[str, str]] | None:
         """A ``stand`` in the dynamic walk: the step issued last and not yet started becomes
-        the closing step (see the module text); None when the stand must cancel everything
-        (no step has started yet, or the last one flies)."""
+        the closing step (see the module text); one due within :data:`STAND_UPDATE_MARGIN_S`
+        goes on as after a ``stop``, the closing step after it; None when the stand must
+        cancel everything (the first step not due yet: nothing moves)."""
         last = self._last_step
-        if last is None or last["started"] or self.steps_completed == 0 and last["number"] == 1:
+        if last is None:
+            return None
+        due = last["started"] or last["start"] < now + STAND_UPDATE_MARGIN_S
+        if self.steps_completed == 0 and last["number"] == 1 and not due:
             return None
         self.stop_requested = True
         if self._pending.get(last["id"]) == CLOSING_ROLE:
             return []  # the closing step is on its way already
+        if due:  # the update could come after its foot has lifted: it goes on, the closing step after it
+            return self._dynamic_step(closing=True) if last["started"] else []
         self._pending[last["id"]] = CLOSING_ROLE
         self._stand_update = last["id"]
         self._unanswered[last["id"]] = None
