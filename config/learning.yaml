@@ -80,7 +80,6 @@ leg_stretching:
 # ground.
 inclination:
   default:
-    side: null                 # the trunk has no side
     movements: 178
     seed: 20260303
     sample_period: 0.001

@@ -165,7 +165,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         print(f"{'case':28} {'error':>9} {'paper':>9} {'t_prim':>8} {'paper':>8}")
     for case in document["paper_cases"]:
         print(
-            f"I={case['intensity']:.2f} S={case['speed']:.2f}{'':14} {100 * case['error_m']:7.2f}cm "
+            f"I={case['intensity']:.2f} S={case['speed']:.2f}{'':14} {100 * case[f'error_{unit}']:7.2f}cm "
             f"{100 * case['paper_error_m']:7.1f}cm {case['t_prim_s']:7.2f}s {case['paper_t_prim_s']:7.2f}s"
         )
     stats = document["random"]
@@ -181,7 +181,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         evaluate.write_json(args.json, document)
         print(f"wrote {args.json}")
     png = args.png or Path(f"{args.primitive}.png")
-    print(f"wrote {plots.plot_learned_primitive(png, paper, random, recipe.primitive, evaluation.leg)}")
+    figure = plots.plot_learned_primitive(png, paper, random, recipe.primitive, evaluation.chain, evaluation.time_step)
+    print(f"wrote {figure}")
     return 0
 
 

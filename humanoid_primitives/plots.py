@@ -178,10 +178,12 @@ def plot_stick(
     return Path(path)
 
 
-def plot_learned_primitive(path: Path, paper_trials: list, random_trials: list, primitive: str, chain) -> Path:
+def plot_learned_primitive(
+    path: Path, paper_trials: list, random_trials: list, primitive: str, chain, time_step: float
+) -> Path:
     """Paths of a learned primitive's task point in closed loop (like the paper's Figs. 5
     and 7): for a leg the ankle in the sagittal plane, for the trunk its lean against time
-    (1 ms samples); start (circle), intensity target (cross), where it ended (dot); the
+    (samples ``time_step`` s apart); start (circle), intensity target (cross), where it ended (dot); the
     paper's cases (leg bending only) on the left."""
     from humanoid_primitives.learning.evaluate import format_error
 
@@ -195,7 +197,7 @@ def plot_learned_primitive(path: Path, paper_trials: list, random_trials: list, 
         """(k, 2) plotted coordinates of task-point samples (k, 3) or (k, 1)."""
         if points.shape[1] == 3:
             return points[:, [0, 2]]
-        return np.column_stack([np.arange(len(points)) * 0.001, points[:, 0]])
+        return np.column_stack([np.arange(len(points)) * time_step, points[:, 0]])
 
     panels = [(paper_trials, "the paper's two cases")] if paper_trials else []
     panels.append((random_trials, "random trials"))

@@ -112,16 +112,20 @@ class WalkObserver(WalkRecord, Node):
 
 
 def touchdowns(statuses: list[dict]) -> list[tuple[str, float, bool]]:
-    """(side, x of the landed ankle in m, whether it was the dynamic walk's closing step)
-    of every swing that ended at touchdown, in order."""
+    """(side, x of the landed ankle in m, whether it was the dynamic walk's closing step:
+    issued as one, or made one by an update to intensity 0, as a ``stand`` does) of every
+    swing that ended at touchdown, in order."""
     sides = {s.get("id"): s.get("side") for s in statuses if s.get("status") == "started"}
+    zeroed = {s.get("id") for s in statuses if s.get("status") == "accepted" and s.get("op") == "update"
+              and s.get("intensity") == 0}  # fmt: skip
     landed = []
     for status in statuses:
         result, identifier = status.get("result"), status.get("id")
         if status.get("status") == "finished" and isinstance(result, dict) and result.get("touched_down"):
             position = result.get("landed_at_m")
             if isinstance(position, list) and len(position) == 3 and sides.get(identifier) in ("left", "right"):
-                landed.append((sides[identifier], float(position[0]), is_closing_step(identifier)))
+                closing = is_closing_step(identifier) or identifier in zeroed
+                landed.append((sides[identifier], float(position[0]), closing))
     return landed
 
 

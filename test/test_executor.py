@@ -450,7 +450,9 @@ def test_learned_inclination_leans_the_trunk_on_the_ground_without_chatter():
     lean, _ = lumbar.training_frame(state.q[lumbar.indices], state.dq[lumbar.indices], state)
     assert abs(lean[0] - 0.8 * 0.06) < 0.01, f"the lean a second after: {lean[0]:.3f} rad"
     # ... until a stale state hands the trunk to the posture hold, where it is.
+    assert core.lean_held_by_model
     core.abort_learned("joint state stale")
+    assert not core.lean_held_by_model
     assert core.hold_posture[lumbar.indices] == pytest.approx(state.q[lumbar.indices], abs=1e-3)
 
 

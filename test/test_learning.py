@@ -90,7 +90,7 @@ def test_the_trunk_recipe_runs_through_the_same_pipeline(robot_model):
         assert leaning[0] < still[0] < 0.0, "leaning forward, the upper body's weight pulls further forward"
     finally:
         trunk.close()
-    with pytest.raises(ValueError, match="recipe quick: side must be absent"):
+    with pytest.raises(ValueError, match="recipe quick: side must be null or left out"):
         dataclasses.replace(recipe, side="left")
     with pytest.raises(ValueError, match="target_reference must be 1 finite angles"):
         dataclasses.replace(recipe, target_reference=[0.0, 0.0, 0.0])

@@ -59,3 +59,19 @@ def test_a_fall_after_the_walk_leaves_the_walk_as_it_was():
     summary = summarize(observed(pelvis, {"fallen": True, "fallen_at_s": 6.5}, ends), steps_planned=2)
     assert summary["fell"], "a fall is a fall"
     assert summary["distance_m"] == pytest.approx(0.25) and summary["duration_s"] == pytest.approx(5.5)
+
+
+def test_a_step_made_the_closing_one_by_a_stand_is_no_step_length():
+    """A ``stand`` turns the next step into the closing one by an update to intensity 0:
+    its short landing counts as a closing touchdown, not in the step length."""
+    from humanoid_primitives.scenario import touchdowns
+
+    def step(identifier, side, x):
+        landing = {"touched_down": True, "landed_at_m": [x, 0, 0]}
+        return [{"id": identifier, "status": "started", "side": side},
+                {"id": identifier, "status": "finished", "result": landing}]  # fmt: skip
+
+    statuses = [*step("w.1-0-step1", "left", 0.35), *step("w.1-1-step2", "right", 0.70),
+                {"id": "w.1-1-step3", "status": "accepted", "op": "update", "intensity": 0.0},
+                *step("w.1-1-step3", "left", 0.75)]  # fmt: skip
+    assert touchdowns(statuses) == [("left", 0.35, False), ("right", 0.70, False), ("left", 0.75, True)]

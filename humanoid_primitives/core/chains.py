@@ -56,7 +56,7 @@ class TrunkLean:
     SIDED = False
     TASK = "trunk"
     TASK_UNIT = "rad"
-    INPUT_NAMES = ("intensity", "speed", *(f"q_{j}" for j in TRUNK_JOINTS), *(f"dq_{j}" for j in TRUNK_JOINTS))
+    INPUT_NAMES = ("intensity", "speed", "lean", "lean_rate")  # the upper body's, in the world (training_frame)
     OUTPUT_NAMES = tuple(f"tau_{j}" for j in TRUNK_JOINTS)
     MIRROR_Q = np.ones(1)  # a pitch joint on the body's plane of symmetry: nothing to mirror
     MIRROR_TASK = np.ones(1)

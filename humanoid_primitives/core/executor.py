@@ -50,11 +50,11 @@ Torque laws:
   **held by its model** (the model at its target: the torque it learned to hold the lean
   still, ``held_by_model`` in ``finished``), as a kinematic one leaves its lean in the
   reference, until the next inclination starts; ticks outside the training domain take
-  the fallback law, and a reset, a stale state, an aborted inclination or the start of a
-  dynamic step end the hold (the posture hold takes the trunk where it is: held in the
-  world through the pendulum walk, the lean fed the pelvis's pitch back onto it, and the
-  0.9 s walk of the envelope fell after 6 half-steps, 2 of 20 walks at 1.0 s from other
-  start times fell; without the hold none). With the
+  the fallback law, and a reset, a stale state or the start of a dynamic step end the
+  hold (the posture hold takes the trunk where it is: held in the world through the
+  pendulum walk, the lean fed the pelvis's pitch back onto it, and the 0.9 s walk of the
+  envelope fell after 6 half-steps, 2 of 20 walks at 1.0 s from other start times fell;
+  without the hold none); a cancel leaves it, as it leaves a kinematic lean. With the
   pelvis held two learned primitives of one leg may follow each other (not overlap in
   their scheduled times, also after an ``update``): the one that starts takes the leg from
   one still settling (``superseded_by`` in the earlier one's ``finished``), so that a
@@ -503,6 +503,8 @@ class ExecutorCore:
                 run.started = True
                 if run.learned:
                     self._supersede(run, state)
+                    if run.command.side is None:  # a new inclination takes the trunk from the held lean
+                        self._held_lean = None
                 details = {"primitive": run.command.primitive, "side": run.command.side, "learned": run.learned}
                 if run.learned:
                     learned = self.learned[run.command.primitive]
@@ -530,6 +532,7 @@ class ExecutorCore:
         else:
             tau = self._walk_torques(state, q_ref, refresh)
         learned_sum = fallback_sum = learned_on_legs = 0.0
+        held = self._held_lean  # (an inclination finishing this tick holds its lean from the next one)
         for run in list(self.runs.values()):
             if not run.started or run.command.id not in self.runs:
                 continue
@@ -559,8 +562,7 @@ class ExecutorCore:
                     continue
                 self.hold_posture += run.instance.contribution(t)[0]
                 self._end(run, "finished", result=self._kinematic_result(run, state, q_ref))
-        held = self._held_lean
-        if held is not None and not any(r.started and r.learned and r.command.side is None for r in self.runs.values()):
+        if held is not None:
             torques, in_domain, _, _ = self._model_torques(
                 held.primitive, None, held.intensity, held.speed, state, tau[held.joints]
             )
@@ -832,8 +834,6 @@ class ExecutorCore:
         if status == "aborted" and run.started:
             if run.learned:
                 self.hold_posture[run.joints] = self._last_state.q[run.joints]
-                if run.command.side is None:
-                    self._held_lean = None  # the posture hold takes the trunk where it is
             else:
                 self.hold_posture += run.instance.contribution(self.now)[0]
         del self.runs[run.command.id]

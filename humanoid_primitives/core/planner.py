@@ -38,9 +38,12 @@ feet side by side and the walk ends ``stopped`` when it has finished (a body at 
 cannot stop dead: with everything cancelled and the feet staggered, 4 of 8 stands just
 after a touchdown fell 3-4 s later). A step due within :data:`STAND_UPDATE_MARGIN_S` is
 left to run (through the graph the update could come after its foot lifted) and the
-closing step follows it, as after a ``stop``. Before the first step is due, or if the
-executor refuses the update, a ``stand`` cancels everything and the executor holds the
-posture it is in.
+closing step follows it, as after a ``stop``; so does the closing step already on its way.
+Before the first step is due, or if the executor refuses the update, a ``stand`` cancels
+everything and the executor holds the posture it is in. (The update, the cancel of that
+step's arm swing and the arm swing back are three messages: should the step start between
+them, through a loaded graph, its arm swing would be cut short, or the swing back be
+refused as in the past and the walk aborted; the margin makes that unlikely.)
 
 Each half-step's ``arm_swing`` swings the arm on the swing leg's other side forward by the
 step intensity (and the other arm back) from where the arms are: the arms go between the
@@ -74,7 +77,7 @@ INCLINATION_INTENSITY = 0.35
 MIN_BENDING_INTENSITY = 0.2
 CANCEL_ALL = json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})
 BENDING_DURATION_RANGE_S = (0.4, 0.9)
-INCLINATION_DURATION_RANGE_S = (0.6, 0.9)  # within the learned inclination's (0.55-1.10 s)
+INCLINATION_DURATION_RANGE_S = (0.6, 0.9)  # within the learned inclination's (0.55-1.10 s); a kinematic one too
 STAND_UPDATE_MARGIN_S = 0.1  # s: a stand leaves a dynamic step due sooner than this to run, and closes after it
 ANSWER_TIMEOUT_S = 1.0  # s (sim time): a primitive command with no status by then was lost
 ANSWER_CHECK_PERIOD_S = 0.25
@@ -203,7 +206,7 @@ class WalkPlanner:
         if self._pending.get(last["id"]) == CLOSING_ROLE:
             return []  # the closing step is on its way already
         if due:  # the update could come after its foot has lifted: it goes on, the closing step after it
-            return self._dynamic_step(closing=True) if last["started"] else []
+            return []
         self._pending[last["id"]] = CLOSING_ROLE
         self._stand_update = last["id"]
         self._unanswered[last["id"]] = None
@@ -225,6 +228,7 @@ class WalkPlanner:
         self.phase = "idle"
         self._pending.clear()
         self._unanswered.clear()
+        self._stand_update = None
         return out
 
     def _abort(self, now: float, reason: str) -> list[tuple[str, str]]:

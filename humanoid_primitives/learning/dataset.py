@@ -1,7 +1,7 @@
 """The training set of a learned primitive (leg bending; leg stretching and the trunk's
 inclination from their own recipes), generated as in the paper's section IV (steps 1–6).
 
-Each primitive drives a chain of three joints with a task point
+Each primitive drives a chain of joints with a task point
 (:mod:`humanoid_primitives.core.chains`): the swing leg's hip x, hip y and knee with the
 ankle, or the spine's lumbar pitch joint with its angle. Below, "ankle" stands for the
 task point. For each movement: a random starting posture of the chain's joints
@@ -59,7 +59,8 @@ MAX_ATTEMPTS = 100  # rejected movements in a row before a recipe is declared un
 @dataclass
 class Recipe:
     """A training recipe from ``config/learning.yaml`` (see the comments there). ``side``
-    is None for a chain without sides (the trunk); ``min_knee`` applies to legs."""
+    is None for a chain without sides (the trunk), which may leave it out; ``min_knee`` is
+    a leg's (the trunk's recipe leaves it out)."""
 
     name: str
     side: str | None
@@ -74,7 +75,7 @@ class Recipe:
     start_speed_spread: float
     ankle_motion: str
     ik_gain: float
-    min_knee: float = 0.0
+    min_knee: float | None = None
     training: dict = field(default_factory=dict)
     primitive: str = "leg_bending"  # the section of config/learning.yaml the recipe is in
 
@@ -96,16 +97,19 @@ class Recipe:
                 and low <= value[0] <= value[1] <= high
             )
 
-        for name in ("sample_period", "hold", "start_speed_spread", "ik_gain", "min_knee"):
-            check(is_number(getattr(self, name)), name, "a finite number")
         try:
             chain = chain_class(self.primitive)
         except KeyError as error:
             raise ValueError(f"recipe {self.name}: {error.args[0]}") from None
+        numbers = ["sample_period", "hold", "start_speed_spread", "ik_gain"] + (["min_knee"] if chain.SIDED else [])
+        for name in numbers:
+            check(is_number(getattr(self, name)), name, "a finite number")
         if chain.SIDED:
             check(self.side in SIDES, "side", f"one of {SIDES}")
+            check(self.min_knee >= 0, "min_knee", ">= 0 rad")
         else:
-            check(self.side is None, "side", f"absent ({self.primitive} has no side)")
+            check(self.side is None, "side", f"null or left out ({self.primitive} has no side)")
+            check(self.min_knee is None, "min_knee", f"left out ({self.primitive} has no knee)")
         check(isinstance(self.movements, int) and self.movements >= 1, "movements", "a whole number >= 1")
         check(self.sample_period > 0, "sample_period", "> 0 s")
         check(
@@ -125,7 +129,6 @@ class Recipe:
         check(self.start_speed_spread >= 0, "start_speed_spread", ">= 0 rad/s")
         check(self.ankle_motion in ANKLE_MOTIONS, "ankle_motion", f"one of {ANKLE_MOTIONS}")
         check(self.ik_gain > 0, "ik_gain", "> 0 1/s")
-        check(self.min_knee >= 0, "min_knee", ">= 0 rad")
 
     @classmethod
     def load(cls, recipe: str = "default", primitive: str = "leg_bending", path: str | Path | None = None) -> Recipe:
@@ -140,7 +143,10 @@ class Recipe:
             body = base
         fields_ = {f for f in cls.__dataclass_fields__ if f not in ("name", "primitive")}  # those two: not in the file
         unknown = set(body) - fields_
-        missing = fields_ - set(body) - {"training", "min_knee"}
+        if not chain_class(primitive).SIDED:
+            body.setdefault("side", None)
+            body.setdefault("min_knee", None)
+        missing = fields_ - set(body) - {"training"}
         if unknown or missing:
             raise ValueError(f"{path}: recipe {recipe}: unknown {sorted(unknown)}, missing {sorted(missing)}")
         return cls(name=recipe, primitive=primitive, **body)
@@ -160,20 +166,20 @@ class Dataset:
 
 
 def sample_start(recipe: Recipe, rng: np.random.Generator) -> np.ndarray:
-    """(3,) rad: a random starting posture of the learned joints within the recipe's ranges."""
+    """(n,) rad: a random starting posture of the chain's joints within the recipe's ranges."""
     return np.array([rng.uniform(*recipe.start_ranges[joint]) for joint in chain_class(recipe.primitive).JOINTS])
 
 
-def _movement(leg, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Generator):
-    """One movement's samples (inputs, outputs) of the chain ``leg``, or None when it is
+def _movement(chain, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Generator):
+    """One movement's samples (inputs, outputs) of ``chain``, or None when it is
     rejected."""
     q = sample_start(recipe, rng)
     dq = rng.normal(0.0, recipe.start_speed_spread, len(q))  # perturbed starts (0: at rest)
     intensity = rng.uniform(*recipe.intensity_range)
     speed = rng.uniform(*recipe.speed_range)
     duration = duration_from_speed(speed)
-    target = primitive_target(leg, library, intensity, np.array(recipe.target_reference), recipe.primitive)
-    start = leg.task_position(q)
+    target = primitive_target(chain, library, intensity, np.array(recipe.target_reference), recipe.primitive)
+    start = chain.task_position(q)
     if np.linalg.norm(target - start) < 0.01:
         return None
     if recipe.ankle_motion == "min_jerk":
@@ -184,16 +190,16 @@ def _movement(leg, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Gen
     rows, taus = [], []
     settled_for = 0.0
     for k in range(int(MAX_DURATION_FACTOR * duration / dt)):
-        if not leg.valid(q, recipe.min_knee):
+        if not chain.valid(q, recipe.min_knee):
             return None
-        jacobian = leg.jacobian(q)
-        position, velocity = leg.task_position(q), jacobian @ dq
+        jacobian = chain.jacobian(q)
+        position, velocity = chain.task_position(q), jacobian @ dq
         acceleration = desired(k * dt, position, velocity)
         h = 1e-5
-        drift = (leg.jacobian(q + h * dq) @ dq - velocity) / h  # J̇ q̇
+        drift = (chain.jacobian(q + h * dq) @ dq - velocity) / h  # J̇ q̇
         ddq = np.linalg.solve(jacobian, acceleration - drift)
-        rows.append(leg.inputs(intensity, speed, q, dq, velocity))
-        taus.append(leg.torques(q, dq, ddq))
+        rows.append(chain.inputs(intensity, speed, q, dq, velocity))
+        taus.append(chain.torques(q, dq, ddq))
         if np.linalg.norm(target - position) < SETTLED_DISTANCE and np.linalg.norm(velocity) < SETTLED_SPEED:
             settled_for += dt
             if settled_for >= recipe.hold:
@@ -239,20 +245,20 @@ def _generate_chunk(args) -> tuple[list, int]:
     recipe = Recipe(**recipe_dict)
     model = RobotModel.load()
     library = PrimitiveLibrary.load(model=model)
-    leg = chain_class(recipe.primitive)(model, recipe.side)
+    chain = chain_class(recipe.primitive)(model, recipe.side)
     results, rejected = [], 0
     for seed in seeds:
         rng = np.random.default_rng(seed)
         for _ in range(MAX_ATTEMPTS):
-            movement = _movement(leg, library, recipe, rng)
+            movement = _movement(chain, library, recipe, rng)
             if movement is not None:
                 results.append(movement)
                 break
             rejected += 1
         else:
-            leg.close()
+            chain.close()
             raise ValueError(f"recipe {recipe.name}: {MAX_ATTEMPTS} movements in a row were rejected; check its ranges")
-    leg.close()
+    chain.close()
     return results, rejected
 
 

@@ -63,8 +63,9 @@ class PrimitiveEvaluation:
         self.sim = HumanoidSim(dataclasses.replace(SimConfig.from_yaml(), fixed_base=True, base_lift=PELVIS_LIFT_M))
         robot = self.sim.model
         self.library = PrimitiveLibrary.load(model=robot)
-        self.leg = chain_class(recipe.primitive)(robot, recipe.side)
-        self.unit = self.leg.TASK_UNIT
+        self.chain = chain_class(recipe.primitive)(robot, recipe.side)
+        self.unit = self.chain.TASK_UNIT
+        self.time_step = self.sim.time_step  # s between the samples of a trial's path
         self.fixed = RigidBodyDynamics(robot, fixed_base=True)
         self.posture = robot.standing_posture()
         kp, kd = gains_by_pattern(robot)
@@ -73,26 +74,27 @@ class PrimitiveEvaluation:
     def trial(self, start, intensity: float, speed: float) -> Trial:
         start = np.asarray(start, dtype=float)
         q = self.posture.copy()
-        q[self.leg.indices] = start
+        q[self.chain.indices] = start
         state = self.sim.reset(q)
         target = primitive_target(
-            self.leg, self.library, intensity, np.array(self.recipe.target_reference), self.recipe.primitive
+            self.chain, self.library, intensity, np.array(self.recipe.target_reference), self.recipe.primitive
         )
         duration = duration_from_speed(speed)
         steps = int(max(3.0 * duration, 1.5) / self.sim.time_step)
         path, speeds, outside = np.empty((steps, len(start))), np.empty(steps), 0
         for k in range(steps):
-            q_leg, dq_leg = self.leg.training_frame(state.q[self.leg.indices], state.dq[self.leg.indices], state)
-            jacobian = self.leg.jacobian(q_leg)
-            velocity = jacobian @ dq_leg
-            prediction = self.model.evaluate(self.leg.inputs(intensity, speed, q_leg, dq_leg, velocity))
+            joints = self.chain.indices
+            q_chain, dq_chain = self.chain.training_frame(state.q[joints], state.dq[joints], state)
+            jacobian = self.chain.jacobian(q_chain)
+            velocity = jacobian @ dq_chain
+            prediction = self.model.evaluate(self.chain.inputs(intensity, speed, q_chain, dq_chain, velocity))
             outside += not prediction.in_domain
             tau = self.fixed.generalized_gravity(state.q)[6:] + self.kp * (self.posture - state.q) - self.kd * state.dq
-            tau[self.leg.indices] = prediction.outputs
+            tau[self.chain.indices] = prediction.outputs
             self.sim.step(tau)
             state = self.sim.read_state()
-            path[k] = self.leg.task_position(state.q[self.leg.indices])
-            speeds[k] = np.linalg.norm(self.leg.jacobian(state.q[self.leg.indices]) @ state.dq[self.leg.indices])
+            path[k] = self.chain.task_position(state.q[self.chain.indices])
+            speeds[k] = np.linalg.norm(self.chain.jacobian(state.q[self.chain.indices]) @ state.dq[self.chain.indices])
         moving = np.flatnonzero(speeds >= SETTLED_SPEED)
         t_prim = (moving[-1] + 1) * self.sim.time_step if len(moving) else 0.0
         return Trial(
@@ -113,7 +115,7 @@ class PrimitiveEvaluation:
     def close(self) -> None:
         self.sim.close()
         self.fixed.close()
-        self.leg.close()
+        self.chain.close()
 
 
 def report(paper_trials: list[Trial], random_trials: list[Trial], seed: int, unit: str = "m") -> dict:

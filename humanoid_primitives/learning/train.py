@@ -1,4 +1,4 @@
-"""Training of a learned swing primitive (leg bending, leg stretching): scikit-learn SVR
+"""Training of a learned primitive (leg bending, leg stretching, inclination): scikit-learn SVR
 with an RBF kernel, one model per torque, the paper's C = 100 and ε = 0.1, on a random
 10 % of the samples (paper section IV.B), inputs standardized, γ picked from a small grid
 on validation movements.
