@@ -17,7 +17,7 @@ import argparse
 
 import numpy as np
 
-from humanoid_primitives.core.leg import LEG_JOINTS, SwingLeg
+from humanoid_primitives.core.chains import LEG_JOINTS, SwingLeg
 from humanoid_primitives.core.robot_model import SIDES
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.lockstep import walk_in_process

@@ -13,8 +13,7 @@ import pytest
 from sklearn.svm import SVR
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.chains import TrunkLean, chain_class, primitive_target
-from humanoid_primitives.core.leg import SwingLeg
+from humanoid_primitives.core.chains import SwingLeg, TrunkLean, chain_class, primitive_target
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, ModelFileError, SvrModel, load_learned

@@ -4,7 +4,7 @@ the executor.
 
 A chain has a few joints and a *task point* whose motion a primitive's intensity sets:
 
-* :class:`~humanoid_primitives.core.leg.SwingLeg` (leg bending, leg stretching): hip about
+* :class:`SwingLeg` (leg bending, leg stretching): hip about
   x, hip about y, knee; the task point is the ankle (m, in the pelvis frame), inputs
   ``[I, S, v_ankle (3), q (3), q̇ (3)]``.
 * :class:`TrunkLean` (inclination, the trunk's part of it): the spine's lumbar pitch joint,
@@ -21,9 +21,10 @@ on the ground, the learned damping (about 58 N·m·s/rad, the upper body's 4.5 k
 held pelvis) acted on a joint whose effective inertia on the free pelvis is 0.028 kg·m²:
 beyond the bound of an explicit 1 ms step, the lumbar chattered at about 110 Hz.
 
-Both expose ``joint_names``, ``indices``, ``lower``, ``upper`` (rad), ``task_position(q)``
+Both (on :class:`HeldPelvisChain`) expose ``joint_names``, ``indices``, ``lower``, ``upper``
+(rad), ``full(q)`` (the whole posture), ``task_position(q)``
 (n,), ``jacobian(q)`` (n, n), ``torques(q, dq, ddq)`` (n,) N·m by inverse dynamics,
-``inputs(intensity, speed, q, dq, velocity)`` (the model's input vector), ``valid(q,
+``inputs(intensity, speed, q, dq, velocity[, out])`` (the model's input vector), ``valid(q,
 min_knee)``, ``training_frame(q, dq, state)`` and the class attributes ``JOINTS``,
 ``SIDED``, ``TASK`` (the name of the task point), ``TASK_UNIT``, ``INPUT_NAMES``,
 ``OUTPUT_NAMES``, ``MIRROR_Q`` and ``MIRROR_TASK`` (the signs that map the trained side's
@@ -35,18 +36,114 @@ from __future__ import annotations
 import numpy as np
 
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
-from humanoid_primitives.core.leg import SwingLeg
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES
 
+LEG_JOINTS = ("hip_x", "hip_y", "knee")
 TRUNK_JOINTS = ("lumbar_y",)
 
 
-class TrunkLean:
-    """The spine's lumbar pitch joint on a fixed-base model; the task point is its angle
-    (q, rad), so the Jacobian is the identity. ``posture``: (n_joints,) rad, every other
-    joint (held still in the inverse dynamics). Vectors are (1,).
+class HeldPelvisChain:
+    """A chain's joints ``joint_names`` on a fixed-base model (the pelvis held).
+    ``posture``: (n_joints,) rad, the angles of every other joint, held still; chain
+    vectors are (n,) in ``joint_names`` order (rad, rad/s, rad/s²)."""
+
+    def __init__(
+        self,
+        model: RobotModel,
+        joint_names: tuple[str, ...],
+        posture: np.ndarray | None = None,
+        dynamics: RigidBodyDynamics | None = None,
+    ) -> None:
+        self.model = model
+        self.joint_names = joint_names
+        self.indices = np.array([model.joint_index[n] for n in joint_names])
+        self.posture = model.standing_posture() if posture is None else np.asarray(posture, float).copy()
+        self.lower = model.lower_limits[self.indices]
+        self.upper = model.upper_limits[self.indices]
+        if dynamics is not None and not dynamics.fixed_base:
+            raise ValueError(f"{type(self).__name__} needs a fixed-base dynamics model (the pelvis held)")
+        self._owns_dynamics = dynamics is None
+        self.dynamics = RigidBodyDynamics(model, fixed_base=True) if dynamics is None else dynamics
+
+    def full(self, q: np.ndarray) -> np.ndarray:
+        """(n_joints,) rad: the posture with the chain at ``q``."""
+        full = self.posture.copy()
+        full[self.indices] = q
+        return full
+
+    def torques(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """(n,) N·m at the chain's joints that realize the motion (inverse dynamics, paper
+        eq. 3; with the pelvis held and the chain in the air there is no contact term)."""
+        n = self.model.n_joints
+        dq_full, ddq_full = np.zeros(n), np.zeros(n)
+        dq_full[self.indices], ddq_full[self.indices] = dq, ddq
+        return self.dynamics.inverse_dynamics(self.full(q), dq_full, ddq_full)[6 + self.indices]
+
+    def close(self) -> None:
+        if self._owns_dynamics:
+            self.dynamics.close()
+
+
+class SwingLeg(HeldPelvisChain):
+    """One leg's hip about x, hip about y and knee (:data:`LEG_JOINTS`); the task point is
+    the ankle (the origin of the foot link), positions in the pelvis frame (m)."""
+
+    JOINTS = LEG_JOINTS
+    SIDED = True
+    TASK = "ankle"
+    TASK_UNIT = "m"
+    INPUT_NAMES = ("intensity", "speed", "v_ankle_x", "v_ankle_y", "v_ankle_z", "q_hip_x", "q_hip_y", "q_knee",
+                   "dq_hip_x", "dq_hip_y", "dq_knee")  # fmt: skip
+    OUTPUT_NAMES = ("tau_hip_x", "tau_hip_y", "tau_knee")
+    MIRROR_Q = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the other side
+    MIRROR_TASK = np.array([1.0, -1.0, 1.0])  # the ankle: sideways changes sign
+
+    def __init__(
+        self,
+        model: RobotModel,
+        side: str,
+        posture: np.ndarray | None = None,
+        dynamics: RigidBodyDynamics | None = None,
+    ) -> None:
+        super().__init__(model, tuple(f"{side}_{j}" for j in LEG_JOINTS), posture, dynamics)
+        self.side = side
+        self.ankle_link = f"{side}_foot"
+
+    def ankle_position(self, q_leg: np.ndarray) -> np.ndarray:
+        """(3,) m: the ankle in the pelvis frame."""
+        return self.dynamics.link_pose(self.ankle_link, self.full(q_leg))[0]
+
+    task_position = ankle_position
+
+    def jacobian(self, q_leg: np.ndarray) -> np.ndarray:
+        """(3, 3): d(ankle position) / d(q_leg)."""
+        full = self.dynamics.point_jacobian(self.ankle_link, self.full(q_leg))
+        return full[:3, 6 + self.indices]
+
+    @staticmethod
+    def inputs(intensity: float, speed: float, q_leg: np.ndarray, dq_leg: np.ndarray, velocity: np.ndarray,
+               out: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """(11,) ``[I, S, v_ankle (3), q_leg (3), q̇_leg (3)]``; ``velocity`` = J q̇ (m/s);
+        written into ``out`` when given (the executor's buffer)."""
+        return np.concatenate([[intensity, speed], velocity, q_leg, dq_leg], out=out)
+
+    def valid(self, q_leg: np.ndarray, min_knee: float) -> bool:
+        """Within the joint range and the knee bent at least ``min_knee`` rad (a straighter
+        knee makes the Jacobian singular)."""
+        return bool(q_leg[2] >= min_knee and np.all(q_leg >= self.lower) and np.all(q_leg <= self.upper))
+
+    @staticmethod
+    def training_frame(q_leg: np.ndarray, dq_leg: np.ndarray, state) -> tuple[np.ndarray, np.ndarray]:
+        """The leg's joint vectors as the model saw them: unchanged (the swing leg's
+        state relative to the pelvis)."""
+        return q_leg, dq_leg
+
+
+class TrunkLean(HeldPelvisChain):
+    """The spine's lumbar pitch joint (:data:`TRUNK_JOINTS`); the task point is its angle
+    (q, rad), so the Jacobian is the identity. Vectors are (1,).
 
     (The spine's three pitch joints as one chain, the task point their angles, was tried:
     the upper two carry so little inertia that the SVR's ε = 0.1 N·m tube is several
@@ -70,17 +167,8 @@ class TrunkLean:
     ) -> None:
         if side is not None:
             raise ValueError(f"the trunk has no side, got {side!r}")
-        self.model = model
+        super().__init__(model, TRUNK_JOINTS, posture, dynamics)
         self.side = None
-        self.joint_names = TRUNK_JOINTS
-        self.indices = np.array([model.joint_index[n] for n in TRUNK_JOINTS])
-        self.posture = model.standing_posture() if posture is None else np.asarray(posture, float).copy()
-        self.lower = model.lower_limits[self.indices]
-        self.upper = model.upper_limits[self.indices]
-        if dynamics is not None and not dynamics.fixed_base:
-            raise ValueError("TrunkLean needs a fixed-base dynamics model (the pelvis held)")
-        self._owns_dynamics = dynamics is None
-        self.dynamics = RigidBodyDynamics(model, fixed_base=True) if dynamics is None else dynamics
 
     def task_position(self, q: np.ndarray) -> np.ndarray:
         return np.array(q, dtype=float)
@@ -88,17 +176,11 @@ class TrunkLean:
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         return np.eye(1)
 
-    def torques(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
-        """(1,) N·m at the lumbar joint that realizes the motion, the pelvis held."""
-        n = self.model.n_joints
-        full, dq_full, ddq_full = self.posture.copy(), np.zeros(n), np.zeros(n)
-        full[self.indices], dq_full[self.indices], ddq_full[self.indices] = q, dq, ddq
-        return self.dynamics.inverse_dynamics(full, dq_full, ddq_full)[6 + self.indices]
-
     @staticmethod
-    def inputs(intensity: float, speed: float, q: np.ndarray, dq: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """(4,) ``[I, S, q, q̇]`` (``velocity`` is q̇ itself here)."""
-        return np.concatenate([[intensity, speed], q, dq])
+    def inputs(intensity: float, speed: float, q: np.ndarray, dq: np.ndarray, velocity: np.ndarray,
+               out: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """(4,) ``[I, S, q, q̇]`` (``velocity`` is q̇ itself here); into ``out`` when given."""
+        return np.concatenate([[intensity, speed], q, dq], out=out)
 
     def valid(self, q: np.ndarray, min_knee: float) -> bool:
         return bool(np.all(q >= self.lower) and np.all(q <= self.upper))
@@ -113,10 +195,6 @@ class TrunkLean:
         pitch = np.arctan2(-rotation[2, 0], np.hypot(rotation[2, 1], rotation[2, 2]))
         pitch_rate = float(rotation[:, 1] @ state.base_angular_velocity)
         return q + pitch, dq + pitch_rate
-
-    def close(self) -> None:
-        if self._owns_dynamics:
-            self.dynamics.close()
 
 
 CHAIN_OF_PRIMITIVE = {"leg_bending": SwingLeg, "leg_stretching": SwingLeg, "inclination": TrunkLean}
