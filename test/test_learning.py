@@ -268,42 +268,38 @@ def test_hp_train_quick_writes_a_model(tmp_path):
     assert SvrModel.load(tmp_path / "m").meta["recipe"]["name"] == "quick"
 
 
-def test_closed_loop_evaluation_of_the_shipped_model(tmp_path):
-    """The paper's Fig. 7 test on the shipped model: SVR torques alone drive the leg."""
+def hp_evaluate(tmp_path, primitive: str, trials: int, seed: int):
+    """``hp evaluate`` of a shipped model in its own process: (the finished process, its
+    JSON report, the path of its PNG)."""
     import subprocess
     import sys
 
-    report_path = tmp_path / "report.json"
+    report_path, png = tmp_path / "report.json", tmp_path / f"{primitive}.png"
     result = subprocess.run(
-        [sys.executable, "-m", "humanoid_primitives", "evaluate", "leg_bending", "--trials", "2", "--seed", "3",
-         "--json", str(report_path), "--png", str(tmp_path / "leg.png")],
+        [sys.executable, "-m", "humanoid_primitives", "evaluate", primitive, "--trials", str(trials), "--seed",
+         str(seed), "--json", str(report_path), "--png", str(png)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
-    report = json.loads(report_path.read_text())
+    return result, json.loads(report_path.read_text()), png
+
+
+def test_closed_loop_evaluation_of_the_shipped_model(tmp_path):
+    """The paper's Fig. 7 test on the shipped model: SVR torques alone drive the leg."""
+    _, report, png = hp_evaluate(tmp_path, "leg_bending", trials=2, seed=3)
     assert [c["intensity"] for c in report["paper_cases"]] == [0.41, 0.92]
     assert report["random"]["n"] == 2 and report["random"]["seed"] == 3
     for case in report["paper_cases"]:
         assert case["error_m"] < 0.02, f"paper case I={case['intensity']}: {case['error_m']:.3f} m"
         assert 0.0 < case["t_prim_s"] < 3.0
     assert {"median_error_m", "p90_error_m", "max_error_m"} <= set(report["random"])
-    assert (tmp_path / "leg.png").stat().st_size > 10_000
+    assert png.stat().st_size > 10_000
 
 
 def test_closed_loop_evaluation_of_the_shipped_inclination(tmp_path):
     """The same test for the trunk: the learned torque alone leans the upper body to the
     intensity's lean, errors reported in rad."""
-    import subprocess
-    import sys
-
-    report_path = tmp_path / "report.json"
-    result = subprocess.run(
-        [sys.executable, "-m", "humanoid_primitives", "evaluate", "inclination", "--trials", "3", "--seed", "5",
-         "--json", str(report_path), "--png", str(tmp_path / "trunk.png")],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert result.returncode == 0, result.stderr
-    report = json.loads(report_path.read_text())
+    result, report, png = hp_evaluate(tmp_path, "inclination", trials=3, seed=5)
     assert report["unit"] == "rad" and report["paper_cases"] == [] and report["random"]["n"] == 3
     assert report["random"]["max_error_rad"] < np.radians(0.5), report["random"]
-    assert "deg" in result.stdout and (tmp_path / "trunk.png").stat().st_size > 10_000
+    assert "deg" in result.stdout and png.stat().st_size > 10_000
