@@ -127,7 +127,7 @@ class WalkPlanner:
         self._steps_issued = 0  # dynamic: steps issued in this walk
         self._arm_offset = 0.0  # where the arm swings have taken the arms (+: the left one forward), in intensity
         self._next_start = 0.0  # dynamic: s, where the next step starts
-        self._last_step: dict | None = None  # dynamic: the step issued last (id, start, duration, arms, started)
+        self._last_step: dict | None = None  # dynamic: the step issued last (id, number, start, duration, arms)
         self._stand_update: str | None = None  # dynamic: the step a stand made the closing one, until answered
 
     @property
@@ -199,7 +199,7 @@ class WalkPlanner:
         last = self._last_step
         if last is None:
             return None
-        due = last["started"] or last["start"] < now + STAND_UPDATE_MARGIN_S
+        due = last["start"] < now + STAND_UPDATE_MARGIN_S  # (so is one that has started)
         if self.steps_completed == 0 and last["number"] == 1 and not due:
             return None
         self.stop_requested = True
@@ -238,9 +238,7 @@ class WalkPlanner:
     # ------------------------------------------------------------------ phases
     def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float,
                start: float | None = None):  # fmt: skip
-        # the walk's number keeps the ids of a walk apart from a former one of the same name
-        # (is_closing_step reads this format)
-        identifier = f"{self.walk_id[:WALK_ID_CHARS]}.{self._walks}-{self.steps_completed}-{role}"
+        identifier = self._identifier(role)
         self._pending[identifier] = role
         self._unanswered[identifier] = None
         self._phase_ids.add(identifier)
@@ -251,6 +249,12 @@ class WalkPlanner:
         if start is not None:
             document["start"] = round(start, 6)
         return ("primitive", json.dumps(document))
+
+    def _identifier(self, role: str) -> str:
+        """The id of the primitive command of ``role`` issued now: the walk's number keeps
+        the ids of a walk apart from a former one of the same name (is_closing_step and
+        issued_for_walk read this format)."""
+        return f"{self.walk_id[:WALK_ID_CHARS]}.{self._walks}-{self.steps_completed}-{role}"
 
     def _enter(self, phase: str) -> None:
         self.phase = phase
@@ -325,15 +329,14 @@ class WalkPlanner:
         number = self._steps_issued
         role, intensity = (CLOSING_ROLE, 0.0) if closing else (f"step{number}", self.intensity)
         out = [self._issue(role, "dynamic_step", side, intensity, self.duration, start)]
-        step_id = json.loads(out[0][1])["id"]
         if self.learned_swing:
             lift_s = dynamic_single_support_s(self.duration) / 2
             out.append(self._issue(f"bending{number}", "leg_bending", side, DYNAMIC_BENDING_INTENSITY, lift_s, start))
         offset = self._arm_offset
         arms = self._arm_swing(f"arms{number}", None if closing else other_side(side), self.duration, start)
-        swing = (json.loads(arms[0][1])["id"], self._arm_offset - offset) if arms else None
-        self._last_step = {"id": step_id, "number": number, "start": start, "duration": round(self.duration, 4),
-                           "arms": swing, "started": False}  # fmt: skip
+        swing = (self._identifier(f"arms{number}"), self._arm_offset - offset) if arms else None
+        self._last_step = {"id": self._identifier(role), "number": number, "start": start,
+                           "duration": round(self.duration, 4), "arms": swing}  # fmt: skip
         return out + arms
 
     def _dynamic_side(self, step: int) -> str:
@@ -388,8 +391,6 @@ class WalkPlanner:
         if identifier == self._stand_update and kind == "accepted" and status.get("op") == "update":
             self._stand_update = None  # it is the closing step now
         if self.gait == "dynamic":
-            if kind == "started" and self._last_step is not None and identifier == self._last_step["id"]:
-                self._last_step["started"] = True
             role = self._pending[identifier] if kind != "finished" else self._pending.pop(identifier)
             return self._on_dynamic_status(role, kind, now)
         if kind != "finished":
