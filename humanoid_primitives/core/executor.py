@@ -138,6 +138,7 @@ class LearnedPrimitive:
             signs = (np.ones(len(indices)), np.ones(len(indices))) if same else (chain.MIRROR_Q, chain.MIRROR_TASK)
             self._signs[side] = signs
             self.target_posture[side] = (signs[0] * reference, signs[0] * amplitudes)
+        self._input = np.empty(len(model.input_names))  # the model's input, written in place every tick
 
     @property
     def duration_range(self) -> tuple[float, float]:
@@ -166,8 +167,8 @@ class LearnedPrimitive:
         q, dq = chain.training_frame(q, dq, state)
         velocity = chain.jacobian(q) @ dq
         joint_sign, task_sign = self._signs[side]
-        prediction = self.model.evaluate(chain.inputs(intensity, speed, joint_sign * q, joint_sign * dq,
-                                                      task_sign * velocity))  # fmt: skip
+        x = chain.inputs(intensity, speed, joint_sign * q, joint_sign * dq, task_sign * velocity, out=self._input)
+        prediction = self.model.evaluate(x)
         return joint_sign * prediction.outputs, prediction.in_domain, prediction.reason, velocity
 
 
