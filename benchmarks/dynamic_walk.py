@@ -6,7 +6,7 @@ one row per walk beside the issue's goal (0.3 m/s) and the paper's pace (two hal
 in 2.3 s).
 
 Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...]
-       [--no-step-adjustment] [--learned-swing] [--figures DIR [--figure-steps 8]]
+       [--no-step-adjustment] [--learned-swing] [--learned-set-down] [--figures DIR [--figure-steps 8]]
 (each walk as step intensity : half-step duration s; a dynamic step of intensity I lands
 I × 0.35 m ahead of the other foot; ``--figures`` also walks the first one
 ``--figure-steps`` half-steps and draws DIR/dynamic_walk_stick.png and
@@ -36,12 +36,12 @@ def command(steps: int, spec: str) -> dict:
     return {"v": 1, "op": "walk", "steps": steps, "gait": "dynamic", "intensity": intensity, "duration": duration}
 
 
-def walk(job: tuple[int, str, bool, bool]) -> tuple[str, LockstepRun, float]:
-    steps, spec, step_adjustment, learned_swing = job
+def walk(job: tuple[int, str, bool, bool, bool]) -> tuple[str, LockstepRun, float]:
+    steps, spec, step_adjustment, learned_swing, learned_set_down = job
     started = time.perf_counter()
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps, step_adjustment=step_adjustment,
-                              learned_swing=learned_swing)  # fmt: skip
+                              learned_swing=learned_swing, learned_set_down=learned_set_down)  # fmt: skip
     return spec, run, time.perf_counter() - started
 
 
@@ -72,12 +72,18 @@ def main() -> None:
     parser.add_argument(
         "--learned-swing", action="store_true", help="the planner's learned_swing on (the learned bending rides)"
     )
+    parser.add_argument(
+        "--learned-set-down",
+        action="store_true",
+        help="the executor's learned_set_down on (the learned stretching sets the foot down)",
+    )
     args = parser.parse_args()
     with Pool(2) as pool:
-        jobs = [(args.steps, spec, args.step_adjustment, args.learned_swing) for spec in args.walks]
+        jobs = [(args.steps, spec, args.step_adjustment, args.learned_swing, args.learned_set_down)
+                for spec in args.walks]  # fmt: skip
         results = pool.map(walk, jobs)
     adjustment = "on" if args.step_adjustment else "off"
-    swing = ", learned swing" if args.learned_swing else ""
+    swing = (", learned swing" if args.learned_swing else "") + (", learned set-down" if args.learned_set_down else "")
     print(f"dynamic walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment}{swing} "
           f"(goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")  # fmt: skip
     print(f"{'I':>5} {'D s':>5} {'step m':>7} {'half-steps':>11} {'outcome':>9} {'distance m':>11} {'drift m':>8} "

@@ -14,7 +14,7 @@ envelope (``benchmarks/dynamic_walk.py``) always starts from, in-process (lockst
 
 Usage: python benchmarks/walk_robustness.py [--steps 20] [--durations 1.0 1.3]
        [--stands 1.0 1.25 ...] [--first 6] [--second 6] [--waits 1.0 1.25 ...]
-       [--stand-times 1.5 1.75 ...]
+       [--stand-times 1.5 1.75 ...] [--learned-set-down]
 """
 
 from __future__ import annotations
@@ -33,20 +33,21 @@ DEFAULT_STAND_TIMES = tuple(1.5 + 0.25 * k for k in range(21))  # s after the wa
 WALK_COMMAND_S = 1.5  # s after the reset (walk_in_process's default standing time)
 
 
-def walk_from(job: tuple[float, float, int]) -> tuple[float, float, int, bool]:
+def walk_from(job: tuple[float, float, int, bool]) -> tuple[float, float, int, bool]:
     """One walk of ``steps`` half-steps of ``duration`` s sent ``stand`` s after the reset:
     (stand, duration, half-steps completed, fell)."""
-    stand, duration, steps = job
+    stand, duration, steps, set_down = job
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         run = walk_in_process(sim, {"v": 1, "op": "walk", "steps": steps, "duration": duration}, stand_s=stand,
-                              timeout_s=stand + 10.0 + 2.0 * steps * duration, after_s=2.0)  # fmt: skip
+                              timeout_s=stand + 10.0 + 2.0 * steps * duration, after_s=2.0,
+                              learned_set_down=set_down)  # fmt: skip
     return stand, duration, run.summary["steps_completed"], run.record.fallen
 
 
-def walk_twice(job: tuple[float, int, int]) -> tuple[float, str, bool]:
+def walk_twice(job: tuple[float, int, int, bool]) -> tuple[float, str, bool]:
     """``first`` half-steps, then ``second`` more ``wait`` s after the first walk ended:
     (wait, how the second walk ended, fell)."""
-    wait, first, second = job
+    wait, first, second, set_down = job
     ended: dict[str, float] = {}
 
     def then_again(state, record):
@@ -61,16 +62,17 @@ def walk_twice(job: tuple[float, int, int]) -> tuple[float, str, bool]:
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         after_s = wait + 2.0 * second + 5.0  # the run goes on this long after the first walk's end
         run = walk_in_process(sim, {"v": 1, "op": "walk", "id": "first", "steps": first}, on_tick=then_again,
-                              timeout_s=10.0 + 2.5 * (first + second) + wait, after_s=after_s)  # fmt: skip
+                              timeout_s=10.0 + 2.5 * (first + second) + wait, after_s=after_s,
+                              learned_set_down=set_down)  # fmt: skip
     end = next((s["status"] for s in run.record.walk_statuses if s["id"] == "second"
                 and s["status"] in ("finished", "stopped", "aborted")), "not ended")  # fmt: skip
     return wait, end, run.record.fallen
 
 
-def walk_and_stand(job: tuple[float, int, int]) -> tuple[float, bool, str, str]:
+def walk_and_stand(job: tuple[float, int, int, bool]) -> tuple[float, bool, str, str]:
     """A walk of ``steps`` half-steps, ``stand`` at ``at`` s after the walk command, then
     ``second`` more 1 s after it stopped: (at, fell, how the first ended, how the second did)."""
-    at, steps, second = job
+    at, steps, second, set_down = job
     ended: dict[str, float] = {}
     stand_sent = []
 
@@ -89,7 +91,7 @@ def walk_and_stand(job: tuple[float, int, int]) -> tuple[float, bool, str, str]:
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         run = walk_in_process(sim, {"v": 1, "op": "walk", "id": "first", "steps": steps}, on_tick=stand_then_again,
                               stand_s=WALK_COMMAND_S, timeout_s=WALK_COMMAND_S + at + 2.0 * second + 12.0,
-                              after_s=2.0 * second + 8.0)  # fmt: skip
+                              after_s=2.0 * second + 8.0, learned_set_down=set_down)  # fmt: skip
 
     def end(identifier: str) -> str:
         statuses = run.record.walk_statuses
@@ -109,12 +111,15 @@ def main() -> None:
     parser.add_argument("--waits", type=float, nargs="+", default=list(DEFAULT_WAITS), help="s between the walks")
     parser.add_argument("--stand-times", type=float, nargs="+", default=list(DEFAULT_STAND_TIMES),
                         help="s after the walk command")  # fmt: skip
+    parser.add_argument("--learned-set-down", action="store_true", help="the executor's learned_set_down on")
     args = parser.parse_args()
+    set_down = args.learned_set_down
     with Pool(2) as pool:
-        starts = pool.map(walk_from, [(s, d, args.steps) for d in args.durations for s in args.stands])
-        seconds = pool.map(walk_twice, [(w, args.first, args.second) for w in args.waits])
-        stands = pool.map(walk_and_stand, [(t, args.steps, args.second) for t in args.stand_times])
-    print(f"dynamic walk (I = 1.0) in-process: {args.steps} half-steps from {len(args.stands)} start times")
+        starts = pool.map(walk_from, [(s, d, args.steps, set_down) for d in args.durations for s in args.stands])
+        seconds = pool.map(walk_twice, [(w, args.first, args.second, set_down) for w in args.waits])
+        stands = pool.map(walk_and_stand, [(t, args.steps, args.second, set_down) for t in args.stand_times])
+    learned = ", learned set-down" if set_down else ""
+    print(f"dynamic walk (I = 1.0{learned}) in-process: {args.steps} half-steps from {len(args.stands)} start times")
     print("  D s   fell   of   fell at (start s: half-steps completed)")
     for duration in args.durations:
         runs = [r for r in starts if r[1] == duration]

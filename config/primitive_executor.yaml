@@ -13,6 +13,7 @@ primitive_executor:
                                   # measured round trips are 2-5 ms; standing holds with up to 5 ms of constant delay)
     hold_refresh_ticks: 10        # ticks between refreshes of the static-equilibrium torque
     step_adjustment: true         # the dynamic walk moves a flying foot's foothold to catch a push (false: as planned)
+    learned_set_down: false       # true: the learned leg stretching sets each dynamic step of 0.2 m or more down
     diagnostics_period: 1.0       # s between /executor_diagnostics messages; 0 disables
     urdf_path: ""                 # empty: the package's urdf/humanoid.urdf
     spin_executor: single_threaded  # or events (rclpy.experimental.EventsExecutor)

@@ -50,6 +50,7 @@ def walk_in_process(
     use_learned: bool = True,
     learned_swing: bool = False,
     step_adjustment: bool = True,
+    learned_set_down: bool = False,
     sample_every: int = 0,
     on_tick: Callable[[SimState, WalkRecord], list[dict]] | None = None,
 ) -> LockstepRun:
@@ -57,12 +58,13 @@ def walk_in_process(
     command ``walk`` (a /walk_commands document) and run until the walk ends (then
     ``after_s`` more), the robot falls, or ``timeout_s`` of sim time. ``on_tick`` may
     return more /walk_commands documents to send (e.g. a ``set`` after some steps).
-    ``use_learned``, ``step_adjustment``, ``learned_swing``: as the executor's and the
-    planner's parameters."""
+    ``use_learned``, ``step_adjustment``, ``learned_set_down``, ``learned_swing``: as the
+    executor's and the planner's parameters."""
     model = sim.model
     learned = load_learned() if use_learned else []
     core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step,
-                        feedback_delay=FEEDBACK_DELAY_S, step_adjustment=step_adjustment)  # fmt: skip
+                        feedback_delay=FEEDBACK_DELAY_S, step_adjustment=step_adjustment,
+                        learned_set_down=learned_set_down)  # fmt: skip
     try:
         return _run(
             sim,

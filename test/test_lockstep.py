@@ -22,8 +22,29 @@ def test_four_dynamic_half_steps_walk_at_the_pace_of_the_goal():
     assert summary["duration_s"] == 6.0, "the first step 1 s after the command, then one a second, and the closing"
     assert summary["step_length_m"] > 0.3, "of the four steps (the closing one is half of one)"
     assert abs(summary["lateral_drift_m"]) < 0.06
+    assert summary["learned_torque_share"] == 0.0, "by default the dynamic gait's legs are the reflex's"
     *_, (_, front_x, _), (side, closing_x, closing) = touchdowns(run.record.primitive_statuses)
     assert closing and side == "left" and abs(closing_x - front_x) < 0.1, "the feet side by side again (not 0.35 m)"
+
+
+def test_the_learned_stretching_sets_the_dynamic_steps_down():
+    """With ``learned_set_down`` the learned leg stretching drives each 0.35 m step's hip
+    roll, hip pitch and knee from mid-swing to touchdown: the walk finishes, a share of
+    the torque is learned (none without), the steps' results count its ticks, and the
+    closing step (feet side by side) is the reflex's."""
+    walk = {"v": 1, "op": "walk", "steps": 4, "gait": "dynamic"}
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        run = walk_in_process(sim, walk, timeout_s=20.0, learned_set_down=True)
+    summary = run.summary
+    assert summary["outcome"] == "finished" and not summary["fell"], summary
+    assert summary["steps_completed"] == 4
+    assert summary["learned_torque_share"] > 0.01, summary["torque_shares"]
+    statuses = run.record.primitive_statuses
+    set_downs = [s["result"].get("learned_set_down") for s in statuses if "touchdown_s" in s.get("result", {})]
+    assert len(set_downs) == 5, "four steps and the closing one"
+    assert all(d is not None and d["ticks"] > 200 and d["fallback_share"] < 0.5 for d in set_downs[:4]), set_downs
+    assert set_downs[4] is None, "the closing step is set down by the reflex"
+    assert summary["step_length_m"] > 0.25, "the model's target is 16.5 cm ahead of the hip: somewhat short of 0.35 m"
 
 
 @pytest.mark.slow

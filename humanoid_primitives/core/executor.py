@@ -37,9 +37,11 @@ Torque laws:
   inclination from ``[I, S, q, q̇]`` of the lumbar joint, which leans the upper body (the
   kinematic inclination's hips and ankles are the reflex's on the ground; with the pelvis
   held they do not move); these replace the other laws on those joints, and on the
-  ground a swing leg's remaining joints keep the foot flat where it is. On the ground the
-  stretching is the reflex's placement of the foot (its learned target is a point in the
-  air; the walk's swing ends at touchdown). When an input is outside the training domain,
+  ground a swing leg's remaining joints keep the foot flat where it is. On the ground a
+  ``leg_stretching`` command is the reflex's placement of the foot (its learned target is
+  a point in the pelvis frame; the walk's swing ends at touchdown); with
+  ``learned_set_down`` the learned stretching sets each dynamic step of 0.2 m or more
+  down from mid-swing (:meth:`ExecutorCore._learned_set_down`). When an input is outside the training domain,
   that tick uses the documented **fallback**: with a held pelvis the hold law towards the
   chain's posture that defines the intensity's target, on the ground the balance reflex's
   own torques on those joints (status ``fallback`` once per primitive, and the share of
@@ -100,6 +102,9 @@ from humanoid_primitives.core.robot_model import SIDES, RobotModel
 from humanoid_primitives.core.simulator import SimState
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 
+SET_DOWN_INTENSITY = 1.0  # the learned stretching's, setting a dynamic step's foot down (learned_set_down):
+# its ankle target is then 16.5 cm ahead of the hip, at the sole's height in the walk's crouch
+SET_DOWN_MIN_STEP_M = 0.2  # shorter dynamic steps (and the closing one) are set down by the reflex
 SETTLED_TASK_SPEED = 0.02  # m/s (the ankle), rad/s (the trunk): a learned primitive has arrived
 LEARNED_TIMEOUT_FACTOR = 3.0
 CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
@@ -172,6 +177,23 @@ class LearnedPrimitive:
         return joint_sign * prediction.outputs, prediction.in_domain, prediction.reason, velocity
 
 
+@dataclass
+class _LearnedSetDown:
+    """A dynamic step's set-down driven by the learned leg stretching (``key``: the
+    step's command id) and its ticks so far."""
+
+    key: str
+    side: str
+    intensity: float
+    speed: float
+    ticks: int = 0
+    fallback_ticks: int = 0
+
+    def result(self) -> dict:
+        return {"intensity": self.intensity, "ticks": self.ticks,
+                "fallback_share": round(self.fallback_ticks / max(self.ticks, 1), 4)}  # fmt: skip
+
+
 @dataclass(frozen=True)
 class _LearnedHold:
     """A finished learned inclination whose model goes on holding its lean."""
@@ -223,6 +245,8 @@ class ExecutorCore:
     hold law compensates gravity only.
     ``step_adjustment``: the dynamic walk moves a flying foot's foothold to catch a
     push (:meth:`WalkReflex.adjust_step`).
+    ``learned_set_down``: the learned leg stretching sets a dynamic step's foot down
+    (:meth:`_learned_set_down`; without its model: the reflex).
     """
 
     def __init__(
@@ -235,6 +259,7 @@ class ExecutorCore:
         hold_refresh_ticks: int = 10,
         feedback_delay: float = 0.0,
         step_adjustment: bool = True,
+        learned_set_down: bool = False,
     ) -> None:
         if not (isinstance(hold_refresh_ticks, int) and hold_refresh_ticks >= 1):
             raise ValueError(f"hold_refresh_ticks must be a positive integer, got {hold_refresh_ticks!r}")
@@ -245,6 +270,7 @@ class ExecutorCore:
         self.hold_refresh_ticks = hold_refresh_ticks
         self.feedback_delay = feedback_delay
         self.step_adjustment = bool(step_adjustment)
+        self.learned_set_down = bool(learned_set_down)
         self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
         self._fixed = self.dynamics if fixed_base else RigidBodyDynamics(model, fixed_base=True)
         self.learned: dict[str, LearnedPrimitive] = {}
@@ -272,6 +298,8 @@ class ExecutorCore:
         self._walk_started = False
         self._planned_landing: dict[str, np.ndarray] = {}  # side -> (3,) m, where a stretching foot is sent
         self._held_lean: _LearnedHold | None = None  # the trunk's lean, held by its model after it finished
+        self._set_down: _LearnedSetDown | None = None  # the last dynamic step set down by the learned stretching
+        self._set_down_tick: tuple[str, float, bool] | None = None  # this tick's: side, Σ|τ| N·m, in domain
         self._leg_joints = np.concatenate([self.walk.balance.legs[s].indices for s in SIDES]) if self.walk else []
 
     @property
@@ -531,8 +559,16 @@ class ExecutorCore:
             kp, kd = self.controller.gains(())
             tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
         else:
+            self._set_down_tick = None
             tau = self._walk_torques(state, q_ref, refresh)
         learned_sum = fallback_sum = learned_on_legs = 0.0
+        if self._set_down_tick is not None:
+            _, applied, in_domain = self._set_down_tick
+            learned_on_legs += applied
+            if in_domain:
+                learned_sum += applied
+            else:
+                fallback_sum += applied
         held = self._held_lean  # (an inclination finishing this tick holds its lean from the next one)
         for run in list(self.runs.values()):
             if not run.started or run.command.id not in self.runs:
@@ -603,25 +639,66 @@ class ExecutorCore:
             balance.update_wrenches(state, target)
             walk.adjust_step(t, state)
         q_ref = balance.reference(state, target, q_ref)
-        for run in self.runs.values():  # a learned swing: its other joints keep the foot flat where it is
-            swinging = walk.swing is not None and walk.swing[0] == run.command.side
-            if run.started and run.learned and run.in_domain and swinging:
-                leg = balance.legs[run.command.side]
-                ankle = balance.ankle(run.command.side, state)
-                rotation = rotation_matrix(state.base_orientation)
-                flat = leg.solve(state.base_position, rotation, ankle, np.eye(3))
-                others = ~np.isin(leg.indices, run.joints)
-                q_ref[leg.indices[others]] = flat[others]
-        dq_ref = self._reference_velocity(q_ref, {side: self._reference_source(side, target) for side in SIDES})
-        return balance.torques(state, target, q_ref, dq_ref)
+        set_down = self._learned_set_down(state)
+        swinging = "" if walk.swing is None else walk.swing[0]  # (the trunk's side is None)
+        learned_swing = {run.command.side: run.joints for run in self.runs.values()
+                         if run.started and run.learned and run.in_domain and run.command.side == swinging}  # fmt: skip
+        if set_down is not None and set_down[2] is not None:
+            learned_swing[set_down[0]] = set_down[1]
+        for side, joints in learned_swing.items():  # a learned swing: its other joints keep the foot flat where it is
+            leg = balance.legs[side]
+            rotation = rotation_matrix(state.base_orientation)
+            flat = leg.solve(state.base_position, rotation, balance.ankle(side, state), np.eye(3))
+            others = ~np.isin(leg.indices, joints)
+            q_ref[leg.indices[others]] = flat[others]
+        sources = {side: self._reference_source(side, target, side in learned_swing) for side in SIDES}
+        tau = balance.torques(state, target, q_ref, self._reference_velocity(q_ref, sources))
+        if set_down is not None:
+            side, joints, torques = set_down
+            if torques is not None:
+                tau[joints] = torques
+            self._set_down_tick = (side, float(np.abs(tau[joints]).sum()), torques is not None)
+        return tau
 
-    def _reference_source(self, side: str, target) -> tuple:
-        """What a leg's reference comes from this tick (support, swing phase, learned)."""
+    def _learned_set_down(self, state: SimState) -> tuple[str, np.ndarray, np.ndarray] | None:
+        """With ``learned_set_down``, a dynamic step's swing foot is set down by the learned
+        leg stretching from mid-swing (the reflex lifts it): the model drives hip roll, hip
+        pitch and knee at intensity :data:`SET_DOWN_INTENSITY` and the speed of the
+        set-down's duration, until the foot lands or the set-down's time is up (then the
+        reflex's path reaches down, from the foothold); steps shorter than
+        :data:`SET_DOWN_MIN_STEP_M` (a closing step) are the reflex's (the model's target
+        would make them longer). The foot lands where the model
+        takes it; the walk re-plans from there. (side, joints, torques) while it runs,
+        torques None on a fallback tick (an input outside the training domain: the
+        reflex's torques); None when the reflex sets the foot down."""
+        walk, learned = self.walk, self.learned.get("leg_stretching")
+        swing, key = walk.swing, walk.swing_key
+        if not self.learned_set_down or learned is None or swing is None or swing[1] != "stretching" or key is None:
+            return None
+        side, path, step = swing[0], swing[2], self.runs.get(key)
+        length_m = 0.0 if step is None else step.instance.activation.intensity * DYNAMIC_STEP_LENGTH_PER_INTENSITY_M
+        leg_taken = any(run.started and run.learned and run.command.side == side for run in self.runs.values())
+        if length_m < SET_DOWN_MIN_STEP_M or leg_taken or state.time_s >= path.t0 + path.duration:
+            return None
+        if self._set_down is None or self._set_down.key != key:
+            low, high = learned.speed_range
+            speed = min(max(speed_from_duration(path.duration), low), high)
+            self._set_down = _LearnedSetDown(key, side, SET_DOWN_INTENSITY, round(speed, 4))
+        record = self._set_down
+        joints = learned.chains[side].indices
+        torques, in_domain, _, _ = learned.evaluate(side, record.intensity, record.speed, state.q[joints],
+                                                    state.dq[joints], state)  # fmt: skip
+        record.ticks += 1
+        record.fallback_ticks += not in_domain
+        return side, joints, torques if in_domain else None
+
+    def _reference_source(self, side: str, target, learned: bool) -> tuple:
+        """What a leg's reference comes from this tick (support, swing phase, ``learned``:
+        a learned model drives it)."""
         if side in target.support:
             return ("support",)
         swing = self.walk.swing
         phase = swing[1] if swing is not None and swing[0] == side else None
-        learned = any(r.started and r.learned and r.in_domain and r.command.side == side for r in self.runs.values())
         return ("swing", phase, id(swing[2]) if swing is not None else None, learned)
 
     def _dynamic_step_blocked(self, run: _Run) -> bool:
@@ -676,6 +753,8 @@ class ExecutorCore:
         error = walk.landing_error_m(run.command.id)
         run.landing = {**self._touchdown(run.command.side), "landing_error_m": round(error, 5),
                        "step_adjustment_m": walk.step_adjustment.round(4).tolist()}  # fmt: skip
+        if self._set_down is not None and self._set_down.key == run.command.id:
+            run.landing["learned_set_down"] = self._set_down.result()
         if error > LANDING_TOLERANCE_M:
             self._end(run, "aborted", reason=f"landed {error:.3f} m from its foothold (over {LANDING_TOLERANCE_M:g} m)",
                       result=run.landing)  # fmt: skip
@@ -848,6 +927,7 @@ class ExecutorCore:
         self._end_all("the simulation was reset")
         self.hold_posture = None
         self._held_lean = None
+        self._set_down = None
         if self._reference_velocity is not None:
             self._reference_velocity.reset()
         self._walk_started = False  # the walk reflex starts again from the new standing state

@@ -70,13 +70,15 @@ class ExecutorNode(Node):
         if not 0 <= delay <= 0.05:
             raise ValueError(f"parameter feedback_delay must be in [0, 0.05] s, got {delay}")
         step_adjustment = typed_parameter(self, "step_adjustment", True, bool)
+        learned_set_down = typed_parameter(self, "learned_set_down", False, bool)
         diagnostics_period = typed_parameter(self, "diagnostics_period", 1.0, float)
         urdf_path = typed_parameter(self, "urdf_path", "", str)
 
         model = RobotModel.load(urdf_path or None)
         learned = load_learned(model_paths) if use_learned else []
         library = PrimitiveLibrary.load(model=model)
-        self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay, step_adjustment)
+        self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay, step_adjustment,
+                                 learned_set_down)  # fmt: skip
         self.sync = messages.LatestBaseSynchronizer(model.joint_names)
         self._joint_names = list(model.joint_names)
 
