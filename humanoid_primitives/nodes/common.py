@@ -112,10 +112,13 @@ class FixedRateLoop:
             deadline = self.timer.next_deadline()
             try:
                 self._run_callbacks(executor, deadline)
-            except (RCLError, ExternalShutdownException):
+            except (RuntimeError, ExternalShutdownException):  # (RCLError is a RuntimeError)
                 if context.ok():
                     raise
-                return  # shut down (SIGTERM, Ctrl-C) while waiting
+                # shut down (SIGTERM, Ctrl-C) while waiting; a message taken as the context
+                # went down raised a plain RuntimeError ("Unable to convert call argument '0'
+                # to Python object", seen once at the end of a launched realtime walk)
+                return
 
     def _run_callbacks(self, executor, deadline: float) -> None:
         """Ready callbacks until ``deadline``, and one even when it has passed: a loop
