@@ -430,3 +430,27 @@ def malformed_push(draw):
 def test_generated_malformed_pushes_are_rejected(text):
     with pytest.raises(protocol.ProtocolError):
         protocol.parse_push_command(text)
+
+
+def test_an_abort_mid_arm_swing_leaves_the_arms_where_its_path_was():
+    """An aborted walk cancels its arm swing mid-way: the executor holds the arms where the
+    swing's minimum-jerk path was, so the next walk's closing swing brings them back from
+    there (not from where the whole swing would have taken them)."""
+    planner = WalkPlanner("left")
+    step = statuses(planner.command('{"v": 1, "op": "walk", "id": "w1", "gait": "dynamic"}', 0.0), "primitive")[0]
+    arms = next(c for c in statuses(planner.on_status({"id": step["id"], "status": "started"}, 1.0), "primitive")
+                if c["primitive"] == "arm_swing")  # fmt: skip
+    assert (arms["side"], arms["intensity"], arms["start"], arms["duration"]) == ("left", 1.0, 2.0, 1.0)
+    out = planner.on_status({"id": step["id"], "status": "aborted", "reason": "landed off"}, 2.5)
+    assert ("primitive", CANCEL_ALL) in out and statuses(out, "walk")[-1]["status"] == "aborted"
+    # the first step's swing (the right arm forward, 1.0 to 2.0 s) was done, the second's
+    # (back to standing, from 2.0 s) half-way (s(0.5) = 0.5): the right arm half forward
+    walk = '{"v": 1, "op": "walk", "id": "w2", "gait": "dynamic", "steps": 1}'
+    first = {c["primitive"]: c for c in statuses(planner.command(walk, 10.0), "primitive")}
+    assert (first["arm_swing"]["side"], first["arm_swing"]["intensity"]) == ("right", 0.5), (
+        "the first step's swing: to the right arm's extreme from half-way"
+    )
+    started = planner.on_status({"id": first["dynamic_step"]["id"], "status": "started"}, 11.0)
+    closing = {c["primitive"]: c for c in statuses(started, "primitive")}
+    assert closing["dynamic_step"]["intensity"] == 0.0
+    assert (closing["arm_swing"]["side"], closing["arm_swing"]["intensity"]) == ("left", 1.0), "back to standing"

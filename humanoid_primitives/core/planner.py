@@ -49,7 +49,10 @@ Each half-step's ``arm_swing`` swings the arm on the swing leg's other side forw
 step intensity (and the other arm back) from where the arms are: the arms go between the
 standing posture and one side's extreme (a swing about the standing posture, tried, made
 the 0.9 s dynamic walk fall after 10 half-steps). The closing phase of both gaits brings
-them back to the standing posture.
+them back to the standing posture. A walk that ends by cancelling everything (aborted, or
+a ``stand`` that cancels) leaves an arm swing where its minimum-jerk path was: the planner
+counts the part done by then, and the next walk's first swing goes to its extreme from
+there.
 
 Parameters are read when a primitive is issued, so a ``set`` applies from the next
 primitive on without stopping (dynamic: from the next step issued, the one after the
@@ -70,6 +73,7 @@ import json
 
 from humanoid_primitives.core import protocol
 from humanoid_primitives.core.balance import dynamic_single_support_s
+from humanoid_primitives.core.primitives import Activation
 from humanoid_primitives.core.robot_model import SIDES, other_side
 
 DOUBLE_SUPPORT_SHARE = 0.6
@@ -126,6 +130,8 @@ class WalkPlanner:
         self._stretching = False
         self._steps_issued = 0  # dynamic: steps issued in this walk
         self._arm_offset = 0.0  # where the arm swings have taken the arms (+: the left one forward), in intensity
+        self._arm_swings: dict[str, list] = {}  # id -> [start s (None until accepted), duration s, signed intensity]
+        self._first_arm_swing = True  # the walk's first arm swing is still to come
         self._next_start = 0.0  # dynamic: s, where the next step starts
         self._last_step: dict | None = None  # dynamic: the step issued last (id, number, start, duration, arms)
         self._stand_update: str | None = None  # dynamic: the step a stand made the closing one, until answered
@@ -162,6 +168,9 @@ class WalkPlanner:
             self.duration = command.duration or protocol.DEFAULT_HALF_STEP_DURATION_S[self.gait]
             self.swing_side = self.first_swing
             self.stop_requested = False
+            self._arm_swings = {key: swing for key, swing in self._arm_swings.items()  # (a former walk's, still going)
+                                if swing[0] is not None and swing[0] + swing[1] > now}  # fmt: skip
+            self._first_arm_swing = True
             out = [("walk", self._status("accepted", now, steps=self.steps_planned, gait=self.gait))]
             out += [("walk", self._status("started", now, intensity=self.intensity, duration=self.duration))]
             if self.gait == "dynamic":
@@ -188,8 +197,7 @@ class WalkPlanner:
             if closing is not None:  # the walk ends when that step has finished
                 return out + closing
         # stand: everything ends now; the executor holds the posture it is in
-        out.append(("primitive", CANCEL_ALL))
-        return out + self._end("stopped", now)
+        return out + self._cancel_all(now) + self._end("stopped", now)
 
     def _stand_dynamic(self, now: float) -> list[tuple[str, str]] | None:
         """A ``stand`` in the dynamic walk: the step issued last and not yet started becomes
@@ -216,6 +224,7 @@ class WalkPlanner:
             arms_id, swung = last["arms"]
             self._pending.pop(arms_id, None)
             self._unanswered.pop(arms_id, None)
+            self._arm_swings.pop(arms_id, None)
             self._arm_offset -= swung
             out.append(("primitive", json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "id": arms_id})))
         return out + self._arm_swing(f"arms{last['number']}-stand", None, last["duration"], last["start"])
@@ -231,9 +240,19 @@ class WalkPlanner:
         self._stand_update = None
         return out
 
+    def _cancel_all(self, now: float) -> list[tuple[str, str]]:
+        """Cancel everything the executor runs. An arm swing cut short leaves the arms where
+        its minimum-jerk path was at ``now`` (one not started: where they were), so the
+        arm offset takes only the part of each swing done by then."""
+        for start, duration, amount in self._arm_swings.values():
+            done = 0.0 if start is None else float(Activation(start, duration, 1.0).evaluate(now)[0])
+            self._arm_offset -= amount * (1.0 - done)
+        self._arm_swings.clear()
+        return [("primitive", CANCEL_ALL)]
+
     def _abort(self, now: float, reason: str) -> list[tuple[str, str]]:
         """Everything the executor runs is cancelled and the walk ends ``aborted``."""
-        return [("primitive", CANCEL_ALL), *self._end("aborted", now, reason=reason)]
+        return [*self._cancel_all(now), *self._end("aborted", now, reason=reason)]
 
     # ------------------------------------------------------------------ phases
     def _issue(self, role: str, primitive: str, side: str | None, intensity: float, duration: float,
@@ -297,17 +316,21 @@ class WalkPlanner:
     def _arm_swing(self, role: str, forward: str | None, duration: float, start: float | None = None):
         """The ``arm_swing`` (a list of at most one command) that swings the ``forward``
         side's arm forward by the step intensity and the other arm back, from where the
-        arms are; ``forward`` None: back to the standing posture (nothing when they are
+        arms are (a walk's first swing: to that extreme, from wherever an aborted walk left
+        them); ``forward`` None: back to the standing posture (nothing when they are
         there)."""
-        if forward is None:
-            side, intensity = ("right" if self._arm_offset > 0 else "left"), abs(self._arm_offset)
-        else:
-            side, intensity = forward, self.intensity
-        intensity = round(min(intensity, 1.0), 4)
+        forward_sign = 0.0 if forward is None else (1.0 if forward == "left" else -1.0)
+        target = forward_sign * self.intensity + (0.0 if forward is None or self._first_arm_swing else self._arm_offset)
+        self._first_arm_swing = self._first_arm_swing and forward is None
+        change = min(max(target - self._arm_offset, -1.0), 1.0)
+        side, intensity = ("left" if change > 0 else "right"), round(abs(change), 4)
         if intensity == 0.0:
             return []
-        self._arm_offset += intensity if side == "left" else -intensity
-        return [self._issue(role, "arm_swing", side, intensity, duration, start)]
+        amount = intensity if side == "left" else -intensity
+        self._arm_offset += amount
+        command = self._issue(role, "arm_swing", side, intensity, duration, start)
+        self._arm_swings[self._identifier(role)] = [start, duration, amount]
+        return [command]
 
     def _closing(self) -> list[tuple[str, str]]:
         self._enter("closing")
@@ -382,9 +405,15 @@ class WalkPlanner:
             return []
         self._unanswered.pop(identifier, None)  # any status of a command answers it
         kind = status.get("status")
+        swing = self._arm_swings.get(identifier)
+        start = status.get("start")
+        if swing is not None and kind == "accepted" and swing[0] is None and type(start) in (int, float):
+            swing[0] = float(start)  # (the quasi-static walk's arm swings start when the executor takes them)
+        if swing is not None and kind == "finished":
+            del self._arm_swings[identifier]
         if kind == "rejected" and identifier == self._stand_update:  # too late to make it the closing step
             self._stand_update = None
-            return [("primitive", CANCEL_ALL), *self._end("stopped", now)]
+            return [*self._cancel_all(now), *self._end("stopped", now)]
         if kind in ("rejected", "aborted"):
             reason = f"{identifier} {kind}: {status.get('field', '')} {status.get('reason', '')}".strip()
             return self._abort(now, reason)
