@@ -8,7 +8,7 @@ status; at the default 1.0 s half-steps single support lasts 0.7 s). A trial cou
 caught when the walk finishes every half-step without a fall.
 
 Usage: python benchmarks/push_recovery.py [--forces 50 100 150 200] [--directions=+x,-x,+y,-y]
-       [--phases 0.1 0.3 0.5] [--steps 10] [--push-s 0.1]
+       [--phases 0.1 0.3 0.5] [--steps 10] [--push-s 0.1] [--learned-set-down]
 (``+y`` pushes to the left: the fifth half-step swings the left foot, so +y pushes
 towards the flying foot's side and −y towards the support foot's.)
 """
@@ -29,7 +29,7 @@ DIRECTIONS = {"+x": (1, 0), "-x": (-1, 0), "+y": (0, 1), "-y": (0, -1)}
 
 
 def trial(job: tuple) -> tuple:
-    force_n, direction, phase_s, adjust, steps, push_s = job
+    force_n, direction, phase_s, adjust, steps, push_s, set_down = job
     force = np.array([*DIRECTIONS[direction], 0.0]) * force_n
     push = {"at_s": None, "read": 0, "steps": 0}  # the push's sim time once its half-step has started
     with HumanoidSim(SimConfig.from_yaml()) as sim:
@@ -46,7 +46,8 @@ def trial(job: tuple) -> tuple:
             return []
 
         walk = {"v": 1, "op": "walk", "steps": steps}
-        run = walk_in_process(sim, walk, timeout_s=10.0 + 2.0 * steps, step_adjustment=adjust, on_tick=on_tick)
+        run = walk_in_process(sim, walk, timeout_s=10.0 + 2.0 * steps, step_adjustment=adjust, on_tick=on_tick,
+                              learned_set_down=set_down)  # fmt: skip
     summary = run.summary
     caught = summary["steps_completed"] == steps and not summary["fell"]
     adjustments = [
@@ -64,16 +65,19 @@ def main() -> None:
     parser.add_argument("--phases", type=float, nargs="+", default=[0.1, 0.3, 0.5], help="s into the half-step")
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--push-s", type=float, default=0.1)
+    parser.add_argument("--learned-set-down", action="store_true", help="the executor's learned_set_down on")
     args = parser.parse_args()
     args.directions = args.directions.split(",")  # (one argument: "-x" alone would read as an option)
     unknown = sorted(set(args.directions) - set(DIRECTIONS))
     if unknown:
         parser.error(f"unknown directions {unknown}; choose from {', '.join(DIRECTIONS)}")
     grid = itertools.product(args.directions, args.forces, args.phases, (True, False))
-    jobs = [(force, direction, phase, adjust, args.steps, args.push_s) for direction, force, phase, adjust in grid]
+    jobs = [(force, direction, phase, adjust, args.steps, args.push_s, args.learned_set_down)
+            for direction, force, phase, adjust in grid]  # fmt: skip
     with Pool(2) as pool:
         results = {job: rest for job, *rest in pool.imap(trial, jobs)}
-    print(f"push on the pelvis for {args.push_s:g} s in half-step {PUSHED_STEP} of {args.steps}; "
+    learned = " (learned set-down)" if args.learned_set_down else ""
+    print(f"push on the pelvis for {args.push_s:g} s in half-step {PUSHED_STEP} of {args.steps}{learned}; "
           f"cell: half-steps completed (* = all, no fall), step adjustment on | off")  # fmt: skip
     header = "".join(f"{f'{phase:g} s':>14}" for phase in args.phases)
     print(f"{'push':>12}{header}")
@@ -83,7 +87,8 @@ def main() -> None:
         for phase in args.phases:
             cell = []
             for adjust in (True, False):
-                ok, completed, _ = results[(force, direction, phase, adjust, args.steps, args.push_s)]
+                ok, completed, _ = results[(force, direction, phase, adjust, args.steps, args.push_s,
+                                            args.learned_set_down)]  # fmt: skip
                 caught[adjust] += ok
                 cell.append(f"{completed}{'*' if ok else ''}")
             cells.append(f"{' | '.join(cell):>14}")

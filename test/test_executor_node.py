@@ -309,11 +309,9 @@ def test_the_planner_refuses_a_walk_while_no_executor_listens(ros_context):
 def test_learned_set_down_is_a_parameter_off_by_default(ros_context):
     """``learned_set_down`` (the learned stretching sets the dynamic steps down) reaches the
     executor core; by default the reflex sets the feet down."""
-    default = ExecutorNode(context=ros_context)
-    chosen = ExecutorNode(context=ros_context, parameter_overrides=overrides(learned_set_down=True))
-    try:
-        assert default.core.learned_set_down is False
-        assert chosen.core.learned_set_down is True
-    finally:
-        default.destroy_node()
-        chosen.destroy_node()
+    for chosen, expected in (({}, False), ({"learned_set_down": True}, True)):
+        node = ExecutorNode(context=ros_context, parameter_overrides=overrides(**chosen))
+        try:
+            assert node.core.learned_set_down is expected
+        finally:
+            node.destroy_node()

@@ -103,7 +103,7 @@ def test_a_change_of_step_mid_walk_is_followed():
     assert len(steps) == 6
 
 
-def _pushed_walk(force_n, at_s: float, step_adjustment: bool):
+def _pushed_walk(force_n, at_s: float, step_adjustment: bool, learned_set_down: bool = False):
     """Seven dynamic half-steps, the pelvis pushed for 0.1 s at ``at_s``."""
     with HumanoidSim(SimConfig.from_yaml()) as sim:
 
@@ -113,7 +113,8 @@ def _pushed_walk(force_n, at_s: float, step_adjustment: bool):
             return []
 
         walk = {"v": 1, "op": "walk", "steps": 7}
-        return walk_in_process(sim, walk, timeout_s=25.0, step_adjustment=step_adjustment, on_tick=push)
+        return walk_in_process(sim, walk, timeout_s=25.0, step_adjustment=step_adjustment, on_tick=push,
+                               learned_set_down=learned_set_down)  # fmt: skip
 
 
 def test_a_push_is_caught_by_moving_the_flying_foot():
@@ -129,3 +130,17 @@ def test_a_push_is_caught_by_moving_the_flying_foot():
     assert fifth["result"]["step_adjustment_m"][1] > 0.05, fifth
     assert fifth["result"]["landing_error_m"] < 0.05, "it lands where the adjustment sent it"
     assert _pushed_walk(force, at_s, step_adjustment=False).summary["steps_completed"] != 7
+
+
+def test_a_push_hands_the_learned_set_down_back_to_the_reflex():
+    """The learned stretching ignores the foothold: once a push is detected the reflex sets
+    the foot down where the step adjustment sends it (without the hand-back this push
+    ended the walk), and the steps before and after are the model's again."""
+    caught = _pushed_walk((0.0, 100.0, 0.0), 6.6, step_adjustment=True, learned_set_down=True)
+    summary = caught.summary
+    assert summary["outcome"] == "finished" and not summary["fell"], summary
+    results = {s["id"].rsplit("-", 1)[-1]: s["result"] for s in caught.record.primitive_statuses
+               if s["status"] == "finished" and "touchdown_s" in s.get("result", {})}  # fmt: skip
+    assert "push" in results["step5"]["learned_set_down"]["handed_back"], results["step5"]
+    assert results["step5"]["step_adjustment_m"][1] > 0.05
+    assert all("handed_back" not in results[f"step{k}"]["learned_set_down"] for k in (1, 2, 3, 4, 7)), results

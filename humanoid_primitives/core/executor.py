@@ -45,7 +45,8 @@ Torque laws:
   that tick uses the documented **fallback**: with a held pelvis the hold law towards the
   chain's posture that defines the intensity's target, on the ground the balance reflex's
   own torques on those joints (status ``fallback`` once per primitive, and the share of
-  fallback ticks in ``finished``). A learned primitive finishes once its duration has
+  fallback ticks in ``finished``; for a learned set-down in its dynamic step's result,
+  without a status). A learned primitive finishes once its duration has
   passed and its task point is slower than 2 cm/s (the trunk: 0.02 rad/s), or after three
   times its duration; a leg's joints then hold where they are (with a held pelvis; on the
   ground the reflex's swing path takes the leg on). A finished inclination's lean is then
@@ -188,10 +189,12 @@ class _LearnedSetDown:
     speed: float
     ticks: int = 0
     fallback_ticks: int = 0
+    handed_back: str | None = None  # why the reflex took the leg back before the set-down's end
 
     def result(self) -> dict:
-        return {"intensity": self.intensity, "ticks": self.ticks,
-                "fallback_share": round(self.fallback_ticks / max(self.ticks, 1), 4)}  # fmt: skip
+        result = {"intensity": self.intensity, "ticks": self.ticks,
+                  "fallback_share": round(self.fallback_ticks / max(self.ticks, 1), 4)}  # fmt: skip
+        return result if self.handed_back is None else {**result, "handed_back": self.handed_back}
 
 
 @dataclass(frozen=True)
@@ -304,8 +307,9 @@ class ExecutorCore:
 
     @property
     def model_driven(self) -> tuple[str, ...]:
-        """The primitives a learned model drives here: on the ground not the leg stretching
-        (the reflex places the foot on the ground; the model's target is in the air)."""
+        """The primitives a learned model drives as commands here: on the ground not the leg
+        stretching (the reflex places the foot on the ground; a model's target is a point in
+        the pelvis frame; ``learned_set_down`` uses it inside the dynamic step instead)."""
         return tuple(primitive for primitive in self.learned if self.walk is None or primitive != "leg_stretching")
 
     def _new_walk_reflex(self) -> WalkReflex:
@@ -664,13 +668,17 @@ class ExecutorCore:
         """With ``learned_set_down``, a dynamic step's swing foot is set down by the learned
         leg stretching from mid-swing (the reflex lifts it): the model drives hip roll, hip
         pitch and knee at intensity :data:`SET_DOWN_INTENSITY` and the speed of the
-        set-down's duration, until the foot lands or the set-down's time is up (then the
-        reflex's path reaches down, from the foothold); steps shorter than
+        set-down's duration, until the foot lands or the set-down's planned end (then the
+        reflex's path reaches down from the foothold: in the default walk the feet landed
+        8–21 ms later, moved by the reflex less than 1 cm); steps shorter than
         :data:`SET_DOWN_MIN_STEP_M` (a closing step) are the reflex's (the model's target
-        would make them longer). The foot lands where the model
-        takes it; the walk re-plans from there. (side, joints, torques) while it runs,
-        torques None on a fallback tick (an input outside the training domain: the
-        reflex's torques); None when the reflex sets the foot down."""
+        would make them longer). The foot lands where the model takes it; the walk
+        re-plans from there. The model ignores the foothold, so a detected push (the step
+        adjustment moves the foothold) or a stale state hands the leg back to the reflex
+        from where the foot is (``handed_back`` in the result). (side, joints, torques)
+        while it runs, torques None on a fallback tick (an input outside the training
+        domain: the reflex's torques, along its own path); None when the reflex sets the
+        foot down."""
         walk, learned = self.walk, self.learned.get("leg_stretching")
         swing, key = walk.swing, walk.swing_key
         if not self.learned_set_down or learned is None or swing is None or swing[1] != "stretching" or key is None:
@@ -685,12 +693,25 @@ class ExecutorCore:
             speed = min(max(speed_from_duration(path.duration), low), high)
             self._set_down = _LearnedSetDown(key, side, SET_DOWN_INTENSITY, round(speed, 4))
         record = self._set_down
+        if record.handed_back is None and (walk.pushed or np.any(walk.step_adjustment != 0.0)):
+            self._hand_back_set_down("a push: the step adjustment moves the foothold", state)
+        if record.handed_back is not None:
+            return None
         joints = learned.chains[side].indices
         torques, in_domain, _, _ = learned.evaluate(side, record.intensity, record.speed, state.q[joints],
                                                     state.dq[joints], state)  # fmt: skip
         record.ticks += 1
         record.fallback_ticks += not in_domain
         return side, joints, torques if in_domain else None
+
+    def _hand_back_set_down(self, reason: str, state: SimState) -> None:
+        """The learned set-down running now ends before its time: the reflex sets the foot
+        down from where it is (to the foothold, moved by a step adjustment)."""
+        record, walk = self._set_down, self.walk
+        if record is None or record.handed_back is not None or walk.swing_key != record.key:
+            return
+        record.handed_back = reason
+        walk.set_down_from(walk.balance.ankle(record.side, state), state.time_s)
 
     def _reference_source(self, side: str, target, learned: bool) -> tuple:
         """What a leg's reference comes from this tick (support, swing phase, ``learned``:
@@ -755,6 +776,7 @@ class ExecutorCore:
                        "step_adjustment_m": walk.step_adjustment.round(4).tolist()}  # fmt: skip
         if self._set_down is not None and self._set_down.key == run.command.id:
             run.landing["learned_set_down"] = self._set_down.result()
+        self._set_down = None
         if error > LANDING_TOLERANCE_M:
             self._end(run, "aborted", reason=f"landed {error:.3f} m from its foothold (over {LANDING_TOLERANCE_M:g} m)",
                       result=run.landing)  # fmt: skip
@@ -776,6 +798,7 @@ class ExecutorCore:
         intensity = run.intensity if run.learned else run.instance.activation.intensity
         if primitive == "dynamic_step":
             self._release_lean(state)
+            self._set_down = None  # (a former step's record, whatever its id)
             if run.command.id not in walk.footsteps:
                 walk.plan(t, self._dynamic_steps())
             walk.step_off(run.command.id)
@@ -941,6 +964,7 @@ class ExecutorCore:
                 self._end(run, "aborted", reason=reason)
         if self._last_state is not None:
             self._release_lean(self._last_state)
+            self._hand_back_set_down(reason, self._last_state)
 
     def _release_lean(self, state: SimState) -> None:
         """A lean held by its model goes to the posture hold, where the trunk is."""

@@ -52,7 +52,8 @@ the 0.9 s dynamic walk fall after 10 half-steps). The closing phase of both gait
 them back to the standing posture. A walk that ends by cancelling everything (aborted, or
 a ``stand`` that cancels) leaves an arm swing where its minimum-jerk path was: the planner
 counts the part done by then, and the next walk's first swing goes to its extreme from
-there.
+there. (After ``set``s of the intensity the closing swing, at most 1, may leave them short
+of standing, as before.)
 
 Parameters are read when a primitive is issued, so a ``set`` applies from the next
 primitive on without stopping (dynamic: from the next step issued, the one after the
@@ -131,7 +132,7 @@ class WalkPlanner:
         self._steps_issued = 0  # dynamic: steps issued in this walk
         self._arm_offset = 0.0  # where the arm swings have taken the arms (+: the left one forward), in intensity
         self._arm_swings: dict[str, list] = {}  # id -> [start s (None until accepted), duration s, signed intensity]
-        self._first_arm_swing = True  # the walk's first arm swing is still to come
+        self._arms_cut_short = False  # a cancel cut an arm swing short: the next walk's first goes to its extreme
         self._next_start = 0.0  # dynamic: s, where the next step starts
         self._last_step: dict | None = None  # dynamic: the step issued last (id, number, start, duration, arms)
         self._stand_update: str | None = None  # dynamic: the step a stand made the closing one, until answered
@@ -170,7 +171,6 @@ class WalkPlanner:
             self.stop_requested = False
             self._arm_swings = {key: swing for key, swing in self._arm_swings.items()  # (a former walk's, still going)
                                 if swing[0] is not None and swing[0] + swing[1] > now}  # fmt: skip
-            self._first_arm_swing = True
             out = [("walk", self._status("accepted", now, steps=self.steps_planned, gait=self.gait))]
             out += [("walk", self._status("started", now, intensity=self.intensity, duration=self.duration))]
             if self.gait == "dynamic":
@@ -247,6 +247,7 @@ class WalkPlanner:
         for start, duration, amount in self._arm_swings.values():
             done = 0.0 if start is None else float(Activation(start, duration, 1.0).evaluate(now)[0])
             self._arm_offset -= amount * (1.0 - done)
+            self._arms_cut_short |= done < 1.0
         self._arm_swings.clear()
         return [("primitive", CANCEL_ALL)]
 
@@ -316,12 +317,12 @@ class WalkPlanner:
     def _arm_swing(self, role: str, forward: str | None, duration: float, start: float | None = None):
         """The ``arm_swing`` (a list of at most one command) that swings the ``forward``
         side's arm forward by the step intensity and the other arm back, from where the
-        arms are (a walk's first swing: to that extreme, from wherever an aborted walk left
+        arms are (after a cancel cut a swing short: to that extreme, from where it left
         them); ``forward`` None: back to the standing posture (nothing when they are
         there)."""
         forward_sign = 0.0 if forward is None else (1.0 if forward == "left" else -1.0)
-        target = forward_sign * self.intensity + (0.0 if forward is None or self._first_arm_swing else self._arm_offset)
-        self._first_arm_swing = self._first_arm_swing and forward is None
+        target = forward_sign * self.intensity + (0.0 if forward is None or self._arms_cut_short else self._arm_offset)
+        self._arms_cut_short = self._arms_cut_short and forward is None
         change = min(max(target - self._arm_offset, -1.0), 1.0)
         side, intensity = ("left" if change > 0 else "right"), round(abs(change), 4)
         if intensity == 0.0:

@@ -11,7 +11,6 @@ from collections.abc import Callable
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -93,11 +92,9 @@ class FixedRateLoop:
             self.timer.tick_started()
             try:
                 timed = self.tick()
-            except RCLError:
-                if context.ok():
-                    raise
-                return  # the context was shut down (Ctrl-C) between the check and a publish
             except Exception as error:  # noqa: BLE001 - report, then stop the node rather than die silently
+                if isinstance(error, RuntimeError) and not context.ok():
+                    return  # shut down (Ctrl-C) between the check and a publish (see below)
                 self.node.get_logger().fatal(f"{self.name} stopped: {error!r}")
                 self.error = error
                 context.try_shutdown()
@@ -112,12 +109,13 @@ class FixedRateLoop:
             deadline = self.timer.next_deadline()
             try:
                 self._run_callbacks(executor, deadline)
-            except (RuntimeError, ExternalShutdownException):  # (RCLError is a RuntimeError)
+            except (RuntimeError, ExternalShutdownException):
                 if context.ok():
                     raise
-                # shut down (SIGTERM, Ctrl-C) while waiting; a message taken as the context
-                # went down raised a plain RuntimeError ("Unable to convert call argument '0'
-                # to Python object", seen once at the end of a launched realtime walk)
+                # shut down (SIGTERM, Ctrl-C) while waiting: rclpy raises RCLError (a
+                # RuntimeError), and a message taken as the context went down raised a plain
+                # RuntimeError ("Unable to convert call argument '0' to Python object", seen
+                # once at the end of a launched realtime walk)
                 return
 
     def _run_callbacks(self, executor, deadline: float) -> None:
