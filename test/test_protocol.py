@@ -454,3 +454,29 @@ def test_an_abort_mid_arm_swing_leaves_the_arms_where_its_path_was():
     closing = {c["primitive"]: c for c in statuses(started, "primitive")}
     assert closing["dynamic_step"]["intensity"] == 0.0
     assert (closing["arm_swing"]["side"], closing["arm_swing"]["intensity"]) == ("left", 1.0), "back to standing"
+
+
+def test_arm_swings_of_walks_never_cancelled_are_as_they_were():
+    """Only a cancel that cut a swing short changes the next walk's first arm swing: after
+    a walk whose ``set``s left the arms off standing (the closing swing is at most 1) the
+    next walk swings by the step intensity from there, as before."""
+    planner = WalkPlanner("left")
+    out = planner.command('{"v": 1, "op": "walk", "id": "a", "gait": "dynamic", "steps": 3}', 0.0)
+    issued = statuses(out, "primitive")
+    planner.command('{"v": 1, "op": "set", "intensity": 0.3}', 0.5)
+    swings = [c for c in issued if c["primitive"] == "arm_swing"]
+    for k, t in enumerate((1.0, 2.0, 3.0)):
+        if k == 1:
+            planner.command('{"v": 1, "op": "set", "intensity": 1.0}', 1.5)
+        step = next(c for c in issued if c["primitive"] == "dynamic_step" and c["start"] == t)
+        issued = statuses(planner.on_status({"id": step["id"], "status": "started"}, t), "primitive")
+        swings += [c for c in issued if c["primitive"] == "arm_swing"]
+        planner.on_status({"id": step["id"], "status": "finished"}, t + 1.0)
+    signed = [(1 if c["side"] == "left" else -1) * c["intensity"] for c in swings]
+    assert signed == [-1.0, 0.3, -1.0, 1.0], "the closing swing is capped at 1: the arms end 0.7 off standing"
+    closing = next(c for c in issued if c["primitive"] == "dynamic_step")
+    end = statuses(planner.on_status({"id": closing["id"], "status": "finished"}, 5.0), "walk")[-1]
+    assert end["status"] == "finished"
+    first = statuses(planner.command('{"v": 1, "op": "walk", "id": "b", "gait": "dynamic"}', 6.0), "primitive")
+    arms = next(c for c in first if c["primitive"] == "arm_swing")
+    assert (arms["side"], arms["intensity"]) == ("right", 1.0)
