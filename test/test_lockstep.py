@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from humanoid_primitives import lockstep
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.lockstep import walk_in_process
 from humanoid_primitives.scenario import touchdowns
@@ -144,3 +145,31 @@ def test_a_push_hands_the_learned_set_down_back_to_the_reflex():
     assert "push" in results["step5"]["learned_set_down"]["handed_back"], results["step5"]
     assert results["step5"]["step_adjustment_m"][1] > 0.05
     assert all("handed_back" not in results[f"step{k}"]["learned_set_down"] for k in (1, 2, 3, 4, 7)), results
+
+
+def test_a_stale_state_hands_the_learned_set_down_back_to_the_reflex(monkeypatch):
+    """The executor node aborts its learned primitives when the state goes stale; a learned
+    set-down under way goes back to the reflex the same way (here 0.15 s into the third
+    step's set-down), and the walk goes on."""
+    cores = []
+
+    class Recorded(lockstep.ExecutorCore):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            cores.append(self)
+
+    monkeypatch.setattr(lockstep, "ExecutorCore", Recorded)
+
+    def stale_once(state, record):
+        if abs(state.time_s - 5.0) < 0.5e-3:  # the third step: lift 4.5-4.85 s, set-down 4.85-5.2 s
+            cores[0].abort_learned("joint state stale")
+        return []
+
+    walk = {"v": 1, "op": "walk", "steps": 4, "gait": "dynamic"}
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        run = walk_in_process(sim, walk, timeout_s=20.0, learned_set_down=True, on_tick=stale_once)
+    assert run.summary["outcome"] == "finished" and not run.summary["fell"], run.summary
+    results = {s["id"].rsplit("-", 1)[-1]: s["result"] for s in run.record.primitive_statuses
+               if s["status"] == "finished" and "touchdown_s" in s.get("result", {})}  # fmt: skip
+    assert results["step3"]["learned_set_down"]["handed_back"] == "joint state stale", results["step3"]
+    assert "handed_back" not in results["step4"]["learned_set_down"], "the next step's is the model's again"
