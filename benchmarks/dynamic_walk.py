@@ -45,10 +45,11 @@ def walk(job: tuple[int, str, bool, bool, bool]) -> tuple[str, LockstepRun, floa
     return spec, run, time.perf_counter() - started
 
 
-def draw(directory: Path, steps: int, spec: str) -> None:
-    """Stick diagram and animation of one walk (sampled every 10 ms)."""
+def draw(directory: Path, steps: int, spec: str, **options) -> None:
+    """Stick diagram and animation of one walk (sampled every 10 ms); ``options`` as for
+    :func:`walk_in_process` (the flags of this run)."""
     with HumanoidSim(SimConfig.from_yaml()) as sim:
-        run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps, sample_every=10)
+        run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps, sample_every=10, **options)
         names = sim.model.joint_names
     t, q, position, orientation = (run.samples[k] for k in ("t", "q", "base_position", "base_orientation"))
     directory.mkdir(parents=True, exist_ok=True)
@@ -103,7 +104,8 @@ def main() -> None:
           "the time from the walk command to the walk's end (the first step starts 1 s after the command), or to "
           "the last 1 Hz sample before a fall")  # fmt: skip
     if args.figures is not None:
-        draw(args.figures, args.figure_steps, args.walks[0])
+        draw(args.figures, args.figure_steps, args.walks[0], step_adjustment=args.step_adjustment,
+             learned_swing=args.learned_swing, learned_set_down=args.learned_set_down)  # fmt: skip
 
 
 if __name__ == "__main__":
