@@ -235,6 +235,11 @@ class _Run:
         return min(self.end, start + duration) - max(self.start, start)
 
     @property
+    def step_length_m(self) -> float:
+        """A dynamic step's: m ahead of the other foot (its intensity's)."""
+        return self.instance.activation.intensity * DYNAMIC_STEP_LENGTH_PER_INTENSITY_M
+
+    @property
     def label(self) -> str:
         return self.command.primitive + (f" ({self.command.side})" if self.command.side else "")
 
@@ -302,7 +307,6 @@ class ExecutorCore:
         self._planned_landing: dict[str, np.ndarray] = {}  # side -> (3,) m, where a stretching foot is sent
         self._held_lean: _LearnedHold | None = None  # the trunk's lean, held by its model after it finished
         self._set_down: _LearnedSetDown | None = None  # the last dynamic step set down by the learned stretching
-        self._set_down_tick: tuple[str, float, bool] | None = None  # this tick's: side, Σ|τ| N·m, in domain
         self._leg_joints = np.concatenate([self.walk.balance.legs[s].indices for s in SIDES]) if self.walk else []
 
     @property
@@ -356,9 +360,7 @@ class ExecutorCore:
     def _dynamic_steps(self) -> list[DynamicStep]:
         """The scheduled dynamic steps (running or pending), in the order of their starts."""
         runs = sorted((r for r in self.runs.values() if r.command.primitive == "dynamic_step"), key=lambda r: r.start)
-        length = DYNAMIC_STEP_LENGTH_PER_INTENSITY_M
-        return [DynamicStep(r.command.id, r.command.side, r.start, r.duration, r.instance.activation.intensity * length)
-                for r in runs]  # fmt: skip
+        return [DynamicStep(r.command.id, r.command.side, r.start, r.duration, r.step_length_m) for r in runs]
 
     def _running(self, identifier: str) -> _Run:
         try:
@@ -557,22 +559,16 @@ class ExecutorCore:
             self.outbox.append(protocol.status_message("contact", None, t, feet=list(support)))
         refresh = fresh or self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support
         self._hold_support = support
+        modelled: list[tuple[float, bool, bool]] = []  # the learned models' this tick: Σ|τ| N·m, in domain, a leg's
         if self.walk is None:  # a held pelvis: gravity and PD
             if refresh:
                 self._hold_torque = self.dynamics.generalized_gravity(q)[6:]
             kp, kd = self.controller.gains(())
             tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
         else:
-            self._set_down_tick = None
-            tau = self._walk_torques(state, q_ref, refresh)
-        learned_sum = fallback_sum = learned_on_legs = 0.0
-        if self._set_down_tick is not None:
-            _, applied, in_domain = self._set_down_tick
-            learned_on_legs += applied
-            if in_domain:
-                learned_sum += applied
-            else:
-                fallback_sum += applied
+            tau, set_down = self._walk_torques(state, q_ref, refresh)
+            if set_down is not None:
+                modelled.append(set_down)
         held = self._held_lean  # (an inclination finishing this tick holds its lean from the next one)
         for run in list(self.runs.values()):
             if not run.started or run.command.id not in self.runs:
@@ -583,13 +579,7 @@ class ExecutorCore:
             if run.learned:
                 torques, fell_back = self._learned_torques(run, state, tau[run.joints])
                 tau[run.joints] = torques
-                applied = float(np.abs(torques).sum())
-                if fell_back:
-                    fallback_sum += applied
-                else:
-                    learned_sum += applied
-                if run.command.side is not None:  # a leg's
-                    learned_on_legs += applied
+                modelled.append((float(np.abs(torques).sum()), not fell_back, run.command.side is not None))
             elif run.command.primitive == "dynamic_step" and self.walk is not None:
                 continue  # it ends before the starts
             elif t >= run.instance.activation.end and not self._awaits_completion(run, t):  # (kinematic)
@@ -608,10 +598,10 @@ class ExecutorCore:
                 held.primitive, None, held.intensity, held.speed, state, tau[held.joints]
             )
             tau[held.joints] = torques
-            if in_domain:
-                learned_sum += float(np.abs(torques).sum())
-            else:
-                fallback_sum += float(np.abs(torques).sum())
+            modelled.append((float(np.abs(torques).sum()), in_domain, False))
+        learned_sum = sum(applied for applied, in_domain, _ in modelled if in_domain)
+        fallback_sum = sum(applied for applied, in_domain, _ in modelled if not in_domain)
+        learned_on_legs = sum(applied for applied, _, on_leg in modelled if on_leg)
         total = float(np.abs(tau).sum())
         reflex_sum = 0.0  # on the ground the legs' torques (those not learned) are the balance reflex's
         if self.walk is not None:
@@ -623,9 +613,12 @@ class ExecutorCore:
         self.ticks += 1
         return tau
 
-    def _walk_torques(self, state: SimState, q_ref: np.ndarray, refresh: bool) -> np.ndarray:
-        """The balance reflex's torques (n_joints,) N·m on the floating base; ``q_ref``
-        holds every joint but the legs."""
+    def _walk_torques(
+        self, state: SimState, q_ref: np.ndarray, refresh: bool
+    ) -> tuple[np.ndarray, tuple[float, bool, bool] | None]:
+        """The balance reflex's torques (n_joints,) N·m on the floating base (``q_ref``
+        holds every joint but the legs), with a learned set-down's on its leg; and while
+        one runs, its Σ|τ| N·m, in domain (False: the reflex's fallback), True (a leg's)."""
         walk, t = self.walk, state.time_s
         landed = walk.touched_down(state)
         if landed is not None:
@@ -657,12 +650,12 @@ class ExecutorCore:
             q_ref[leg.indices[others]] = flat[others]
         sources = {side: self._reference_source(side, target, side in learned_swing) for side in SIDES}
         tau = balance.torques(state, target, q_ref, self._reference_velocity(q_ref, sources))
-        if set_down is not None:
-            side, joints, torques = set_down
-            if torques is not None:
-                tau[joints] = torques
-            self._set_down_tick = (side, float(np.abs(tau[joints]).sum()), torques is not None)
-        return tau
+        if set_down is None:
+            return tau, None
+        _, joints, torques = set_down
+        if torques is not None:
+            tau[joints] = torques
+        return tau, (float(np.abs(tau[joints]).sum()), torques is not None, True)
 
     def _learned_set_down(self, state: SimState) -> tuple[str, np.ndarray, np.ndarray] | None:
         """With ``learned_set_down``, a dynamic step's swing foot is set down by the learned
@@ -684,7 +677,7 @@ class ExecutorCore:
         if not self.learned_set_down or learned is None or swing is None or swing[1] != "stretching" or key is None:
             return None
         side, path, step = swing[0], swing[2], self.runs.get(key)
-        length_m = 0.0 if step is None else step.instance.activation.intensity * DYNAMIC_STEP_LENGTH_PER_INTENSITY_M
+        length_m = 0.0 if step is None else step.step_length_m
         leg_taken = any(run.started and run.learned and run.command.side == side for run in self.runs.values())
         if length_m < SET_DOWN_MIN_STEP_M or leg_taken or state.time_s >= path.t0 + path.duration:
             return None
