@@ -29,7 +29,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from humanoid_primitives.core.planner import NO_EXECUTOR_REASON, issued_for_walk
+from humanoid_primitives.core.planner import NOT_READY_REASON, issued_for_walk
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 
 ENDS = ("finished", "stopped", "aborted", "rejected")
@@ -69,7 +69,7 @@ class PushClient(Node):
         status = json.loads(msg.data)
         if status.get("id") != self.walk["id"] or status["status"] not in ENDS:
             return
-        if status["status"] == "rejected" and status.get("reason") == NO_EXECUTOR_REASON:
+        if status["status"] == "rejected" and status.get("reason") == NOT_READY_REASON:
             self.sent = False  # the planner has not matched the executor yet: send again
             return
         self.walk_end = status

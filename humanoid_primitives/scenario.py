@@ -31,7 +31,7 @@ from std_msgs.msg import String
 
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.planner import NO_EXECUTOR_REASON, is_closing_step
+from humanoid_primitives.core.planner import NOT_READY_REASON, is_closing_step
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 from humanoid_primitives.recording import McapRecorder
 
@@ -277,7 +277,7 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
         launcher.say("scenario", f"sent {json.dumps(command)}" + (f" (attempt {attempt})" if attempt > 1 else ""))
         answered = _wait(executor, lambda: observer.walk_statuses, ANSWER_TIMEOUT_S, give_up)
         # forget "not yet" answers only: an acceptance may come together with them
-        observer.walk_statuses[:] = [s for s in observer.walk_statuses if s.get("reason") != NO_EXECUTOR_REASON]
+        observer.walk_statuses[:] = [s for s in observer.walk_statuses if s.get("reason") != NOT_READY_REASON]
         if observer.walk_statuses:
             break
         if answered:

@@ -279,7 +279,7 @@ def test_fuzzed_commands_are_all_rejected_and_the_nodes_keep_running(ros_context
 
 
 def test_the_planner_refuses_a_walk_while_no_executor_listens(ros_context):
-    from humanoid_primitives.core.planner import NO_EXECUTOR_REASON
+    from humanoid_primitives.core.planner import NOT_READY_REASON
     from humanoid_primitives.nodes.planner_node import PlannerNode
 
     planner = PlannerNode(context=ros_context)
@@ -298,7 +298,39 @@ def test_the_planner_refuses_a_walk_while_no_executor_listens(ros_context):
         assert spin_until(executor, lambda: walk_publisher.get_subscription_count() > 0, timeout=10.0)
         walk_publisher.publish(String(data='{"v": 1, "op": "walk", "id": "early"}'))
         assert spin_until(executor, lambda: walk_statuses, timeout=10.0)
-        assert walk_statuses[0]["status"] == "rejected" and walk_statuses[0]["reason"] == NO_EXECUTOR_REASON
+        assert walk_statuses[0]["status"] == "rejected" and walk_statuses[0]["reason"] == NOT_READY_REASON
+        assert not planner.planner.walking
+    finally:
+        executor.shutdown()
+        for node in (client, planner):
+            node.destroy_node()
+
+
+def test_the_planner_refuses_a_walk_before_its_first_sim_time(ros_context):
+    """With ``use_sim_time`` and no /clock yet the planner's clock reads 0: a walk taken
+    then would be timed from 0 s, so it is refused as not ready although an executor (a
+    node subscribing /primitive_commands and publishing /primitive_status) listens."""
+    from humanoid_primitives.core.planner import NOT_READY_REASON
+    from humanoid_primitives.nodes.planner_node import PlannerNode
+
+    planner = PlannerNode(context=ros_context, parameter_overrides=overrides(use_sim_time=True))
+    client = Node("planner_test_executor", context=ros_context)
+    walk_statuses: list[dict] = []
+    client.create_subscription(
+        String, "/walk_status", lambda msg: walk_statuses.append(json.loads(msg.data)), STATUS_QOS
+    )
+    walk_publisher = client.create_publisher(String, "/walk_commands", COMMAND_QOS)
+    client.create_subscription(String, "/primitive_commands", lambda msg: None, COMMAND_QOS)
+    client.create_publisher(String, "/primitive_status", COMMAND_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (planner, client):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: planner._executor_listening(), timeout=10.0), "the executor is seen"
+        assert spin_until(executor, lambda: walk_publisher.get_subscription_count() > 0, timeout=10.0)
+        walk_publisher.publish(String(data='{"v": 1, "op": "walk", "id": "no_clock"}'))
+        assert spin_until(executor, lambda: walk_statuses, timeout=10.0)
+        assert walk_statuses[0]["status"] == "rejected" and walk_statuses[0]["reason"] == NOT_READY_REASON
         assert not planner.planner.walking
     finally:
         executor.shutdown()

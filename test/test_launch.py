@@ -21,7 +21,7 @@ from rosutil import spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from humanoid_primitives.core.planner import NO_EXECUTOR_REASON
+from humanoid_primitives.core.planner import NOT_READY_REASON
 from humanoid_primitives.nodes import messages
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
 
@@ -66,7 +66,7 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
         for _ in range(20):  # as a user would: again while the planner has not matched the executor
             walk.publish(command)
             spin_until(executor, lambda: walk_statuses, timeout=5.0)
-            walk_statuses[:] = [s for s in walk_statuses if s.get("reason") != NO_EXECUTOR_REASON]
+            walk_statuses[:] = [s for s in walk_statuses if s.get("reason") != NOT_READY_REASON]
             if walk_statuses:
                 assert walk_statuses[0]["status"] == "accepted", walk_statuses
                 break

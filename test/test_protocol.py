@@ -214,7 +214,7 @@ def test_the_planner_aborts_on_a_rejected_primitive_and_refuses_a_second_walk():
 def test_the_planner_refuses_a_walk_while_no_executor_listens():
     planner = WalkPlanner()
     walk = '{"v": 1, "op": "walk", "gait": "static", "id": "w"}'
-    out = planner.command(walk, 0.0, executor_listening=False)
+    out = planner.command(walk, 0.0, ready=False)
     assert statuses(out, "primitive") == [], "no command goes out to be lost"
     (rejection,) = statuses(out, "walk")
     assert rejection["status"] == "rejected" and rejection["id"] == "w" and rejection["field"] == "op"

@@ -86,7 +86,10 @@ INCLINATION_DURATION_RANGE_S = (0.6, 0.9)  # within the learned inclination's (0
 STAND_UPDATE_MARGIN_S = 0.1  # s: a stand leaves a dynamic step due sooner than this to run, and closes after it
 ANSWER_TIMEOUT_S = 1.0  # s (sim time): a primitive command with no status by then was lost
 ANSWER_CHECK_PERIOD_S = 0.25
-NO_EXECUTOR_REASON = "no primitive executor listens on /primitive_commands yet: send again later"
+NOT_READY_REASON = (
+    "the planner is not ready (no primitive executor listens on /primitive_commands yet, or no sim "
+    "time yet): send again later"
+)
 DYNAMIC_FIRST_TRANSFER_S = 1.0  # s from the walk command to the first dynamic step
 DYNAMIC_BENDING_INTENSITY = 0.8  # learned_swing: the bending's ankle target is then 11 cm up, 5 cm ahead of the hip
 WALK_ID_CHARS = 32  # a primitive command id begins with at most this much of its walk's id
@@ -142,14 +145,15 @@ class WalkPlanner:
         return self.phase != "idle"
 
     # ---------------------------------------------------------------- commands
-    def command(self, text: str, now: float, executor_listening: bool = True) -> list[tuple[str, str]]:
-        """Handle one /walk_commands message (JSON text). A walk is refused while no
-        executor listens for its primitives (``executor_listening`` false): its first
-        command would be lost and the walk would never start."""
+    def command(self, text: str, now: float, ready: bool = True) -> list[tuple[str, str]]:
+        """Handle one /walk_commands message (JSON text). A walk is refused (with
+        :data:`NOT_READY_REASON`) while the node is not ``ready``: no executor listens for
+        its primitives yet (its first command would be lost and the walk would never
+        start), or its clock has no sim time yet (the walk would be timed from 0)."""
         try:
             command = protocol.parse_walk_command(text)
-            if command.op == "walk" and not executor_listening and not self.walking:
-                raise protocol.ProtocolError("op", NO_EXECUTOR_REASON, command.id)
+            if command.op == "walk" and not ready and not self.walking:
+                raise protocol.ProtocolError("op", NOT_READY_REASON, command.id)
             return self._command(command, now)
         except protocol.ProtocolError as error:
             return [("walk", protocol.rejection(error, now))]

@@ -49,7 +49,11 @@ class PlannerNode(Node):
 
     def _on_walk_command(self, msg: String) -> None:
         self.stats["walk_commands"] += 1
-        self._send(self.planner.command(msg.data, self._now(), executor_listening=self._executor_listening()))
+        now = self._now()
+        # With sim time the clock reads 0 until the first /clock: a walk taken then was timed
+        # from 0, and the executor, 0.82 s on already, refused its first step as too early
+        # (seen once in CI). So the planner is ready once it has sim time and an executor.
+        self._send(self.planner.command(msg.data, now, ready=now > 0.0 and self._executor_listening()))
 
     def _executor_listening(self) -> bool:
         """True once an executor (a node that subscribes to /primitive_commands and publishes
