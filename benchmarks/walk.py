@@ -6,8 +6,8 @@ finish without a fall.
 Usage: python benchmarks/walk.py [--gait dynamic] [--steps 20] [--intensity I] [--duration D]
        [--new-intensity I2] [--new-duration D2] [--output walk_benchmark]
 
-Defaults by gait: dynamic I 1.0, D 1.0 s, then I 0.8, D 1.2 s; static I 1.0, D 2.5 s, then
-I 0.8, D 3.0 s.
+Defaults by gait: I and D the protocol's defaults (dynamic I 1.0, D 1.0 s; static I 1.0,
+D 2.5 s), then I 0.8 and D 1.2 s (dynamic) or 3.0 s (static).
 
 A "step" here is a half-step of the paper: one swing of one leg, ended by its touchdown.
 """
@@ -22,7 +22,10 @@ from pathlib import Path
 
 from humanoid_primitives.core import protocol
 
-DEFAULTS = {"dynamic": (1.0, 1.0, 0.8, 1.2), "static": (1.0, 2.5, 0.8, 3.0)}  # I, D, then I, D
+DEFAULTS = {  # I, D, then I, D
+    gait: (protocol.DEFAULT_STEP_INTENSITY, protocol.DEFAULT_HALF_STEP_DURATION_S[gait], 0.8, then_s)
+    for gait, then_s in (("dynamic", 1.2), ("static", 3.0))
+}
 PAPER_HALF_STEPS, PAPER_DURATION_S = 2, 2.3  # the paper's walk (section IV.C, Fig. 8)
 
 

@@ -8,7 +8,7 @@ envelope (``benchmarks/dynamic_walk.py``) always starts from, in-process (lockst
 * **Second walks**: ``--first`` half-steps, then, ``wait`` s after that walk has ended,
   ``--second`` more, for each wait in ``--waits``: the second walk starts from the stance
   and posture the first one left.
-* **Stands**: a walk of ``--steps`` half-steps (1.0 s) stopped by ``stand`` at each time in
+* **Stands**: a walk of ``--steps`` half-steps (the default duration) stopped by ``stand`` at each time in
   ``--stand-times`` (s after the walk command; every phase of the half-steps), then, 1 s
   after it has stopped, ``--second`` more half-steps from where it stood.
 
@@ -22,9 +22,11 @@ from __future__ import annotations
 import argparse
 from multiprocessing import Pool
 
+from humanoid_primitives.core import protocol
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.lockstep import walk_in_process
 
+DEFAULT_DURATION_S = protocol.DEFAULT_HALF_STEP_DURATION_S["dynamic"]
 DEFAULT_STANDS = (1.0, 1.1, 1.25, 1.35, 1.5, 1.6, 1.75, 1.85, 2.0, 2.1, 2.25, 2.4, 2.5, 2.6, 2.75, 2.9, 3.0, 3.25,
                   3.5, 4.0)  # fmt: skip
 DEFAULT_WAITS = (1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 2.4, 2.5, 2.6, 2.7, 2.8, 2.9,
@@ -104,7 +106,7 @@ def walk_and_stand(job: tuple[float, int, int, bool]) -> tuple[float, bool, str,
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=20)
-    parser.add_argument("--durations", type=float, nargs="+", default=[1.0, 1.3], help="s per half-step")
+    parser.add_argument("--durations", type=float, nargs="+", default=[DEFAULT_DURATION_S, 1.3], help="s per half-step")
     parser.add_argument("--stands", type=float, nargs="+", default=list(DEFAULT_STANDS), help="s before the walk")
     parser.add_argument("--first", type=int, default=6)
     parser.add_argument("--second", type=int, default=6)

@@ -24,28 +24,39 @@ def test_four_dynamic_half_steps_walk_at_the_pace_of_the_goal():
     assert summary["step_length_m"] > 0.3, "of the four steps (the closing one is half of one)"
     assert abs(summary["lateral_drift_m"]) < 0.06
     assert summary["learned_torque_share"] == 0.0, "by default the dynamic gait's legs are the reflex's"
-    *_, (_, front_x, _), (side, closing_x, closing) = touchdowns(run.record.primitive_statuses)
+    statuses = run.record.primitive_statuses
+    assert all("learned_set_down" not in s.get("result", {}) for s in statuses), "no step swung by the model"
+    *_, (_, front_x, _), (side, closing_x, closing) = touchdowns(statuses)
     assert closing and side == "left" and abs(closing_x - front_x) < 0.1, "the feet side by side again (not 0.35 m)"
 
 
-def test_the_learned_stretching_sets_the_dynamic_steps_down():
-    """With ``learned_set_down`` the learned leg stretching drives each 0.35 m step's hip
-    roll, hip pitch and knee from mid-swing to touchdown: the walk finishes, a share of
-    the torque is learned (none without), the steps' results count its ticks, and the
-    closing step (feet side by side) is the reflex's."""
+def test_the_learned_stretching_swings_the_dynamic_steps_forward():
+    """With ``learned_set_down`` the reflex lifts each 0.35 m step's foot, the learned leg
+    stretching swings the leg forward from mid-swing (hip pitch and knee; the
+    reflex's hip roll places the foot sideways), and once the model's foot turns back or
+    comes down near the ground the reflex sets it down on its foothold; the closing step
+    (feet side by side) is the reflex's."""
     walk = {"v": 1, "op": "walk", "steps": 4, "gait": "dynamic"}
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         run = walk_in_process(sim, walk, timeout_s=20.0, learned_set_down=True)
     summary = run.summary
     assert summary["outcome"] == "finished" and not summary["fell"], summary
     assert summary["steps_completed"] == 4
-    assert summary["learned_torque_share"] > 0.01, summary["torque_shares"]
+    assert summary["step_length_m"] > 0.34, "left to the model (its target 16.5 cm ahead of the hip) 0.31 m"
+    assert summary["learned_torque_share"] > 0.005, summary["torque_shares"]
     statuses = run.record.primitive_statuses
-    set_downs = [s["result"].get("learned_set_down") for s in statuses if "touchdown_s" in s.get("result", {})]
+    landed = [s for s in statuses if "touchdown_s" in s.get("result", {})]
+    set_downs = [s["result"].get("learned_set_down") for s in landed]
     assert len(set_downs) == 5, "four steps and the closing one"
-    assert all(d is not None and d["ticks"] > 200 and d["fallback_share"] < 0.5 for d in set_downs[:4]), set_downs
+    assert all(d is not None and d["ticks"] > 150 and d["fallback_share"] < 0.5 for d in set_downs[:4]), set_downs
+    handed_back = [d.get("handed_back", "the foot landed") for d in set_downs[:4]]
+    assert all(reason.startswith("the foot ") for reason in handed_back), "turned back or down early, no push"
     assert set_downs[4] is None, "the closing step is set down by the reflex"
-    assert summary["step_length_m"] > 0.25, "the model's target is 16.5 cm ahead of the hip: somewhat short of 0.35 m"
+    footholds = {s["id"]: s["foothold_m"] for s in statuses if s["status"] == "started" and "foothold_m" in s}
+    for step in landed[:4]:
+        sideways_m = step["result"]["landed_at_m"][1] - footholds[step["id"]][1]
+        assert abs(sideways_m) < 0.015, f"{step['id']}: {sideways_m:.3f} m beside its foothold (the model's: 2-5 cm)"
+        assert step["result"]["landing_error_m"] < 0.05, step
 
 
 @pytest.mark.slow
@@ -104,8 +115,8 @@ def test_a_change_of_step_mid_walk_is_followed():
     assert len(steps) == 6
 
 
-def _pushed_walk(force_n, at_s: float, step_adjustment: bool, learned_set_down: bool = False):
-    """Seven dynamic half-steps, the pelvis pushed for 0.1 s at ``at_s``."""
+def _pushed_walk(force_n, at_s: float, step_adjustment: bool, learned_set_down: bool):
+    """Seven dynamic half-steps of 1.0 s, the pelvis pushed for 0.1 s at ``at_s``."""
     with HumanoidSim(SimConfig.from_yaml()) as sim:
 
         def push(state, record):
@@ -113,24 +124,25 @@ def _pushed_walk(force_n, at_s: float, step_adjustment: bool, learned_set_down: 
                 sim.push(force_n, 0.1)
             return []
 
-        walk = {"v": 1, "op": "walk", "steps": 7}
+        walk = {"v": 1, "op": "walk", "steps": 7, "duration": 1.0}
         return walk_in_process(sim, walk, timeout_s=25.0, step_adjustment=step_adjustment, on_tick=push,
                                learned_set_down=learned_set_down)  # fmt: skip
 
 
 def test_a_push_is_caught_by_moving_the_flying_foot():
     """To the left, 100 N for 0.1 s 0.1 s into the fifth half-step's single support (the
-    left foot's): the walk without step adjustment does not finish (benchmarks/push_recovery.py);
+    left foot's), the reflex setting the feet down: the walk without step adjustment does not
+    finish (benchmarks/push_recovery.py);
     with it the left foot lands further out, the next steps go on from there, and the walk
     finishes."""
     force, at_s = (0.0, 100.0, 0.0), 6.6
-    caught = _pushed_walk(force, at_s, step_adjustment=True)
+    caught = _pushed_walk(force, at_s, step_adjustment=True, learned_set_down=False)
     summary = caught.summary
     assert summary["outcome"] == "finished" and not summary["fell"], summary
     fifth = next(s for s in caught.record.primitive_statuses if s["status"] == "finished" and s["id"].endswith("step5"))
     assert fifth["result"]["step_adjustment_m"][1] > 0.05, fifth
     assert fifth["result"]["landing_error_m"] < 0.05, "it lands where the adjustment sent it"
-    assert _pushed_walk(force, at_s, step_adjustment=False).summary["steps_completed"] != 7
+    assert _pushed_walk(force, at_s, step_adjustment=False, learned_set_down=False).summary["steps_completed"] != 7
 
 
 def test_a_push_hands_the_learned_set_down_back_to_the_reflex():
@@ -144,7 +156,8 @@ def test_a_push_hands_the_learned_set_down_back_to_the_reflex():
                if s["status"] == "finished" and "touchdown_s" in s.get("result", {})}  # fmt: skip
     assert "push" in results["step5"]["learned_set_down"]["handed_back"], results["step5"]
     assert results["step5"]["step_adjustment_m"][1] > 0.05
-    assert all("handed_back" not in results[f"step{k}"]["learned_set_down"] for k in (1, 2, 3, 4, 7)), results
+    others = [results[f"step{k}"]["learned_set_down"].get("handed_back", "") for k in (1, 2, 3, 4, 7)]
+    assert not any("push" in reason for reason in others), others
 
 
 def test_a_stale_state_hands_the_learned_set_down_back_to_the_reflex(monkeypatch):
@@ -165,11 +178,12 @@ def test_a_stale_state_hands_the_learned_set_down_back_to_the_reflex(monkeypatch
             cores[0].abort_learned("joint state stale")
         return []
 
-    walk = {"v": 1, "op": "walk", "steps": 4, "gait": "dynamic"}
+    walk = {"v": 1, "op": "walk", "steps": 4, "gait": "dynamic", "duration": 1.0}
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         run = walk_in_process(sim, walk, timeout_s=20.0, learned_set_down=True, on_tick=stale_once)
     assert run.summary["outcome"] == "finished" and not run.summary["fell"], run.summary
     results = {s["id"].rsplit("-", 1)[-1]: s["result"] for s in run.record.primitive_statuses
                if s["status"] == "finished" and "touchdown_s" in s.get("result", {})}  # fmt: skip
     assert results["step3"]["learned_set_down"]["handed_back"] == "joint state stale", results["step3"]
-    assert "handed_back" not in results["step4"]["learned_set_down"], "the next step's is the model's again"
+    assert results["step4"]["learned_set_down"]["ticks"] > 100, "the next step's is the model's again"
+    assert results["step4"]["learned_set_down"].get("handed_back") != "joint state stale"

@@ -40,14 +40,14 @@ Torque laws:
   ground a swing leg's remaining joints keep the foot flat where it is. On the ground a
   ``leg_stretching`` command is the reflex's placement of the foot (its learned target is
   a point in the pelvis frame; the walk's swing ends at touchdown); with
-  ``learned_set_down`` the learned stretching sets each dynamic step of 0.2 m or more
-  down from mid-swing (:meth:`ExecutorCore._learned_set_down`). When an input is outside the training domain,
-  that tick uses the documented **fallback**: with a held pelvis the hold law towards the
-  chain's posture that defines the intensity's target, on the ground the balance reflex's
-  own torques on those joints (status ``fallback`` once per primitive, and the share of
-  fallback ticks in ``finished``; for a learned set-down in its dynamic step's result,
-  without a status). A learned primitive finishes once its duration has
-  passed and its task point is slower than 2 cm/s (the trunk: 0.02 rad/s), or after three
+  ``learned_set_down`` the learned stretching swings each dynamic step of
+  0.2 m or more forward from mid-swing (:meth:`ExecutorCore._learned_set_down`). When an
+  input is outside the training domain, that tick uses the documented **fallback**: with
+  a held pelvis the hold law towards the chain's posture that defines the intensity's
+  target, on the ground the balance reflex's own torques on those joints (status
+  ``fallback`` once per primitive, and the share of fallback ticks in ``finished``; for a
+  learned set-down in its dynamic step's result, without a status). A learned primitive
+  finishes once its duration has passed and its task point is slower than 2 cm/s (the trunk: 0.02 rad/s), or after three
   times its duration; a leg's joints then hold where they are (with a held pelvis; on the
   ground the reflex's swing path takes the leg on). A finished inclination's lean is then
   **held by its model** (the model at its target: the torque it learned to hold the lean
@@ -103,9 +103,13 @@ from humanoid_primitives.core.robot_model import SIDES, RobotModel
 from humanoid_primitives.core.simulator import SimState
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 
-SET_DOWN_INTENSITY = 1.0  # the learned stretching's, setting a dynamic step's foot down (learned_set_down):
+SET_DOWN_INTENSITY = 1.0  # the learned stretching's, swinging a dynamic step's leg forward (learned_set_down):
 # its ankle target is then 16.5 cm ahead of the hip, at the sole's height in the walk's crouch
 SET_DOWN_MIN_STEP_M = 0.2  # shorter dynamic steps (and the closing one) are set down by the reflex
+SET_DOWN_TURN_BACK_M = 0.01  # a learned set-down's foot this much further from its foothold than it came: the reflex's
+SET_DOWN_LOWEST_M = 0.015  # a learned set-down's ankle this high above where it stands
+SET_DOWN_EARLY_S = 0.1  # this long or longer before the set-down's planned end: the reflex's, to land on time
+SET_DOWN_DRIVEN = ("hip_y", "knee")  # the model's joints it drives; its hip roll places the foot sideways by the reflex
 SETTLED_TASK_SPEED = 0.02  # m/s (the ankle), rad/s (the trunk): a learned primitive has arrived
 LEARNED_TIMEOUT_FACTOR = 3.0
 CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
@@ -190,6 +194,7 @@ class _LearnedSetDown:
     ticks: int = 0
     fallback_ticks: int = 0
     handed_back: str | None = None  # why the reflex took the leg back before the set-down's end
+    closest_m: float = np.inf  # the ankle's closest horizontal approach to its end at the foothold so far
 
     def result(self) -> dict:
         result = {"intensity": self.intensity, "ticks": self.ticks,
@@ -640,7 +645,7 @@ class ExecutorCore:
         swinging = "" if walk.swing is None else walk.swing[0]  # (the trunk's side is None)
         learned_swing = {run.command.side: run.joints for run in self.runs.values()
                          if run.started and run.learned and run.in_domain and run.command.side == swinging}  # fmt: skip
-        if set_down is not None and set_down[2] is not None:
+        if set_down is not None and set_down[3] is not None:
             learned_swing[set_down[0]] = set_down[1]
         for side, joints in learned_swing.items():  # a learned swing: its other joints keep the foot flat where it is
             leg = balance.legs[side]
@@ -652,26 +657,34 @@ class ExecutorCore:
         tau = balance.torques(state, target, q_ref, self._reference_velocity(q_ref, sources))
         if set_down is None:
             return tau, None
-        _, joints, torques = set_down
+        _, _, driven, torques = set_down
         if torques is not None:
-            tau[joints] = torques
-        return tau, (float(np.abs(tau[joints]).sum()), torques is not None, True)
+            tau[driven] = torques
+        return tau, (float(np.abs(tau[driven]).sum()), torques is not None, True)
 
-    def _learned_set_down(self, state: SimState) -> tuple[str, np.ndarray, np.ndarray] | None:
-        """With ``learned_set_down``, a dynamic step's swing foot is set down by the learned
-        leg stretching from mid-swing (the reflex lifts it): the model drives hip roll, hip
-        pitch and knee at intensity :data:`SET_DOWN_INTENSITY` and the speed of the
-        set-down's duration, until the foot lands or the set-down's planned end (then the
-        reflex's path reaches down from the foothold: in the default walk the feet landed
-        8–21 ms later, moved by the reflex less than 1 cm); steps shorter than
-        :data:`SET_DOWN_MIN_STEP_M` (a closing step) are the reflex's (the model's target
-        would make them longer). The foot lands where the model takes it; the walk
-        re-plans from there. The model ignores the foothold, so a detected push (the step
-        adjustment moves the foothold) or a stale state hands the leg back to the reflex
-        from where the foot is (``handed_back`` in the result). (side, joints, torques)
-        while it runs, torques None on a fallback tick (an input outside the training
-        domain: the reflex's torques, along its own path); None when the reflex sets the
-        foot down."""
+    def _learned_set_down(self, state: SimState) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | None] | None:
+        """With ``learned_set_down``, a dynamic step's swing leg is swung forward by the
+        learned leg stretching from mid-swing (the reflex lifts the foot): the model (its
+        inputs hip roll, hip pitch and knee) drives hip pitch and knee
+        (:data:`SET_DOWN_DRIVEN`; the hip roll follows the reflex's path, which places the
+        foot sideways at its foothold) at intensity :data:`SET_DOWN_INTENSITY` and the speed
+        of the set-down's duration, until the reflex takes the foot to set it down from
+        where it is onto its foothold, on time: once the foot turns back (the ankle
+        :data:`SET_DOWN_TURN_BACK_M` further from its foothold than it came) or comes down
+        to :data:`SET_DOWN_LOWEST_M` above the ground :data:`SET_DOWN_EARLY_S` or more
+        before the set-down's planned end, whichever is first; or at that end (then the
+        reflex's path reaches down from the foothold), if the foot has not landed.
+        The model's movement carries the foot forward, then back as it descends to its
+        target (16.5 cm ahead of the hip), at times down early; the hand-back lands it
+        where and when the walk planned (the README gives what each rule mended). Steps
+        shorter than
+        :data:`SET_DOWN_MIN_STEP_M` (a closing step) are the reflex's. The model ignores
+        the foothold, so a detected push (the step adjustment moves the foothold) or a
+        stale state hands the leg back to the reflex too. Each hand-back gives its reason
+        in the step's result (``handed_back``). While it runs: (side, the model's joints,
+        the driven joints, their torques), the torques None on a fallback tick (an input
+        outside the training domain: the reflex's torques, along its own path); None when
+        the reflex sets the foot down."""
         walk, learned = self.walk, self.learned.get("leg_stretching")
         swing, key = walk.swing, walk.swing_key
         if not self.learned_set_down or learned is None or swing is None or swing[1] != "stretching" or key is None:
@@ -679,7 +692,8 @@ class ExecutorCore:
         side, path, step = swing[0], swing[2], self.runs.get(key)
         length_m = 0.0 if step is None else step.step_length_m
         leg_taken = any(run.started and run.learned and run.command.side == side for run in self.runs.values())
-        if length_m < SET_DOWN_MIN_STEP_M or leg_taken or state.time_s >= path.t0 + path.duration:
+        end_s = path.t0 + path.duration
+        if length_m < SET_DOWN_MIN_STEP_M or leg_taken or state.time_s >= end_s:
             return None
         if self._set_down is None or self._set_down.key != key:
             low, high = learned.speed_range
@@ -688,14 +702,26 @@ class ExecutorCore:
         record = self._set_down
         if record.handed_back is None and (walk.pushed or np.any(walk.step_adjustment != 0.0)):
             self._hand_back_set_down("a push: the step adjustment moves the foothold", state)
+        if record.handed_back is None:
+            ankle = walk.balance.ankle(side, state)
+            miss_m = float(np.linalg.norm(ankle[:2] - path.end[:2]))
+            record.closest_m = min(record.closest_m, miss_m)
+            if miss_m > record.closest_m + SET_DOWN_TURN_BACK_M:
+                self._hand_back_set_down(f"the foot turns back {record.closest_m:.3f} m from its foothold", state)
+            elif (
+                ankle[2] < walk.balance.anchors[side][2] + SET_DOWN_LOWEST_M and state.time_s < end_s - SET_DOWN_EARLY_S
+            ):
+                self._hand_back_set_down(f"the foot {SET_DOWN_LOWEST_M:g} m above the ground early", state)
         if record.handed_back is not None:
             return None
-        joints = learned.chains[side].indices
+        chain = learned.chains[side]
+        joints = chain.indices
         torques, in_domain, _, _ = learned.evaluate(side, record.intensity, record.speed, state.q[joints],
                                                     state.dq[joints], state)  # fmt: skip
         record.ticks += 1
         record.fallback_ticks += not in_domain
-        return side, joints, torques if in_domain else None
+        driven = np.isin(chain.joint_names, [f"{side}_{joint}" for joint in SET_DOWN_DRIVEN])
+        return side, joints, joints[driven], torques[driven] if in_domain else None
 
     def _hand_back_set_down(self, reason: str, state: SimState) -> None:
         """The learned set-down running now ends before its time: the reflex sets the foot
