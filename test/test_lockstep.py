@@ -32,10 +32,10 @@ def test_four_dynamic_half_steps_walk_at_the_pace_of_the_goal():
 
 def test_the_learned_stretching_swings_the_dynamic_steps_forward():
     """With ``learned_set_down`` the reflex lifts each 0.35 m step's foot, the learned leg
-    stretching swings the leg forward from mid-swing (hip pitch and knee; the
-    reflex's hip roll places the foot sideways), and once the model's foot turns back or
-    comes down near the ground the reflex sets it down on its foothold; the closing step
-    (feet side by side) is the reflex's."""
+    stretching swings the leg forward from mid-swing (hip pitch and knee; the reflex's hip
+    roll places the foot sideways), and once the model's foot is past its closest approach
+    to the foothold or down near the ground early the reflex sets it down on its foothold;
+    the closing step (feet side by side) is the reflex's."""
     walk = {"v": 1, "op": "walk", "steps": 4, "gait": "dynamic"}
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         run = walk_in_process(sim, walk, timeout_s=20.0, learned_set_down=True)

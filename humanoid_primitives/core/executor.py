@@ -106,7 +106,7 @@ from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 SET_DOWN_INTENSITY = 1.0  # the learned stretching's, swinging a dynamic step's leg forward (learned_set_down):
 # its ankle target is then 16.5 cm ahead of the hip, at the sole's height in the walk's crouch
 SET_DOWN_MIN_STEP_M = 0.2  # shorter dynamic steps (and the closing one) are set down by the reflex
-SET_DOWN_TURN_BACK_M = 0.01  # a learned set-down's foot this much further from its foothold than it came: the reflex's
+SET_DOWN_TURN_BACK_M = 0.01  # a learned set-down's ankle this much further from its foothold than it came: the reflex's
 SET_DOWN_LOWEST_M = 0.015  # a learned set-down's ankle this high above where it stands
 SET_DOWN_EARLY_S = 0.1  # this long or longer before the set-down's planned end: the reflex's, to land on time
 SET_DOWN_DRIVEN = ("hip_y", "knee")  # the model's joints it drives; its hip roll places the foot sideways by the reflex
@@ -669,13 +669,15 @@ class ExecutorCore:
         (:data:`SET_DOWN_DRIVEN`; the hip roll follows the reflex's path, which places the
         foot sideways at its foothold) at intensity :data:`SET_DOWN_INTENSITY` and the speed
         of the set-down's duration, until the reflex takes the foot to set it down from
-        where it is onto its foothold, on time: once the foot turns back (the ankle
-        :data:`SET_DOWN_TURN_BACK_M` further from its foothold than it came) or comes down
+        where it is onto its foothold, on time: once the foot is past its closest approach
+        (the ankle :data:`SET_DOWN_TURN_BACK_M` further from its foothold than it came: it
+        turns back, or passes over the foothold) or comes down
         to :data:`SET_DOWN_LOWEST_M` above the ground :data:`SET_DOWN_EARLY_S` or more
         before the set-down's planned end, whichever is first; or at that end (then the
         reflex's path reaches down from the foothold), if the foot has not landed.
         The model's movement carries the foot forward, then back as it descends to its
-        target (16.5 cm ahead of the hip), at times down early; the hand-back lands it
+        target (16.5 cm ahead of the hip), at times past the foothold or down early; the
+        hand-back lands it
         where and when the walk planned (the README gives what each rule mended). Steps
         shorter than
         :data:`SET_DOWN_MIN_STEP_M` (a closing step) are the reflex's. The model ignores
@@ -707,7 +709,8 @@ class ExecutorCore:
             miss_m = float(np.linalg.norm(ankle[:2] - path.end[:2]))
             record.closest_m = min(record.closest_m, miss_m)
             if miss_m > record.closest_m + SET_DOWN_TURN_BACK_M:
-                self._hand_back_set_down(f"the foot turns back {record.closest_m:.3f} m from its foothold", state)
+                reason = f"the foot past its closest approach, {record.closest_m:.3f} m from its foothold"
+                self._hand_back_set_down(reason, state)
             elif (
                 ankle[2] < walk.balance.anchors[side][2] + SET_DOWN_LOWEST_M and state.time_s < end_s - SET_DOWN_EARLY_S
             ):
