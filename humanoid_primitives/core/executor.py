@@ -47,9 +47,10 @@ Torque laws:
   target, on the ground the balance reflex's own torques on those joints (status
   ``fallback`` once per primitive, and the share of fallback ticks in ``finished``; for a
   learned set-down in its dynamic step's result, without a status). A learned primitive
-  finishes once its duration has passed and its task point is slower than 2 cm/s (the trunk: 0.02 rad/s), or after three
-  times its duration; a leg's joints then hold where they are (with a held pelvis; on the
-  ground the reflex's swing path takes the leg on). A finished inclination's lean is then
+  finishes once its duration has passed and its task point is slower than 2 cm/s (the
+  trunk: 0.02 rad/s), or after three times its duration; a leg's joints then hold where
+  they are (with a held pelvis; on the ground the reflex's swing path takes the leg on).
+  A finished inclination's lean is then
   **held by its model** (the model at its target: the torque it learned to hold the lean
   still, ``held_by_model`` in ``finished``), as a kinematic one leaves its lean in the
   reference, until the next inclination starts; ticks outside the training domain take
@@ -75,6 +76,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -180,6 +182,16 @@ class LearnedPrimitive:
         x = chain.inputs(intensity, speed, joint_sign * q, joint_sign * dq, task_sign * velocity, out=self._input)
         prediction = self.model.evaluate(x)
         return joint_sign * prediction.outputs, prediction.in_domain, prediction.reason, velocity
+
+
+class _SetDownTick(NamedTuple):
+    """A tick of a learned set-down: its leg, the model's joints (3,) (indices), the joints
+    it drives (indices) and their torques N·m (None on a fallback tick: the reflex's)."""
+
+    side: str
+    joints: np.ndarray
+    driven: np.ndarray
+    torques: np.ndarray | None
 
 
 @dataclass
@@ -645,8 +657,8 @@ class ExecutorCore:
         swinging = "" if walk.swing is None else walk.swing[0]  # (the trunk's side is None)
         learned_swing = {run.command.side: run.joints for run in self.runs.values()
                          if run.started and run.learned and run.in_domain and run.command.side == swinging}  # fmt: skip
-        if set_down is not None and set_down[3] is not None:
-            learned_swing[set_down[0]] = set_down[1]
+        if set_down is not None and set_down.torques is not None:
+            learned_swing[set_down.side] = set_down.joints
         for side, joints in learned_swing.items():  # a learned swing: its other joints keep the foot flat where it is
             leg = balance.legs[side]
             rotation = rotation_matrix(state.base_orientation)
@@ -657,12 +669,11 @@ class ExecutorCore:
         tau = balance.torques(state, target, q_ref, self._reference_velocity(q_ref, sources))
         if set_down is None:
             return tau, None
-        _, _, driven, torques = set_down
-        if torques is not None:
-            tau[driven] = torques
-        return tau, (float(np.abs(tau[driven]).sum()), torques is not None, True)
+        if set_down.torques is not None:
+            tau[set_down.driven] = set_down.torques
+        return tau, (float(np.abs(tau[set_down.driven]).sum()), set_down.torques is not None, True)
 
-    def _learned_set_down(self, state: SimState) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | None] | None:
+    def _learned_set_down(self, state: SimState) -> _SetDownTick | None:
         """With ``learned_set_down``, a dynamic step's swing leg is swung forward by the
         learned leg stretching from mid-swing (the reflex lifts the foot): the model (its
         inputs hip roll, hip pitch and knee) drives hip pitch and knee
@@ -671,22 +682,20 @@ class ExecutorCore:
         of the set-down's duration, until the reflex takes the foot to set it down from
         where it is onto its foothold, on time: once the foot is past its closest approach
         (the ankle :data:`SET_DOWN_TURN_BACK_M` further from its foothold than it came: it
-        turns back, or passes over the foothold) or comes down
-        to :data:`SET_DOWN_LOWEST_M` above the ground :data:`SET_DOWN_EARLY_S` or more
-        before the set-down's planned end, whichever is first; or at that end (then the
-        reflex's path reaches down from the foothold), if the foot has not landed.
+        turns back, or passes over the foothold) or comes down to :data:`SET_DOWN_LOWEST_M`
+        above the ground :data:`SET_DOWN_EARLY_S` or more before the set-down's planned
+        end, whichever is first; or at that end (then the reflex's path reaches down from
+        the foothold), if the foot has not landed.
         The model's movement carries the foot forward, then back as it descends to its
         target (16.5 cm ahead of the hip), at times past the foothold or down early; the
-        hand-back lands it
-        where and when the walk planned (the README gives what each rule mended). Steps
-        shorter than
-        :data:`SET_DOWN_MIN_STEP_M` (a closing step) are the reflex's. The model ignores
-        the foothold, so a detected push (the step adjustment moves the foothold) or a
-        stale state hands the leg back to the reflex too. Each hand-back gives its reason
-        in the step's result (``handed_back``). While it runs: (side, the model's joints,
-        the driven joints, their torques), the torques None on a fallback tick (an input
-        outside the training domain: the reflex's torques, along its own path); None when
-        the reflex sets the foot down."""
+        hand-back lands it where and when the walk planned (the README gives what each
+        rule mended). Steps shorter than :data:`SET_DOWN_MIN_STEP_M` (a closing step) are
+        the reflex's. The model ignores the foothold, so a detected push (the step
+        adjustment moves the foothold) or a stale state hands the leg back to the reflex
+        too. Each hand-back gives its reason in the step's result (``handed_back``). While
+        it runs, this tick's :class:`_SetDownTick` (its torques None on a fallback tick: an
+        input outside the training domain, the reflex's torques along its own path); None
+        when the reflex sets the foot down."""
         walk, learned = self.walk, self.learned.get("leg_stretching")
         swing, key = walk.swing, walk.swing_key
         if not self.learned_set_down or learned is None or swing is None or swing[1] != "stretching" or key is None:
@@ -724,7 +733,7 @@ class ExecutorCore:
         record.ticks += 1
         record.fallback_ticks += not in_domain
         driven = np.isin(chain.joint_names, [f"{side}_{joint}" for joint in SET_DOWN_DRIVEN])
-        return side, joints, joints[driven], torques[driven] if in_domain else None
+        return _SetDownTick(side, joints, joints[driven], torques[driven] if in_domain else None)
 
     def _hand_back_set_down(self, reason: str, state: SimState) -> None:
         """The learned set-down running now ends before its time: the reflex sets the foot
