@@ -278,25 +278,34 @@ def test_fuzzed_commands_are_all_rejected_and_the_nodes_keep_running(ros_context
         graph.close()
 
 
-def test_the_planner_refuses_a_walk_while_no_executor_listens(ros_context):
+def _assert_walk_refused_as_not_ready(ros_context, sim_time: bool, executor_publishes_status: bool, walk_id: str):
+    """A planner node (``use_sim_time`` if ``sim_time``, no /clock) and a client that
+    subscribes /primitive_commands (and, if ``executor_publishes_status``, publishes
+    /primitive_status: an executor as the planner sees one): a walk is rejected with
+    :data:`NOT_READY_REASON` and does not start."""
     from humanoid_primitives.core.planner import NOT_READY_REASON
     from humanoid_primitives.nodes.planner_node import PlannerNode
 
-    planner = PlannerNode(context=ros_context)
-    client = Node("planner_test_client", context=ros_context)
+    planner = PlannerNode(
+        context=ros_context, parameter_overrides=overrides(use_sim_time=True) if sim_time else overrides()
+    )
+    client = Node(f"planner_test_client_{walk_id}", context=ros_context)
     walk_statuses: list[dict] = []
     client.create_subscription(
         String, "/walk_status", lambda msg: walk_statuses.append(json.loads(msg.data)), STATUS_QOS
     )
     walk_publisher = client.create_publisher(String, "/walk_commands", COMMAND_QOS)
-    # a recorder of the commands is no executor
     client.create_subscription(String, "/primitive_commands", lambda msg: None, COMMAND_QOS)
+    if executor_publishes_status:
+        client.create_publisher(String, "/primitive_status", COMMAND_QOS)
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (planner, client):
         executor.add_node(node)
     try:
+        if executor_publishes_status:
+            assert spin_until(executor, lambda: planner._executor_listening(), timeout=10.0), "the executor is seen"
         assert spin_until(executor, lambda: walk_publisher.get_subscription_count() > 0, timeout=10.0)
-        walk_publisher.publish(String(data='{"v": 1, "op": "walk", "id": "early"}'))
+        walk_publisher.publish(String(data=json.dumps({"v": 1, "op": "walk", "id": walk_id})))
         assert spin_until(executor, lambda: walk_statuses, timeout=10.0)
         assert walk_statuses[0]["status"] == "rejected" and walk_statuses[0]["reason"] == NOT_READY_REASON
         assert not planner.planner.walking
@@ -304,38 +313,18 @@ def test_the_planner_refuses_a_walk_while_no_executor_listens(ros_context):
         executor.shutdown()
         for node in (client, planner):
             node.destroy_node()
+
+
+def test_the_planner_refuses_a_walk_while_no_executor_listens(ros_context):
+    """A recorder of the commands is no executor."""
+    _assert_walk_refused_as_not_ready(ros_context, sim_time=False, executor_publishes_status=False, walk_id="early")
 
 
 def test_the_planner_refuses_a_walk_before_its_first_sim_time(ros_context):
     """With ``use_sim_time`` and no /clock yet the planner's clock reads 0: a walk taken
     then would be timed from 0 s, so it is refused as not ready although an executor (a
     node subscribing /primitive_commands and publishing /primitive_status) listens."""
-    from humanoid_primitives.core.planner import NOT_READY_REASON
-    from humanoid_primitives.nodes.planner_node import PlannerNode
-
-    planner = PlannerNode(context=ros_context, parameter_overrides=overrides(use_sim_time=True))
-    client = Node("planner_test_executor", context=ros_context)
-    walk_statuses: list[dict] = []
-    client.create_subscription(
-        String, "/walk_status", lambda msg: walk_statuses.append(json.loads(msg.data)), STATUS_QOS
-    )
-    walk_publisher = client.create_publisher(String, "/walk_commands", COMMAND_QOS)
-    client.create_subscription(String, "/primitive_commands", lambda msg: None, COMMAND_QOS)
-    client.create_publisher(String, "/primitive_status", COMMAND_QOS)
-    executor = SingleThreadedExecutor(context=ros_context)
-    for node in (planner, client):
-        executor.add_node(node)
-    try:
-        assert spin_until(executor, lambda: planner._executor_listening(), timeout=10.0), "the executor is seen"
-        assert spin_until(executor, lambda: walk_publisher.get_subscription_count() > 0, timeout=10.0)
-        walk_publisher.publish(String(data='{"v": 1, "op": "walk", "id": "no_clock"}'))
-        assert spin_until(executor, lambda: walk_statuses, timeout=10.0)
-        assert walk_statuses[0]["status"] == "rejected" and walk_statuses[0]["reason"] == NOT_READY_REASON
-        assert not planner.planner.walking
-    finally:
-        executor.shutdown()
-        for node in (client, planner):
-            node.destroy_node()
+    _assert_walk_refused_as_not_ready(ros_context, sim_time=True, executor_publishes_status=True, walk_id="no_clock")
 
 
 def test_learned_set_down_is_a_parameter_off_by_default(ros_context):
