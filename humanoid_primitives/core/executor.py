@@ -185,10 +185,12 @@ class LearnedPrimitive:
 
 
 class _SetDownTick(NamedTuple):
-    """A tick of a learned set-down: its leg, the model's joints (3,) (indices), the joints
-    it drives (indices) and their torques N·m (None on a fallback tick: the reflex's)."""
+    """A tick of a learned set-down: its leg, its ankle (3,) m in the world, the model's
+    joints (3,) (indices), the joints it drives (indices) and their torques N·m (None on a
+    fallback tick: the reflex's)."""
 
     side: str
+    ankle: np.ndarray
     joints: np.ndarray
     driven: np.ndarray
     torques: np.ndarray | None
@@ -306,6 +308,11 @@ class ExecutorCore:
             if primitive in self.learned:
                 raise ValueError(f"two learned models of {primitive}")
             self.learned[primitive] = LearnedPrimitive(svr, model, library, self._fixed)
+        stretching = self.learned.get("leg_stretching")  # a learned set-down's driven joints, per side, of its chain
+        self._set_down_driven = {} if stretching is None else {
+            side: np.isin(chain.joint_names, [f"{side}_{joint}" for joint in SET_DOWN_DRIVEN])
+            for side, chain in stretching.chains.items()
+        }  # fmt: skip
         # Gains are bounded for the step plus the state-to-command delay of the loop (a
         # torque computed from an old state acts like a longer explicit step).
         self.walk = None if fixed_base else self._new_walk_reflex()
@@ -662,7 +669,8 @@ class ExecutorCore:
         for side, joints in learned_swing.items():  # a learned swing: its other joints keep the foot flat where it is
             leg = balance.legs[side]
             rotation = rotation_matrix(state.base_orientation)
-            flat = leg.solve(state.base_position, rotation, balance.ankle(side, state), np.eye(3))
+            ankle = set_down.ankle if set_down is not None and side == set_down.side else balance.ankle(side, state)
+            flat = leg.solve(state.base_position, rotation, ankle, np.eye(3))
             others = ~np.isin(leg.indices, joints)
             q_ref[leg.indices[others]] = flat[others]
         sources = {side: self._reference_source(side, target, side in learned_swing) for side in SIDES}
@@ -726,14 +734,13 @@ class ExecutorCore:
                 self._hand_back_set_down(f"the foot {SET_DOWN_LOWEST_M:g} m above the ground early", state)
         if record.handed_back is not None:
             return None
-        chain = learned.chains[side]
-        joints = chain.indices
+        joints = learned.chains[side].indices
         torques, in_domain, _, _ = learned.evaluate(side, record.intensity, record.speed, state.q[joints],
                                                     state.dq[joints], state)  # fmt: skip
         record.ticks += 1
         record.fallback_ticks += not in_domain
-        driven = np.isin(chain.joint_names, [f"{side}_{joint}" for joint in SET_DOWN_DRIVEN])
-        return _SetDownTick(side, joints, joints[driven], torques[driven] if in_domain else None)
+        driven = self._set_down_driven[side]
+        return _SetDownTick(side, ankle, joints, joints[driven], torques[driven] if in_domain else None)
 
     def _hand_back_set_down(self, reason: str, state: SimState) -> None:
         """The learned set-down running now ends before its time: the reflex sets the foot
