@@ -76,7 +76,7 @@ def main() -> None:
     parser.add_argument(
         "--learned-set-down",
         action="store_true",
-        help="the executor's learned_set_down on (the learned stretching sets the foot down)",
+        help="the executor's learned_set_down on (the learned stretching swings the legs forward)",
     )
     args = parser.parse_args()
     with Pool(2) as pool:
