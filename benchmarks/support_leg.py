@@ -1,4 +1,5 @@
-"""Why support-leg stretching is not learned by the paper's pipeline (prints figures).
+"""Why support-leg stretching is not learned by the paper's pipeline, and where the walk's
+torque goes (prints figures).
 
 The learned primitives' data come from inverse dynamics of the robot with the pelvis held
 and the foot in the air (the paper's eq. 3, no contact: ``learning/dataset.py``). A
@@ -6,7 +7,11 @@ support leg carries the body instead. This walks each gait in lockstep in one pr
 (``--steps`` half-steps, default parameters) and, every 20 ms of single support, compares
 the torques applied to the support leg's learned joints (hip roll, hip pitch, knee) with
 the held-pelvis inverse dynamics of the same leg state (the torques the pipeline would
-have recorded for it; no acceleration term, which is small in stance).
+have recorded for it; no acceleration term, which is small in stance). It also splits
+the Σ|τ| applied over the whole walk (every tick from the walk command on) by the role of
+the joints: the joints the learned primitives drive (a swing leg's hip roll, hip pitch and
+knee; the lumbar pitch), the support legs', and the rest — the ceiling on the share of
+torque that learned swing and trunk primitives can give.
 
 Usage: python benchmarks/support_leg.py [--steps 8] [--gaits dynamic static]
 """
@@ -27,15 +32,49 @@ SAMPLE_PERIOD_MS = 20
 SETTLED_S = 3.0  # samples from this sim time on (after the stand and the first step's start)
 
 
-def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, dict]:
+ROLES = (
+    "swing leg: hip roll, hip pitch, knee",
+    "swing leg: hip yaw, ankle, toe",
+    "single support leg: hip roll, hip pitch, knee",
+    "single support leg: hip yaw, ankle, toe",
+    "legs in double support",
+    "lumbar pitch",
+    "the rest of the trunk, neck, arms",
+)
+
+
+def joint_roles(model, loads: np.ndarray) -> np.ndarray:
+    """(n_joints,) index into :data:`ROLES` of each joint with the feet carrying ``loads``
+    (2,) N (left, right): a foot without load swings, the other one supports."""
+    swinging = [side for k, side in enumerate(SIDES) if loads[k] <= 0.0 and loads[1 - k] > 0.0]
+    roles = np.full(model.n_joints, ROLES.index("the rest of the trunk, neck, arms"))
+    for name, index in model.joint_index.items():
+        side, _, joint = name.partition("_")
+        if name == "lumbar_y":
+            roles[index] = ROLES.index("lumbar pitch")
+        elif side in SIDES and joint in LEG_JOINTS + ("hip_z", "ankle_y", "ankle_x", "toe"):
+            if not swinging:
+                roles[index] = ROLES.index("legs in double support")
+            else:
+                role = "swing leg" if side == swinging[0] else "single support leg"
+                part = "hip roll, hip pitch, knee" if joint in LEG_JOINTS else "hip yaw, ankle, toe"
+                roles[index] = ROLES.index(f"{role}: {part}")
+    return roles
+
+
+def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
     """(applied (k, 3), held-pelvis inverse dynamics (k, 3)) N·m at the support leg's
-    learned joints, and the walk's summary."""
+    learned joints, Σ|τ| (len(ROLES),) N·m·ticks applied by role over the walk, and the
+    walk's summary."""
     applied, held = [], []
+    by_role = np.zeros(len(ROLES))
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         model = sim.model
         legs = {side: SwingLeg(model, side, posture=model.standing_posture()) for side in SIDES}
 
         def on_tick(state, record):
+            if record.walk_statuses:  # from the walk command on
+                np.add.at(by_role, joint_roles(model, state.foot_loads), np.abs(state.tau))
             if round(state.time_s * 1000) % SAMPLE_PERIOD_MS or state.time_s < SETTLED_S:
                 return []
             for k, side in enumerate(SIDES):
@@ -51,7 +90,7 @@ def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, dict
         finally:
             for leg in legs.values():
                 leg.close()
-    return np.array(applied), np.array(held), run.summary
+    return np.array(applied), np.array(held), by_role, run.summary
 
 
 def main() -> None:
@@ -61,14 +100,23 @@ def main() -> None:
     args = parser.parse_args()
     print(f"support leg in single support, median |torque| N·m ({', '.join(LEG_JOINTS)})")
     print(f"{'gait':8} {'half-steps':>10} {'samples':>8}   {'applied (the walk)':>22}   {'held pelvis, foot free':>22}")
+    shares = {}
     for gait in args.gaits:
-        applied, held, summary = support_torques(gait, args.steps)
+        applied, held, by_role, summary = support_torques(gait, args.steps)
+        shares[gait] = (by_role / by_role.sum(), summary)
         if not len(applied):
             print(f"{gait:8} {summary['steps_completed']:>10} {0:>8}   (no single support sampled)")
             continue
         ours = " ".join(f"{v:6.1f}" for v in np.median(applied, axis=0))
         theirs = " ".join(f"{v:6.1f}" for v in np.median(held, axis=0))
         print(f"{gait:8} {summary['steps_completed']:>10} {len(applied):>8}   {ours:>22}   {theirs:>22}")
+    print()
+    print("share of the walk's Σ|τ| by the joints' role (the same walks)")
+    print(f"{'':46}" + "".join(f"{gait:>10}" for gait in shares))
+    for k, role in enumerate(ROLES):
+        print(f"{role:46}" + "".join(f"{share[k]:10.1%}" for share, _ in shares.values()))
+    learned = "".join(f"{summary['learned_torque_share']:10.1%}" for _, summary in shares.values())
+    print(f"{'learned (the walk summary)':46}" + learned)
 
 
 if __name__ == "__main__":
