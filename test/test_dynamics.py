@@ -91,6 +91,28 @@ def test_generalized_gravity_carries_the_weight(dynamics, robot_model):
     np.testing.assert_allclose(gravity[:3], [0, 0, robot_model.total_mass * GRAVITY_MPS2], atol=1e-6)
 
 
+@pytest.mark.parametrize("orientation", [(0.0, 0.0, 0.05, 1.0), (0.01, 0.01, 0.0, 1.0), (0.05, 0.03, 0.4, 1.0)])
+def test_generalized_gravity_is_the_gradient_of_the_potential_energy_for_any_pelvis_attitude(
+    dynamics, robot_model, orientation
+):
+    """Yawed and tilted pelvis too (pybullet's own floating-base inverse dynamics gets the
+    base wrench and, tilted further, the joint torques wrong there)."""
+    q = robot_model.standing_posture() + np.random.default_rng(1).normal(0.0, 0.1, dynamics.n)
+    position, orientation = np.array([0.1, 0.2, 0.9]), np.array(orientation) / np.linalg.norm(orientation)
+    weight = robot_model.total_mass * GRAVITY_MPS2
+
+    def potential(q_):
+        return weight * dynamics.center_of_mass(q_, position, orientation)[2]
+
+    h = 1e-6
+    gradient = [(potential(q + h * e) - potential(q - h * e)) / (2 * h) for e in np.eye(dynamics.n)]
+    gravity = dynamics.generalized_gravity(q, position, orientation)
+    com = dynamics.center_of_mass(q, position, orientation)
+    np.testing.assert_allclose(gravity[6:], gradient, atol=1e-5)
+    np.testing.assert_allclose(gravity[:3], [0.0, 0.0, weight], atol=1e-6)  # world frame
+    np.testing.assert_allclose(gravity[3:6], np.cross(com - position, [0.0, 0.0, weight]), atol=1e-6)
+
+
 def test_standing_torques_balance_gravity(dynamics, robot_model):
     q = robot_model.standing_posture(0.4)
     q[robot_model.joint_index["lumbar_y"]] = 0.2  # lean forward: real load on hips and trunk

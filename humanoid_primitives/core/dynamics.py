@@ -140,27 +140,39 @@ class RigidBodyDynamics:
         ddq: np.ndarray,
         base_position=(0, 0, 0),
         base_orientation=IDENTITY_QUATERNION,
-        base_twist: np.ndarray | None = None,
-        base_acceleration: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Generalized forces ``H Q̈ + h0`` with no contact, (6 + n,): base force N and torque
-        N·m (world frame; zeros for a fixed base), then joint torques N·m.
+        """Generalized forces ``H Q̈ + h0`` with no contact and the base at rest (no twist,
+        no acceleration), (6 + n,): base force N and torque N·m about the pelvis origin
+        (world frame; zeros for a fixed base), then joint torques N·m.
 
-        q, dq, ddq: (n,) rad, rad/s, rad/s². base_twist, base_acceleration: (6,) linear then
-        angular, world frame (default zero).
+        q, dq, ddq: (n,) rad, rad/s, rad/s².
+
+        pybullet's floating-base inverse dynamics is right only with the base upright and
+        unrotated: at another orientation its base wrench comes out in the pelvis frame (a
+        1.6° tilt moved 14 N of the weight sideways) and, tilted further, its joint torques
+        leave the gradient of the potential energy (by 7.5 N·m with the pelvis tilted 6°
+        and turned 45°; test_dynamics checks against that gradient). So the floating base is
+        evaluated unrotated, with gravity turned into the pelvis frame, and the base wrench
+        turned back into the world. (A fixed base stays as loaded, upright.)
         """
         q, dq, ddq = self._check(q), self._check(dq, "dq"), self._check(ddq, "ddq")
-        self._set_configuration(q, base_position, base_orientation)
         if self.fixed_base:
+            self._set_configuration(q, base_position, base_orientation)
             forces = self._pb.calculateInverseDynamics(self.robot_id, q.tolist(), dq.tolist(), ddq.tolist())
             return np.concatenate([np.zeros(6), forces])
-        twist = np.zeros(6) if base_twist is None else np.asarray(base_twist, float)
-        accel = np.zeros(6) if base_acceleration is None else np.asarray(base_acceleration, float)
-        positions = list(base_position) + list(base_orientation) + q.tolist()
-        forces = self._pb.calculateInverseDynamics(
-            self.robot_id, positions, twist.tolist() + dq.tolist(), accel.tolist() + ddq.tolist()
-        )
-        return np.asarray(forces)
+        rotation = rotation_matrix(base_orientation)
+        self._set_configuration(q, base_position, IDENTITY_QUATERNION)
+        self._pb.setGravity(*(rotation.T @ np.array([0.0, 0.0, -GRAVITY_MPS2])).tolist())
+        try:
+            positions = list(base_position) + IDENTITY_QUATERNION.tolist() + q.tolist()
+            forces = np.asarray(self._pb.calculateInverseDynamics(
+                self.robot_id, positions, [0.0] * 6 + dq.tolist(), [0.0] * 6 + ddq.tolist()
+            ))  # fmt: skip
+        finally:
+            self._pb.setGravity(0.0, 0.0, -GRAVITY_MPS2)
+        forces[:3] = rotation @ forces[:3]
+        forces[3:6] = rotation @ forces[3:6]
+        return forces
 
     def generalized_gravity(
         self, q: np.ndarray, base_position=(0, 0, 0), base_orientation=IDENTITY_QUATERNION
