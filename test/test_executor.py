@@ -224,8 +224,10 @@ def test_a_simulator_reset_aborts_the_running_primitives():
         core.step(dataclasses.replace(state, time_s=1.001))
         core.take_statuses()
         core.step(dataclasses.replace(state, time_s=0.001))  # the simulation restarted at t = 0
-        aborted = [json.loads(s) for s in core.take_statuses() if '"aborted"' in s]
+        after = [json.loads(s) for s in core.take_statuses()]
+        aborted = [s for s in after if s["status"] == "aborted"]
         assert aborted and aborted[0]["id"] == "a" and "reset" in aborted[0]["reason"]
+        assert after[-1] == {"v": 1, "id": None, "status": "reset", "t": 0.001}, "then the reset itself"
         assert not core.runs
         # the walk reflex starts again too: no touchdown of the old timeline counts as recent
         core.walk.balance.touchdown_time["left"] = 4.0

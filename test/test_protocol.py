@@ -68,6 +68,26 @@ def test_the_rejection_status_carries_the_id_when_it_could_be_read():
 
 
 @pytest.mark.parametrize(
+    "text, identifier, field",
+    [
+        ('{"v": 1, "op": "walk", "id": "b15", "steps": 4, "intensity": NaN}', "b15", "intensity"),
+        ('{"v": 1, "id": "p10", "primitive": "x", "intensity": 0.5, "start": 1e7}', "p10", "start"),
+        ('{"v": 1, "id": "b25", "steps": 4, "steps": 5}', "b25", "steps"),
+        ('{"v": 1, "op": "schedule", "commands": [{"id": "a", "start": Infinity}]}', None, "commands[0].start"),
+        ('{"v": 1, "id": "b3", "x": 12345678901234567}', "b3", "x"),
+        ('{"v": 1.0, "id": "b4", "op": "walk"}', "b4", "v"),
+        ('{"v": 1, "id": "b5", "op": ', None, ""),
+    ],
+)
+def test_the_decoders_rejections_name_the_command_and_the_field(text, identifier, field):
+    """NaN, numbers out of range and duplicate keys are refused while parsing; the
+    rejection still names the command (a client matches it by its id) and the field."""
+    with pytest.raises(protocol.ProtocolError) as caught:
+        protocol.decode(text)
+    assert (caught.value.id, caught.value.field) == (identifier, field)
+
+
+@pytest.mark.parametrize(
     "text, field",
     [
         ('{"v": 1, "op": "walk", "steps": 0}', "steps"),
@@ -295,6 +315,37 @@ def test_the_planner_issues_a_dynamic_walk_one_timed_step_ahead():
     out = report(step, "finished", 15.4)
     assert [(s["status"], s["steps_completed"]) for s in statuses(out, "walk")] == [("finished", 3)]
     assert not planner.walking
+
+
+def test_set_stop_and_stand_are_answered_under_their_own_ids():
+    """As their rejections are: a client waits for the answer to its own command id."""
+    planner = WalkPlanner("left")
+    planner.command('{"v": 1, "op": "walk", "id": "w", "gait": "dynamic"}', 0.0)
+    for text, identifier in (('{"v": 1, "op": "set", "id": "s2", "intensity": 0.9}', "s2"),
+                             ('{"v": 1, "op": "set", "intensity": 0.8}', "w"),
+                             ('{"v": 1, "op": "set", "id": "s3", "duration": 0.5}', "s3"),
+                             ('{"v": 1, "op": "stop", "id": "halt"}', "halt")):  # fmt: skip
+        answer = statuses(planner.command(text, 0.5), "walk")[0]
+        assert answer["id"] == identifier
+        if answer["status"] == "accepted":
+            assert answer["walk"] == "w" and answer["op"] == json.loads(text)["op"]
+        else:
+            assert answer["field"] == "duration" and "the dynamic gait takes [0.9, 1.5]" in answer["reason"]
+
+
+def test_a_reset_brings_the_arm_swings_back_to_the_standing_posture():
+    """The executor's ``reset`` (the simulation went back in time, the robot stands anew):
+    the next walk's first arm swing goes by the step intensity from standing, not from
+    where an aborted walk's cancel left the arms."""
+    planner = WalkPlanner("left")
+    step = statuses(planner.command('{"v": 1, "op": "walk", "id": "w1", "gait": "dynamic"}', 0.0), "primitive")[0]
+    planner.on_status({"id": step["id"], "status": "started"}, 1.0)
+    planner.on_status({"id": step["id"], "status": "aborted", "reason": "the simulation was reset"}, 1.5)
+    assert planner.on_status({"v": 1, "id": None, "status": "reset", "t": 0.0}, 0.0) == []
+    first = {
+        c["primitive"]: c for c in statuses(planner.command('{"v": 1, "op": "walk", "id": "w2"}', 1.0), "primitive")
+    }
+    assert (first["arm_swing"]["side"], first["arm_swing"]["intensity"]) == ("right", 1.0)
 
 
 def test_a_dynamic_walk_stops_after_the_step_already_issued():

@@ -539,7 +539,7 @@ class ExecutorCore:
         A state older than the last one means the simulation was reset: every primitive is
         aborted and the new posture is held."""
         if self.ticks and state.time_s < self.now - 1e-6:
-            self._restart()
+            self._restart(state.time_s)
         self.now = t = state.time_s
         q, dq = state.q, state.dq
         self._last_state = state
@@ -984,8 +984,10 @@ class ExecutorCore:
                 if other.command.id in self.runs:  # (ending a started one ends the rest itself)
                     self._end(other, "aborted", reason=f"the dynamic walk stopped with {run.command.id}")
 
-    def _restart(self) -> None:
+    def _restart(self, t: float) -> None:
+        """The simulation went back in time, to ``t`` (s)."""
         self._end_all("the simulation was reset")
+        self.outbox.append(protocol.status_message("reset", None, t))
         self.hold_posture = None
         self._held_lean = None
         self._set_down = None

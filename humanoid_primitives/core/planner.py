@@ -191,11 +191,11 @@ class WalkPlanner:
                 protocol.check_half_step_duration(self.gait, command.duration, command.id)
             self.intensity = command.intensity if command.intensity is not None else self.intensity
             self.duration = command.duration if command.duration is not None else self.duration
-            return [("walk", self._status("accepted", now, op="set", intensity=self.intensity, duration=self.duration))]
+            return [("walk", self._answer(command, now, intensity=self.intensity, duration=self.duration))]
         if command.op == "stop":
             self.stop_requested = True
-            return [("walk", self._status("accepted", now, op="stop"))]
-        out = [("walk", self._status("accepted", now, op="stand"))]
+            return [("walk", self._answer(command, now))]
+        out = [("walk", self._answer(command, now))]
         if self.gait == "dynamic":
             closing = self._stand_dynamic(now)
             if closing is not None:  # the walk ends when that step has finished
@@ -235,6 +235,12 @@ class WalkPlanner:
 
     def _status(self, status: str, now: float, **fields) -> str:
         return protocol.status_message(status, self.walk_id, now, steps_completed=self.steps_completed, **fields)
+
+    def _answer(self, command: protocol.WalkCommand, now: float, **fields) -> str:
+        """The ``accepted`` status of a set, stop or stand: under the command's own id (as
+        its rejection would be), the walk's when it has none, with the walk it acts on."""
+        return protocol.status_message("accepted", command.id or self.walk_id, now, op=command.op, walk=self.walk_id,
+                                       steps_completed=self.steps_completed, **fields)  # fmt: skip
 
     def _end(self, status: str, now: float, **fields) -> list[tuple[str, str]]:
         out = [("walk", self._status(status, now, steps_planned=self.steps_planned, **fields))]
@@ -406,6 +412,10 @@ class WalkPlanner:
         if identifier is None and status.get("status") == "contact":
             feet = status.get("feet")
             return self._on_contact(feet, now) if isinstance(feet, list) else []
+        if identifier is None and status.get("status") == "reset":  # the robot stands anew, arms down
+            self._arm_offset, self._arms_cut_short = 0.0, False
+            self._arm_swings.clear()
+            return []
         if not self.walking or not isinstance(identifier, str) or identifier not in self._pending:
             return []
         self._unanswered.pop(identifier, None)  # any status of a command answers it
@@ -420,7 +430,8 @@ class WalkPlanner:
             self._stand_update = None
             return [*self._cancel_all(now), *self._end("stopped", now)]
         if kind in ("rejected", "aborted"):
-            reason = f"{identifier} {kind}: {status.get('field', '')} {status.get('reason', '')}".strip()
+            detail = " ".join(str(part) for part in (status.get("field"), status.get("reason")) if part)
+            reason = f"{identifier} {kind}: {detail}" if detail else f"{identifier} {kind}"
             return self._abort(now, reason)
         if identifier == self._stand_update and kind == "accepted" and status.get("op") == "update":
             self._stand_update = None  # it is the closing step now

@@ -17,7 +17,8 @@ nothing.
     {"v": 1, "op": "cancel", "id": "c1"}          (or "all": true)
 
 ``start`` is sim time (s; omitted: now; more than :data:`PAST_TOLERANCE_S` in the past is
-rejected); ``duration`` s (omitted: the library's default); ``side`` for sided primitives.
+rejected, and so is one further ahead than the executor schedules: 600 s, a dynamic step
+10 s); ``duration`` s (omitted: the library's default); ``side`` for sided primitives.
 
 ``/primitive_status`` (from the executor), one message per event::
 
@@ -28,24 +29,31 @@ rejected); ``duration`` s (omitted: the library's default); ``side`` for sided p
     {"v": 1, "id": "c1", "status": "aborted", "t": 12.70, "reason": "cancelled"}
 
 Executor events that belong to no command have ``"id": null`` (``stale_state``,
-``state_resumed``); ``contact`` (with ``feet``, the feet now carrying load) whenever that set changes;
-``fallback`` reports a learned primitive whose input left its training
-domain (the executor then drives those joints by the computed-torque law).
+``state_resumed``, ``reset``: the simulation went back in time, every primitive was
+aborted and the executor holds the new posture); ``contact`` (with ``feet``, the feet now
+carrying load) whenever that set changes; ``fallback`` reports a learned primitive whose
+input left its training domain (the executor then drives those joints by its documented
+fallback: with the pelvis held the hold law towards the intensity's target posture, on
+the ground the balance reflex's torques).
 
 ``/walk_commands`` (to the planner)::
 
     {"v": 1, "op": "walk", "id": "w1", "steps": 4, "intensity": 0.8, "duration": 1.2}
     {"v": 1, "op": "walk", "id": "w2", "steps": 4, "gait": "static", "duration": 3.4}
-    {"v": 1, "op": "set", "intensity": 0.6}       (applies from the next primitive on)
+    {"v": 1, "op": "set", "intensity": 0.6}       (applies from the next step issued on)
     {"v": 1, "op": "stop"}                        (finish the step(s) issued, come to rest)
-    {"v": 1, "op": "stand"}                       (cancel everything now, back to standing)
+    {"v": 1, "op": "stand"}                       (stop as soon as it can: the static gait
+                                                   cancels everything now; the dynamic one
+                                                   within the half-step to come)
 
 ``steps`` is the number of half-steps (omitted or null: until stopped); ``gait`` one of
 :data:`GAITS` (default :data:`DEFAULT_GAIT`); ``intensity`` the step intensity (0, 1];
 ``duration`` s per half-step (double support plus swing), within the gait's
 :data:`HALF_STEP_DURATION_RANGE_S`. The
 planner answers on ``/walk_status`` with the same statuses as the executor plus ``step``
-(a half-step completed) and ``stopped``.
+(a half-step completed) and ``stopped``. A walk's own statuses carry its id; the
+``accepted`` of a set, stop or stand carries that command's id (the walk's when it has
+none) and ``walk``, the id of the walk it acts on.
 
 ``/push`` (to the simulator: a disturbance, for trying the walk's push recovery)::
 
@@ -53,8 +61,9 @@ planner answers on ``/walk_status`` with the same statuses as the executor plus 
 
 ``force`` N in the world frame on the pelvis (each component within :data:`MAX_PUSH_N`),
 ``duration`` s within (0, :data:`MAX_PUSH_S`], on the steps that start within it from the
-next one on (a push shorter than a step acts for one step). A bad push is logged
-and counted (``rejected_pushes`` in ``/simulator_diagnostics``) and changes nothing.
+next one on (a push shorter than a step acts for one step). A bad push is counted
+(``rejected_pushes`` in ``/simulator_diagnostics``), logged (at most one warning a
+second) and changes nothing.
 """
 
 from __future__ import annotations
@@ -76,6 +85,7 @@ ID_PATTERN = re.compile(r"[A-Za-z0-9_.:\-]{1,64}")
 
 STATUSES = (
     "accepted", "rejected", "started", "finished", "aborted", "fallback", "contact", "stale_state", "state_resumed",
+    "reset",
 )  # fmt: skip
 WALK_STATUSES = ("accepted", "rejected", "started", "step", "finished", "stopped", "aborted")
 
@@ -169,8 +179,16 @@ def decode(text: str | bytes) -> dict:
             parse_int=_parse_int,
             parse_float=_parse_float,
         )
-    except ProtocolError:
-        raise
+    except ProtocolError as error:
+        # Refused by a check of the decoder: name the command and the field from a lenient
+        # parse of the same text (JSON otherwise, so that a client can match the rejection).
+        try:
+            lenient = json.loads(text)
+        except (ValueError, RecursionError):
+            lenient = None
+        identifier = readable_id(lenient) if isinstance(lenient, dict) else None
+        field = error.field or (_refused_number_path(lenient) if lenient is not None else None) or ""
+        raise ProtocolError(field, error.reason, identifier) from None
     except (ValueError, RecursionError) as error:
         raise ProtocolError("", f"invalid JSON: {str(error)[:80]}") from None
     if not isinstance(document, dict):
@@ -178,9 +196,25 @@ def decode(text: str | bytes) -> dict:
     identifier = readable_id(document)
     if "v" not in document:
         raise ProtocolError("v", f"missing (this is protocol version {PROTOCOL_VERSION})", identifier)
-    if document["v"] != PROTOCOL_VERSION or isinstance(document["v"], bool):
+    if type(document["v"]) is not int or document["v"] != PROTOCOL_VERSION:
         raise ProtocolError("v", f"unsupported version {document['v']!r}, expected {PROTOCOL_VERSION}", identifier)
     return document
+
+
+def _refused_number_path(value, path: str = "") -> str | None:
+    """The path (``intensity``, ``commands[0].start``) of the first number in a leniently
+    parsed document that :func:`decode` refuses (NaN, Infinity, beyond
+    :data:`MAX_ABS_NUMBER`, an integer of more than 15 digits), else None."""
+    if isinstance(value, float) and (not math.isfinite(value) or abs(value) > MAX_ABS_NUMBER):
+        return path
+    if isinstance(value, int) and not isinstance(value, bool) and len(str(abs(value))) > 15:
+        return path
+    children = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, child in children:
+        found = _refused_number_path(child, f"{path}[{key}]" if isinstance(key, int) else f"{path}.{key}".lstrip("."))
+        if found is not None:
+            return found
+    return None
 
 
 # -------------------------------------------------------------------- fields
@@ -401,7 +435,10 @@ def parse_walk_command(text: str | bytes) -> WalkCommand:
     try:
         duration = fields.number("duration", low, high)
     except ProtocolError as error:
-        if op != "walk" or gait is not None:
+        if op == "set":  # (the planner checks it against the walking gait's range)
+            gaits = ", ".join(f"the {g} gait takes [{r[0]:g}, {r[1]:g}]" for g, r in HALF_STEP_DURATION_RANGE_S.items())
+            raise ProtocolError("duration", f"{error.reason} ({gaits})", identifier) from None
+        if gait is not None:
             raise
         others = ", ".join(f'"gait": "{g}" takes [{r[0]:g}, {r[1]:g}]' for g, r in HALF_STEP_DURATION_RANGE_S.items()
                            if g != DEFAULT_GAIT)  # fmt: skip
