@@ -241,7 +241,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     from humanoid_primitives import introspection, launch
 
-    launcher = sub.add_parser("launch", help="start the simulator, executor and planner nodes (a --walk scenario)")
+    launcher = sub.add_parser(
+        "launch",
+        help="start the simulator, executor and planner nodes (a --walk scenario)",
+        description=launch.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     launch.add_arguments(launcher)
     launcher.set_defaults(run=launch.run)
 

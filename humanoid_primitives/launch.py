@@ -225,6 +225,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def scenario_problem(args: argparse.Namespace) -> str | None:
+    """What is wrong with the ``--walk`` scenario's options (in their own terms), else None:
+    the planner would reject it, or a change or stand would never be sent."""
+    if not 1 <= args.walk <= protocol.MAX_WALK_STEPS:
+        return f"--walk must be in [1, {protocol.MAX_WALK_STEPS}], got {args.walk}"
+    gait = args.gait or protocol.DEFAULT_GAIT
+    low, high = protocol.HALF_STEP_DURATION_RANGE_S[gait]
+    others = ", ".join(f"--gait {g} takes [{r[0]:g}, {r[1]:g}]" for g, r in protocol.HALF_STEP_DURATION_RANGE_S.items()
+                       if g != gait)  # fmt: skip
+    for flag, value in (("--intensity", args.intensity), ("--new-intensity", args.new_intensity)):
+        if value is not None and not 0.0 < value <= 1.0:
+            return f"{flag} must be in (0, 1], got {value:g}"
+    for flag, value in (("--duration", args.duration), ("--new-duration", args.new_duration)):
+        if value is not None and not low <= value <= high:
+            return (
+                f"{flag} must be in [{low:g}, {high:g}] s per half-step for the {gait} gait ({others}), got {value:g}"
+            )
+    if args.change_after is not None:
+        if args.new_intensity is None and args.new_duration is None:
+            return "--change-after needs --new-intensity or --new-duration"
+        if not 0 <= args.change_after < args.walk:
+            return f"--change-after must be in [0, --walk), got {args.change_after}"
+    elif args.new_intensity is not None or args.new_duration is not None:
+        return "--new-intensity and --new-duration need --change-after"
+    if args.stand_after is not None and not 0 <= args.stand_after < args.walk:
+        return f"--stand-after must be in [0, --walk), got {args.stand_after}"
+    return None
+
+
 def run(args: argparse.Namespace, out=None) -> int:
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         print(f"hp launch: --domain-id must be in [0, 232], got {args.domain_id}", file=sys.stderr)
@@ -234,11 +263,9 @@ def run(args: argparse.Namespace, out=None) -> int:
     except argparse.ArgumentTypeError as error:
         print(f"hp launch: {error}", file=sys.stderr)
         return 2
-    if args.walk is not None and args.change_after is not None and args.new_intensity is args.new_duration is None:
-        print("hp launch: --change-after needs --new-intensity or --new-duration", file=sys.stderr)
-        return 2
-    if args.walk is not None and args.stand_after is not None and not 0 <= args.stand_after < args.walk:
-        print(f"hp launch: --stand-after must be in [0, --walk), got {args.stand_after}", file=sys.stderr)
+    problem = scenario_problem(args) if args.walk is not None else None
+    if problem is not None:
+        print(f"hp launch: {problem}", file=sys.stderr)
         return 2
     options = LaunchOptions(args.domain_id, args.clock_mode, args.spin_executor, args.gui, overrides)
     launcher = Launcher(options, out)

@@ -293,7 +293,7 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
     fall_height = 0.6
     change = None
     if getattr(args, "change_after", None) is not None:
-        change = {"v": protocol.PROTOCOL_VERSION, "op": "set", "id": "scenario"}
+        change = {"v": protocol.PROTOCOL_VERSION, "op": "set", "id": "scenario-set"}
         for key, value in (("intensity", args.new_intensity), ("duration", args.new_duration)):
             if value is not None:
                 change[key] = value
@@ -303,13 +303,21 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
     if change is not None:
         to_send.append((args.change_after, change))
     if stand_after is not None:
-        to_send.append((stand_after, {"v": protocol.PROTOCOL_VERSION, "op": "stand", "id": "scenario"}))
+        to_send.append((stand_after, {"v": protocol.PROTOCOL_VERSION, "op": "stand", "id": "scenario-stand"}))
+    sent_ids: set[str] = set()
+    refused: list[dict] = []  # the planner's rejections of the change or the stand
 
     def ended() -> bool:
         for entry in [e for e in to_send if observer.steps_completed() >= e[0]]:
             observer.send(entry[1])
             launcher.say("scenario", f"sent {json.dumps(entry[1])}")
+            sent_ids.add(entry[1]["id"])
             to_send.remove(entry)
+        for status in observer.walk_statuses:
+            if status.get("status") == "rejected" and status.get("id") in sent_ids and status not in refused:
+                refused.append(status)
+                what = f"{status['id']}: {status.get('field')}: {status.get('reason')}"
+                launcher.say("scenario", f"the planner rejected {what}")
         return observer.walk_end() is not None or observer.fallen
 
     _wait(executor, ended, timeout, give_up)
@@ -330,4 +338,4 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
         except (OSError, ValueError) as error:
             launcher.say("figures", f"failed: {error}")
     expected = "finished" if stand_after is None else "stopped"
-    return 0 if summary["outcome"] == expected and not summary["fell"] else 1
+    return 0 if summary["outcome"] == expected and not summary["fell"] and not refused else 1

@@ -7,6 +7,7 @@ launcher shuts down cleanly. The last one is the paper's walk on the ground."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import signal
@@ -21,6 +22,7 @@ from rosutil import spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from humanoid_primitives import launch
 from humanoid_primitives.core.planner import NOT_READY_REASON
 from humanoid_primitives.nodes import messages
 from humanoid_primitives.nodes.common import COMMAND_QOS, STATUS_QOS
@@ -128,6 +130,30 @@ def test_an_output_that_cannot_be_written_fails_clearly_and_stops_the_nodes(tmp_
 def test_bad_launcher_options_are_refused():
     result = subprocess.run([*LAUNCH, "--param", "nonode:x:=1"], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "NODE:NAME:=VALUE" in result.stderr
+
+
+@pytest.mark.parametrize(
+    "options, problem",
+    [
+        ("--walk 4 --duration 2.0", "--duration must be in [0.9, 1.5] s per half-step for the dynamic gait"),
+        ("--walk 2 --change-after 1 --new-duration 2.0", "--new-duration must be in [0.9, 1.5]"),
+        ("--walk 2 --gait static --duration 0.5", "--duration must be in [1, 60] s per half-step for the static gait"),
+        ("--walk 2 --change-after 2 --new-intensity 0.5", "--change-after must be in [0, --walk), got 2"),
+        ("--walk 2 --change-after 1", "--change-after needs --new-intensity or --new-duration"),
+        ("--walk 2 --new-intensity 0.5", "need --change-after"),
+        ("--walk 2 --intensity 0", "--intensity must be in (0, 1]"),
+        ("--walk 0", "--walk must be in [1, 10000]"),
+        ("--walk 2 --stand-after 3", "--stand-after must be in [0, --walk)"),
+        ("--walk 4 --change-after 2 --new-intensity 0.5 --stand-after 3", None),
+    ],
+)
+def test_a_walk_scenario_the_planner_would_refuse_is_refused_before_anything_starts(options, problem):
+    """In the options' own terms, so that no change is rejected (or never sent) mid-walk
+    with the run still exiting 0."""
+    parser = argparse.ArgumentParser()
+    launch.add_arguments(parser)
+    found = launch.scenario_problem(parser.parse_args(options.split()))
+    assert found == problem if problem is None else problem in found
 
 
 @pytest.mark.slow
