@@ -21,6 +21,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 DISCOVERY_TIMEOUT_S = 5.0
+SPIN_TIME_S = 2.0  # a listing discovers at least this long, and until the graph has not changed for 1 s
+SPIN_TIME_HELP = f"seconds to discover the graph at least (default {SPIN_TIME_S:g}; then until it is still for 1 s)"
 
 
 def message_class(type_name: str):
@@ -128,12 +130,13 @@ def _other_nodes(node: Node) -> list[str]:
     return sorted(names)
 
 
-def _settled_graph(
-    node: Node, read: Callable[[], list], min_wait: float = 1.0, settle_s: float = 0.5, timeout: float = 5.0
-) -> list:
+def _settled_graph(node: Node, read: Callable[[], list], min_wait: float = SPIN_TIME_S, settle_s: float = 1.0) -> list:
     """Spin for discovery until another node is known, at least ``min_wait`` s have passed and
-    ``read()`` has not changed for ``settle_s``; at most ``timeout`` s. There is no daemon that
-    remembers the graph, and a new participant can take over a second to learn the others."""
+    ``read()`` has not changed for ``settle_s``; at most ``min_wait`` + :data:`DISCOVERY_TIMEOUT_S`.
+    There is no daemon that remembers the graph, and a new participant can take seconds to
+    learn the others: on two loaded cores the three nodes of ``hp launch`` came in 1.2, 1.4
+    and 2.1 s after the start, with pauses of over 0.5 s between them."""
+    timeout = min_wait + DISCOVERY_TIMEOUT_S
     start = time.monotonic()
     last = read()
     last_change = start
@@ -148,15 +151,15 @@ def _settled_graph(
     return last
 
 
-def topic_list(node: Node, show_types: bool, out: TextIO) -> int:
-    topics = _settled_graph(node, lambda: sorted(node.get_topic_names_and_types()))
+def topic_list(node: Node, show_types: bool, out: TextIO, spin_time: float = SPIN_TIME_S) -> int:
+    topics = _settled_graph(node, lambda: sorted(node.get_topic_names_and_types()), spin_time)
     for name, types in topics:
         out.write(f"{name} [{', '.join(types)}]\n" if show_types else f"{name}\n")
     return 0
 
 
-def node_list(node: Node, out: TextIO) -> int:
-    for full in _settled_graph(node, lambda: _other_nodes(node)):
+def node_list(node: Node, out: TextIO, spin_time: float = SPIN_TIME_S) -> int:
+    for full in _settled_graph(node, lambda: _other_nodes(node), spin_time):
         out.write(full + "\n")
     return 0
 
@@ -224,6 +227,7 @@ def add_arguments(subparsers) -> None:
     topic_sub = topic.add_subparsers(dest="topic_command", required=True)
     listing = topic_sub.add_parser("list", help="print the topics in the graph")
     listing.add_argument("-t", "--show-types", action="store_true", help="also print each topic's type")
+    listing.add_argument("--spin-time", type=float, default=SPIN_TIME_S, help=SPIN_TIME_HELP)
     echo = topic_sub.add_parser("echo", help="print messages of a topic as YAML")
     echo.add_argument("topic")
     echo.add_argument("--once", action="store_true", help="print one message and exit")
@@ -238,7 +242,9 @@ def add_arguments(subparsers) -> None:
     hz.add_argument("--timeout", type=float, default=DISCOVERY_TIMEOUT_S, help="seconds to wait for the topic")
     node = subparsers.add_parser("node", help="list nodes (like ros2 node list)")
     node_sub = node.add_subparsers(dest="node_command", required=True)
-    node_sub.add_parser("list", help="print the nodes in the graph")
+    node_sub.add_parser("list", help="print the nodes in the graph").add_argument(
+        "--spin-time", type=float, default=SPIN_TIME_S, help=SPIN_TIME_HELP
+    )
 
 
 def _absolute(topic: str) -> str:
@@ -251,9 +257,9 @@ def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
     node = Node(f"hp_introspection_{os.getpid()}", start_parameter_services=False, enable_rosout=False)
     try:
         if args.command == "node":
-            return node_list(node, out)
+            return node_list(node, out, args.spin_time)
         if args.topic_command == "list":
-            return topic_list(node, args.show_types, out)
+            return topic_list(node, args.show_types, out, args.spin_time)
         if args.topic_command == "echo":
             return topic_echo(node, _absolute(args.topic), args.once, args.no_arr, args.timeout, out)
         return topic_hz(node, _absolute(args.topic), args.window, args.duration, args.timeout, out)

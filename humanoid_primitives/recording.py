@@ -101,7 +101,7 @@ def recorded_topics():
     topics = {"/joint_states": (JointState, state), "/effort_commands": (JointState, state)}
     topics["/base_state"] = (Odometry, state)
     topics["/foot_contacts"] = (Float64MultiArray, state)
-    topics.update({topic: (String, reliable) for topic in ("/primitive_commands", "/walk_commands")})
+    topics.update({topic: (String, reliable) for topic in ("/primitive_commands", "/walk_commands", "/push")})
     topics.update({topic: (String, STATUS_QOS) for topic in ("/primitive_status", "/walk_status")})
     topics.update({topic: (String, reliable) for topic in ("/executor_diagnostics", "/simulator_diagnostics")})
     return topics
