@@ -8,6 +8,8 @@ human-humanoid interaction", IEEE T-RO 23(5), 2007):
 
 * wanted horizontal acceleration of the centre of mass: the target's plus
   ``ω²·(c_target − c) + 2ζω·(v_target − v)``, bounded to what friction gives;
+* wanted vertical force: the weight, less a damping of the pelvis's vertical speed (the
+  height itself is the posture PD's, below);
 * wanted moment: PD on the pelvis attitude towards upright;
 * that wrench (plus gravity's) is split into forces at the four sole corners of every
   support foot, each inside a linearized friction cone, by non-negative least squares
@@ -60,6 +62,9 @@ class BalanceGains:
     touchdown_ramp_s: float = 0.05  # a foot's load share grows over this after touchdown (0.3 outlast the
     # dynamic walk's 0.2 s of double support)
     velocity_filter: float = 0.1  # low-pass factor per refresh of the centre-of-mass velocity
+    vertical_damping: float = 12.0  # 1/s: the wanted vertical force damps the pelvis's vertical speed by this
+    # times the mass (2ζω of the horizontal servo; without it the body bounced ±2.4 cm at about 3 Hz in the
+    # 1.4 s half-steps' single support, its feet unloading, and the 1.4 s walk fell at its closing step)
     support_pd_share: float = 0.15  # of the posture PD on a support leg's knee and ankle
     foot_press_m: float = 0.003  # a support foot's reference is this far below where it stands
     pelvis_filter: float = 0.05  # low-pass factor per tick of the pelvis position the support legs follow
@@ -244,6 +249,7 @@ class ContactForceBalance:
         )
         force = np.zeros(3)
         force[:2] = self.mass * acceleration
+        force[2] = -g.vertical_damping * self.mass * float(state.base_linear_velocity[2])
         limit = g.max_horizontal_share * self.mass * GRAVITY_MPS2
         norm = np.linalg.norm(force[:2])
         if norm > limit:
