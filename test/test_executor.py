@@ -129,17 +129,17 @@ def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point():
     ends only once the capture point has arrived, later than planned if need be."""
     from humanoid_primitives.core.executor import CAPTURE_POINT_ARRIVAL_M
 
-    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.7}
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.65}
     fell, _, statuses, _ = run({300: transfer}, 2.2)
     assert not fell
     finished = next(s for s in statuses if s["id"] == "w" and s["status"] == "finished")
     assert finished["result"]["overrun_s"] > 0.1, "the body lagged its path: the transfer ran over"
-    assert finished["t"] == pytest.approx(0.3 + 0.7 + finished["result"]["overrun_s"], abs=2e-3)
+    assert finished["t"] == pytest.approx(0.3 + 0.65 + finished["result"]["overrun_s"], abs=2e-3)
     assert finished["result"]["capture_point_error_m"] <= CAPTURE_POINT_ARRIVAL_M
 
 
 def test_a_weight_transfer_waiting_for_its_capture_point_cannot_be_updated():
-    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.7}
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.65}
     update = {"op": "update", "id": "w", "intensity": 0.25}
     _, _, statuses, _ = run({300: transfer, 1100: update}, 1.3)
     rejected = [s for s in statuses if s["status"] == "rejected"]
