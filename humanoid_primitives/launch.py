@@ -232,8 +232,7 @@ def scenario_problem(args: argparse.Namespace) -> str | None:
         return f"--walk must be in [1, {protocol.MAX_WALK_STEPS}], got {args.walk}"
     gait = args.gait or protocol.DEFAULT_GAIT
     low, high = protocol.HALF_STEP_DURATION_RANGE_S[gait]
-    others = ", ".join(f"--gait {g} takes [{r[0]:g}, {r[1]:g}]" for g, r in protocol.HALF_STEP_DURATION_RANGE_S.items()
-                       if g != gait)  # fmt: skip
+    others = protocol.gait_ranges("--gait {gait} takes [{low:g}, {high:g}]", skip=gait)
     for flag, value in (("--intensity", args.intensity), ("--new-intensity", args.new_intensity)):
         if value is not None and not 0.0 < value <= 1.0:
             return f"{flag} must be in (0, 1], got {value:g}"

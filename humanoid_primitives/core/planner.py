@@ -233,14 +233,15 @@ class WalkPlanner:
             out.append(("primitive", json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "id": arms_id})))
         return out + self._arm_swing(f"arms{last['number']}-stand", None, last["duration"], last["start"])
 
-    def _status(self, status: str, now: float, **fields) -> str:
-        return protocol.status_message(status, self.walk_id, now, steps_completed=self.steps_completed, **fields)
+    def _status(self, status: str, now: float, identifier: str | None = None, **fields) -> str:
+        """A /walk_status text under ``identifier`` (default: the walk's id)."""
+        return protocol.status_message(status, identifier or self.walk_id, now, steps_completed=self.steps_completed,
+                                       **fields)  # fmt: skip
 
     def _answer(self, command: protocol.WalkCommand, now: float, **fields) -> str:
         """The ``accepted`` status of a set, stop or stand: under the command's own id (as
         its rejection would be), the walk's when it has none, with the walk it acts on."""
-        return protocol.status_message("accepted", command.id or self.walk_id, now, op=command.op, walk=self.walk_id,
-                                       steps_completed=self.steps_completed, **fields)  # fmt: skip
+        return self._status("accepted", now, command.id, op=command.op, walk=self.walk_id, **fields)
 
     def _end(self, status: str, now: float, **fields) -> list[tuple[str, str]]:
         out = [("walk", self._status(status, now, steps_planned=self.steps_planned, **fields))]

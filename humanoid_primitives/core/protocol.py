@@ -77,6 +77,7 @@ PROTOCOL_VERSION = 1
 MAX_MESSAGE_BYTES = 16_384
 MAX_DEPTH = 4  # a schedule is {"commands": [{...}]}: depth 3
 MAX_ABS_NUMBER = 1e6
+MAX_INTEGER_DIGITS = 15
 MAX_SCHEDULE_LENGTH = 64
 MIN_DURATION_S = 0.01
 MAX_DURATION_S = 60.0
@@ -115,15 +116,24 @@ def _object_without_duplicates(pairs):
     return document
 
 
+def _integer_too_long(digits: str) -> bool:
+    """An integer's digits (sign stripped) beyond what the decoder takes."""
+    return len(digits) > MAX_INTEGER_DIGITS
+
+
+def _float_out_of_range(value: float) -> bool:
+    return not math.isfinite(value) or abs(value) > MAX_ABS_NUMBER
+
+
 def _parse_int(text: str) -> int:
-    if len(text.lstrip("-")) > 15:
+    if _integer_too_long(text.lstrip("-")):
         raise ProtocolError("", f"number too large: {text[:20]}...")
     return int(text)
 
 
 def _parse_float(text: str) -> float:
     value = float(text)
-    if not math.isfinite(value) or abs(value) > MAX_ABS_NUMBER:
+    if _float_out_of_range(value):
         raise ProtocolError("", f"number out of range: {text[:20]}")
     return value
 
@@ -204,10 +214,10 @@ def decode(text: str | bytes) -> dict:
 def _refused_number_path(value, path: str = "") -> str | None:
     """The path (``intensity``, ``commands[0].start``) of the first number in a leniently
     parsed document that :func:`decode` refuses (NaN, Infinity, beyond
-    :data:`MAX_ABS_NUMBER`, an integer of more than 15 digits), else None."""
-    if isinstance(value, float) and (not math.isfinite(value) or abs(value) > MAX_ABS_NUMBER):
+    :data:`MAX_ABS_NUMBER`, an integer of more than :data:`MAX_INTEGER_DIGITS` digits), else None."""
+    if isinstance(value, float) and _float_out_of_range(value):
         return path
-    if isinstance(value, int) and not isinstance(value, bool) and len(str(abs(value))) > 15:
+    if isinstance(value, int) and not isinstance(value, bool) and _integer_too_long(str(abs(value))):
         return path
     children = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
     for key, child in children:
@@ -386,6 +396,13 @@ HALF_STEP_DURATION_RANGE_S = {"static": (1.0, MAX_DURATION_S), "dynamic": (0.9, 
 MAX_WALK_STEPS = 10_000
 
 
+def gait_ranges(template: str, skip: str | None = None) -> str:
+    """Each gait's half-step duration range but ``skip``'s, worded by ``template`` (with
+    ``{gait}``, ``{low}`` and ``{high}`` in s), joined by commas (for error messages)."""
+    return ", ".join(template.format(gait=g, low=low, high=high)
+                     for g, (low, high) in HALF_STEP_DURATION_RANGE_S.items() if g != skip)  # fmt: skip
+
+
 def check_half_step_duration(gait: str, duration: float, identifier: str | None = None) -> None:
     """ProtocolError (field ``duration``) for a half-step ``duration`` (s) out of ``gait``'s
     :data:`HALF_STEP_DURATION_RANGE_S`."""
@@ -436,12 +453,11 @@ def parse_walk_command(text: str | bytes) -> WalkCommand:
         duration = fields.number("duration", low, high)
     except ProtocolError as error:
         if op == "set":  # (the planner checks it against the walking gait's range)
-            gaits = ", ".join(f"the {g} gait takes [{r[0]:g}, {r[1]:g}]" for g, r in HALF_STEP_DURATION_RANGE_S.items())
+            gaits = gait_ranges("the {gait} gait takes [{low:g}, {high:g}]")
             raise ProtocolError("duration", f"{error.reason} ({gaits})", identifier) from None
         if gait is not None:
             raise
-        others = ", ".join(f'"gait": "{g}" takes [{r[0]:g}, {r[1]:g}]' for g, r in HALF_STEP_DURATION_RANGE_S.items()
-                           if g != DEFAULT_GAIT)  # fmt: skip
+        others = gait_ranges('"gait": "{gait}" takes [{low:g}, {high:g}]', skip=DEFAULT_GAIT)
         raise ProtocolError(
             "duration", f"{error.reason} for the default {DEFAULT_GAIT} gait ({others})", identifier
         ) from None
