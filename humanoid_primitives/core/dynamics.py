@@ -52,19 +52,24 @@ class RigidBodyDynamics:
         self._link_masses = np.array(masses)
         self._joint_id_list = [int(j) for j in self._joint_ids]
         self.n = self.model.n_joints
-        self._pose_key: tuple | None = None
+        self._base_key: tuple | None = None  # the base pose and the joint angles the client is at
+        self._joints_key: bytes | None = None
 
     # ------------------------------------------------------------------ state
     def _set_configuration(self, q: np.ndarray, base_position, base_orientation) -> None:
-        key = (q.tobytes(), np.asarray(base_position, float).tobytes(), np.asarray(base_orientation, float).tobytes())
-        if key == self._pose_key:
-            return
+        """Put the model at ``q`` and the base pose; the base and the joints are reset only
+        when they change (the inverse dynamics turns the base upright between two queries
+        at the same ``q``)."""
         pb = self._pb
-        if not self.fixed_base:
+        base_key = (np.asarray(base_position, float).tobytes(), np.asarray(base_orientation, float).tobytes())
+        if not self.fixed_base and base_key != self._base_key:
             pb.resetBasePositionAndOrientation(self.robot_id, list(base_position), list(base_orientation))
-        # One call for all joints: a resetJointState per joint costs ten times as much.
-        pb.resetJointStatesMultiDof(self.robot_id, self._joint_id_list, [[angle] for angle in q.tolist()])
-        self._pose_key = key
+            self._base_key = base_key
+        joints_key = q.tobytes()
+        if joints_key != self._joints_key:
+            # One call for all joints: a resetJointState per joint costs ten times as much.
+            pb.resetJointStatesMultiDof(self.robot_id, self._joint_id_list, [[angle] for angle in q.tolist()])
+            self._joints_key = joints_key
 
     def _check(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         q = np.asarray(q, dtype=float)
