@@ -72,9 +72,14 @@ def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.n
         model = sim.model
         legs = {side: SwingLeg(model, side, posture=model.standing_posture()) for side in SIDES}
 
+        roles_by_loads = {}  # (left loaded, right loaded) -> joint_roles of such loads, computed once
+
         def on_tick(state, record):
             if record.walk_statuses:  # from the walk command on
-                np.add.at(by_role, joint_roles(model, state.foot_loads), np.abs(state.tau))
+                loaded = tuple(bool(load > 0.0) for load in state.foot_loads)
+                if loaded not in roles_by_loads:
+                    roles_by_loads[loaded] = joint_roles(model, state.foot_loads)
+                np.add.at(by_role, roles_by_loads[loaded], np.abs(state.tau))
             if round(state.time_s * 1000) % SAMPLE_PERIOD_MS or state.time_s < SETTLED_S:
                 return []
             for k, side in enumerate(SIDES):

@@ -306,18 +306,21 @@ def _walk(launcher, args, stop: threading.Event, client, output: Path) -> int:
         to_send.append((stand_after, {"v": protocol.PROTOCOL_VERSION, "op": "stand", "id": "scenario-stand"}))
     sent_ids: set[str] = set()
     refused: list[dict] = []  # the planner's rejections of the change or the stand
+    looked_at = len(observer.walk_statuses)  # statuses before this index were looked at
 
     def ended() -> bool:
+        nonlocal looked_at
         for entry in [e for e in to_send if observer.steps_completed() >= e[0]]:
             observer.send(entry[1])
             launcher.say("scenario", f"sent {json.dumps(entry[1])}")
             sent_ids.add(entry[1]["id"])
             to_send.remove(entry)
-        for status in observer.walk_statuses:
-            if status.get("status") == "rejected" and status.get("id") in sent_ids and status not in refused:
+        for status in observer.walk_statuses[looked_at:]:
+            if status.get("status") == "rejected" and status.get("id") in sent_ids:
                 refused.append(status)
                 what = f"{status['id']}: {status.get('field')}: {status.get('reason')}"
                 launcher.say("scenario", f"the planner rejected {what}")
+        looked_at = len(observer.walk_statuses)
         return observer.walk_end() is not None or observer.fallen
 
     _wait(executor, ended, timeout, give_up)
