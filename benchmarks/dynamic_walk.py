@@ -1,14 +1,14 @@
-"""The dynamic walk's envelope: 20 half-steps for each of a few step intensities and
-durations, through the planner and the executor in lockstep in one process
+"""The walk's envelope: 20 half-steps (of the dynamic gait unless ``--gait static``) for
+each of a few step intensities and durations, through the planner and the executor in lockstep in one process
 (:func:`humanoid_primitives.lockstep.walk_in_process`: the graph's parts and messages,
 without ROS transport; ``benchmarks/walk.py`` walks through the launched graph). Prints
 one row per walk beside the issue's goal (0.3 m/s) and the paper's pace (two half-steps
 in 2.3 s).
 
-Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...]
+Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...] [--gait static]
        [--no-step-adjustment] [--learned-swing] [--learned-set-down] [--figures DIR [--figure-steps 8]]
 (each walk as step intensity : half-step duration s; a dynamic step of intensity I lands
-I × 0.35 m ahead of the other foot; ``--figures`` also walks the first one
+I × 0.35 m ahead of the other foot, a static one I × 0.15 m; ``--figures`` also walks the first one
 ``--figure-steps`` half-steps and draws DIR/dynamic_walk_stick.png and
 DIR/dynamic_walk.gif from it).
 """
@@ -21,7 +21,7 @@ from multiprocessing import Pool
 from pathlib import Path
 
 from humanoid_primitives import plots
-from humanoid_primitives.core.balance import DYNAMIC_STEP_LENGTH_PER_INTENSITY_M
+from humanoid_primitives.core.balance import DYNAMIC_STEP_LENGTH_PER_INTENSITY_M, STEP_LENGTH_PER_INTENSITY_M
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.lockstep import LockstepRun, walk_in_process
 from humanoid_primitives.recording import RecordedRun
@@ -29,32 +29,41 @@ from humanoid_primitives.recording import RecordedRun
 DEFAULT_WALKS = ("1.0:1.0", "0.3:1.0", "0.5:1.0", "0.7:1.0", "1.0:0.9", "1.0:1.05", "1.0:1.1", "1.0:1.2",
                  "1.0:1.3", "1.0:1.4", "1.0:1.5", "0.5:1.5")  # fmt: skip
 GOAL_MPS = 0.3
+STEP_M_PER_INTENSITY = {"dynamic": DYNAMIC_STEP_LENGTH_PER_INTENSITY_M, "static": STEP_LENGTH_PER_INTENSITY_M}
 
 
-def command(steps: int, spec: str) -> dict:
+def command(steps: int, spec: str, gait: str = "dynamic") -> dict:
     intensity, duration = (float(v) for v in spec.split(":"))
-    return {"v": 1, "op": "walk", "steps": steps, "gait": "dynamic", "intensity": intensity, "duration": duration}
+    return {"v": 1, "op": "walk", "steps": steps, "gait": gait, "intensity": intensity, "duration": duration}
 
 
-def walk(job: tuple[int, str, bool, bool, bool]) -> tuple[str, LockstepRun, float]:
-    steps, spec, step_adjustment, learned_swing, learned_set_down = job
+def walk_timeout_s(steps: int, spec: str) -> float:
+    """s of simulated time a walk of ``steps`` half-steps of ``spec`` gets (a static swing
+    can end later than planned)."""
+    return 10.0 + 3.0 * steps * max(float(spec.split(":")[1]), 1.0)
+
+
+def walk(job: tuple[int, str, str, bool, bool, bool]) -> tuple[str, LockstepRun, float]:
+    steps, spec, gait, step_adjustment, learned_swing, learned_set_down = job
     started = time.perf_counter()
     with HumanoidSim(SimConfig.from_yaml()) as sim:
-        run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps, step_adjustment=step_adjustment,
-                              learned_swing=learned_swing, learned_set_down=learned_set_down)  # fmt: skip
+        run = walk_in_process(sim, command(steps, spec, gait), timeout_s=walk_timeout_s(steps, spec),
+                              step_adjustment=step_adjustment, learned_swing=learned_swing,
+                              learned_set_down=learned_set_down)  # fmt: skip
     return spec, run, time.perf_counter() - started
 
 
-def draw(directory: Path, steps: int, spec: str, **options) -> None:
+def draw(directory: Path, steps: int, spec: str, gait: str, **options) -> None:
     """Stick diagram and animation of one walk (sampled every 10 ms); ``options`` as for
     :func:`walk_in_process` (the flags of this run)."""
     with HumanoidSim(SimConfig.from_yaml()) as sim:
-        run = walk_in_process(sim, command(steps, spec), timeout_s=10.0 + 3.0 * steps, sample_every=10, **options)
+        run = walk_in_process(sim, command(steps, spec, gait), timeout_s=walk_timeout_s(steps, spec), sample_every=10,
+                              **options)  # fmt: skip
         names = sim.model.joint_names
     t, q, position, orientation = (run.samples[k] for k in ("t", "q", "base_position", "base_orientation"))
     directory.mkdir(parents=True, exist_ok=True)
     s = run.summary
-    title = (f"dynamic walk (planner + executor in-process): {s['steps_completed']} half-steps, I:D {spec}, "
+    title = (f"{gait} walk (planner + executor in-process): {s['steps_completed']} half-steps, I:D {spec}, "
              f"{'fell' if s['fell'] else s['outcome']}, {s['distance_m']:.2f} m")  # fmt: skip
     print(plots.plot_stick(directory / "dynamic_walk_stick.png", t, q, position, orientation, 0.5, title))
     recorded = RecordedRun(tuple(names), t, q, t, position, orientation)
@@ -64,6 +73,7 @@ def draw(directory: Path, steps: int, spec: str, **options) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--gait", choices=("dynamic", "static"), default="dynamic")
     parser.add_argument("--walks", nargs="+", default=list(DEFAULT_WALKS))
     parser.add_argument("--figures", type=Path, help="directory for a stick diagram and a GIF of the first walk")
     parser.add_argument("--figure-steps", type=int, default=8)
@@ -80,12 +90,12 @@ def main() -> None:
     )
     args = parser.parse_args()
     with Pool(2) as pool:
-        jobs = [(args.steps, spec, args.step_adjustment, args.learned_swing, args.learned_set_down)
+        jobs = [(args.steps, spec, args.gait, args.step_adjustment, args.learned_swing, args.learned_set_down)
                 for spec in args.walks]  # fmt: skip
         results = pool.map(walk, jobs)
     adjustment = "on" if args.step_adjustment else "off"
     swing = (", learned swing" if args.learned_swing else "") + (", learned set-down" if args.learned_set_down else "")
-    print(f"dynamic walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment}{swing} "
+    print(f"{args.gait} walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment}{swing} "
           f"(goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")  # fmt: skip
     print(f"{'I':>5} {'D s':>5} {'step m':>7} {'half-steps':>11} {'outcome':>9} {'distance m':>11} {'drift m':>8} "
           f"{'speed m/s':>10} {'learned':>8} {'landed m':>9} {'wall s':>7}  reason")  # fmt: skip
@@ -95,7 +105,7 @@ def main() -> None:
         outcome = "fell" if s["fell"] else s["outcome"]
         done = f"{s['steps_completed']} of {s['steps_planned']}"
         landed = f"{s['step_length_m']:.3f}" if s["step_length_m"] is not None else "-"
-        length = float(intensity) * DYNAMIC_STEP_LENGTH_PER_INTENSITY_M
+        length = float(intensity) * STEP_M_PER_INTENSITY[args.gait]
         print(f"{intensity:>5} {duration:>5} {length:7.3f} {done:>11} {outcome:>9} {s['distance_m']:11.3f} "
               f"{s['lateral_drift_m']:8.3f} {s['speed_mps']:10.3f} {s['learned_torque_share']:8.3f} {landed:>9} "
               f"{wall:7.1f}  "
@@ -104,7 +114,7 @@ def main() -> None:
           "the time from the walk command to the walk's end (the first step starts 1 s after the command), or to "
           "the last 1 Hz sample before a fall")  # fmt: skip
     if args.figures is not None:
-        draw(args.figures, args.figure_steps, args.walks[0], step_adjustment=args.step_adjustment,
+        draw(args.figures, args.figure_steps, args.walks[0], args.gait, step_adjustment=args.step_adjustment,
              learned_swing=args.learned_swing, learned_set_down=args.learned_set_down)  # fmt: skip
 
 

@@ -124,11 +124,62 @@ def test_a_weight_transfer_from_the_very_first_tick_moves_the_centre_of_mass():
     assert core.walk.balance.com[1] < -0.06, "over the right foot"
 
 
-def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point():
-    """Lifting a foot while the body still moves sideways tips the robot over: a transfer
-    ends only once the capture point has arrived, later than planned if need be."""
+def test_a_weight_transfer_too_fast_for_the_feet_is_slowed_down():
+    """At 0.5 s (intensity 0.5, from standing) the centre of mass would need its centre of
+    pressure beyond the outer foot's edge (the robot tipped over sideways): the transfer is
+    stretched to the shortest duration that keeps it inside, says so when it starts, and
+    ends on that time with the body over the foot."""
     from humanoid_primitives.core.executor import CAPTURE_POINT_ARRIVAL_M
 
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.5}
+    fell, _, statuses, _ = run({300: transfer}, 1.8)
+    assert not fell
+    started = next(s for s in statuses if s["id"] == "w" and s["status"] == "started")
+    assert 0.75 < started["duration"] < 1.0 and "centre of pressure" in started["stretched"], started
+    finished = next(s for s in statuses if s["id"] == "w" and s["status"] == "finished")
+    assert finished["t"] == pytest.approx(0.3 + started["duration"], abs=2e-3)
+    assert finished["result"]["overrun_s"] < 0.01
+    assert finished["result"]["capture_point_error_m"] <= CAPTURE_POINT_ARRIVAL_M
+    ordinary = {**transfer, "duration": 1.0}  # slow enough: not stretched
+    _, _, statuses, _ = run({300: ordinary}, 0.35)
+    started = next(s for s in statuses if s["id"] == "w" and s["status"] == "started")
+    assert "stretched" not in started and "duration" not in started
+
+
+def test_the_slowed_down_transfer_keeps_the_pendulum_pressure_on_the_edge_of_the_feet():
+    """At the shortest duration the linear inverted pendulum's centre of pressure along the
+    path just touches the hull of the soles; 5 % faster it leaves it."""
+    from scipy.spatial import Delaunay
+
+    from humanoid_primitives.core.dynamics import GRAVITY_MPS2
+    from humanoid_primitives.core.primitives import s_profile
+    from humanoid_primitives.core.robot_model import SIDES
+
+    _, _, _, core = run({}, 0.05)
+    walk, balance = core.walk, core.walk.balance
+    soles = Delaunay(np.vstack([balance.anchors[side][:2] + balance.corners[side][:, :2] for side in SIDES]))
+    height = balance.com[2] - balance.sole_centre("left")[2]
+    start, end = balance.com[:2].copy(), balance.sole_centre("left")[:2] - [0.0, 0.015]
+    shortest = walk.shortest_transfer_s(start, end)
+    tau = np.linspace(0.0, 1.0, 2001)
+    s, _, dds = s_profile(tau)
+
+    def pressure(duration):
+        return start + s[:, None] * (end - start) - (dds[:, None] * (end - start)) / duration**2 * height / GRAVITY_MPS2
+
+    assert np.all(soles.find_simplex(pressure(shortest * 1.001)) >= 0)
+    assert np.any(soles.find_simplex(pressure(shortest * 0.95)) < 0)
+    assert walk.shortest_transfer_s(start, start + [0.0, 0.01]) < 0.3 < shortest, "a small shift is fast"
+
+
+def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point(monkeypatch):
+    """Lifting a foot while the body still moves sideways tips the robot over: a transfer
+    ends only once the capture point has arrived, later than planned if need be (here its
+    path is not slowed down to what the feet can follow)."""
+    from humanoid_primitives.core.balance import WalkReflex
+    from humanoid_primitives.core.executor import CAPTURE_POINT_ARRIVAL_M
+
+    monkeypatch.setattr(WalkReflex, "shortest_transfer_s", lambda self, start, end: 0.0)
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.65}
     fell, _, statuses, _ = run({300: transfer}, 2.2)
     assert not fell
@@ -138,7 +189,10 @@ def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point():
     assert finished["result"]["capture_point_error_m"] <= CAPTURE_POINT_ARRIVAL_M
 
 
-def test_a_weight_transfer_waiting_for_its_capture_point_cannot_be_updated():
+def test_a_weight_transfer_waiting_for_its_capture_point_cannot_be_updated(monkeypatch):
+    from humanoid_primitives.core.balance import WalkReflex
+
+    monkeypatch.setattr(WalkReflex, "shortest_transfer_s", lambda self, start, end: 0.0)
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.65}
     update = {"op": "update", "id": "w", "intensity": 0.25}
     _, _, statuses, _ = run({300: transfer, 1100: update}, 1.3)
@@ -150,6 +204,7 @@ def test_a_weight_transfer_whose_capture_point_never_arrives_is_aborted(monkeypa
     from humanoid_primitives.core import executor
 
     monkeypatch.setattr(executor, "CAPTURE_POINT_ARRIVAL_M", 0.0)
+    monkeypatch.setattr(executor.WalkReflex, "shortest_transfer_s", lambda self, start, end: 0.0)
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.5}
     fell, _, statuses, core = run({0: transfer}, 1.7)
     ends = [s for s in statuses if s["id"] == "w" and s["status"] in ("finished", "aborted")]

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import nnls
+from scipy.spatial import ConvexHull
 
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import GRAVITY_MPS2, RigidBodyDynamics, rotation_matrix, skew
@@ -356,6 +357,12 @@ class ReferenceVelocity:
 STEP_LENGTH_PER_INTENSITY_M = 0.15  # leg_stretching: the foot lands this far ahead of the support foot at intensity 1
 LIFT_PER_INTENSITY_M = 0.05  # leg_bending: the foot rises this high at intensity 1
 INWARD_MARGIN_M = 0.015  # a weight transfer stops this far inside the support foot's sole centre
+# A weight transfer's path is slowed down (its duration stretched) until its centre of
+# pressure stays this far inside the feet (WalkReflex.shortest_transfer_s). Intensity 0.5
+# from standing: 0.86 s at 0 m (a point mass is conservative: the reflex followed 0.8 s on
+# time and 0.7 s 0.05 s late; 0.65 s ran 0.9 s over and 0.62 s and shorter tipped the robot
+# over sideways), 0.95 s at 0.01 m.
+TRANSFER_PRESSURE_MARGIN_M = 0.0
 DYNAMIC_STEP_LENGTH_PER_INTENSITY_M = 0.35  # dynamic_step: the foot lands this far ahead of the support foot at I = 1
 # A dynamic step's single support: the half-step less 0.3 s, kept within these (s); its
 # double support the rest, at least DYNAMIC_MIN_DOUBLE_SUPPORT_S. Longer single supports
@@ -495,9 +502,11 @@ class WalkReflex:
         return BalanceTarget(position, velocity, acceleration, self.support, swing)
 
     # ------------------------------------------------------------ primitives
-    def transfer(self, side: str, intensity: float, t0: float, duration: float, retarget: bool = False) -> None:
+    def transfer(self, side: str, intensity: float, t0: float, duration: float, retarget: bool = False) -> float:
         """Start a weight transfer at ``t0``; ``retarget``: change the running one (its end
-        is computed from where it started, its path goes on from where it is now)."""
+        is computed from where it started, its path goes on from where it is now). Returns
+        the path's duration, s: ``duration``, or longer where the feet cannot carry that
+        (:meth:`shortest_transfer_s`)."""
         start = self.com_target(t0)[0]
         self._end_dynamic()
         origin = self._transfer_origin if retarget else start
@@ -508,7 +517,32 @@ class WalkReflex:
         limit = to[1] + inward * INWARD_MARGIN_M
         wanted = origin[1] + intensity * (to[1] - away[1])
         end_y = max(wanted, limit) if inward > 0 else min(wanted, limit)
-        self.com_path = (t0, duration, start, np.array([to[0], end_y]))
+        end = np.array([to[0], end_y])
+        duration = max(duration, self.shortest_transfer_s(start, end))
+        self.com_path = (t0, duration, start, end)
+        return duration
+
+    def shortest_transfer_s(self, start: np.ndarray, end: np.ndarray) -> float:
+        """s: the shortest duration of a weight transfer's minimum-jerk centre-of-mass path
+        from ``start`` to ``end`` (2,) m whose centre of pressure stays
+        :data:`TRANSFER_PRESSURE_MARGIN_M` inside both feet's soles (their convex hull, the
+        feet flat at their anchors). The pressure is the linear inverted pendulum's,
+        ``p = c − c̈·h/g`` (h: the centre of mass above the soles); along the path
+        ``c̈ = Δ·s''(τ)/d²``, so each instant and each edge of the hull bound ``h/(g·d²)``."""
+        balance = self.balance
+        corners = np.vstack([balance.anchors[side][:2] + balance.corners[side][:, :2] for side in SIDES])
+        hull = ConvexHull(corners).equations  # (edges, 3): n·p + offset <= 0 inside (n a unit normal)
+        normals, offsets = hull[:, :2], hull[:, 2]
+        s, _, dds = s_profile(np.linspace(0.0, 1.0, 101))
+        change = np.asarray(end, float) - np.asarray(start, float)
+        slack = -((start + s[:, None] * change) @ normals.T + offsets + TRANSFER_PRESSURE_MARGIN_M)  # (τ, edges) m
+        push = -(dds[:, None] * change) @ normals.T  # (τ, edges): how c̈·d² moves p across each edge
+        outward = push > 1e-12
+        if not outward.any():
+            return 0.0
+        bound = np.maximum(slack[outward], 0.0) / push[outward]  # h/(g·d²) at most
+        height = max(float(balance.com[2]) - min(balance.sole_centre(side)[2] for side in SIDES), 0.1)
+        return math.sqrt(height / GRAVITY_MPS2 / max(float(bound.min()), 1e-9))
 
     def bend(self, side: str, intensity: float, t0: float, duration: float) -> None:
         anchors = self.balance.anchors

@@ -21,7 +21,9 @@ Torque laws:
   only once the **capture point** (:meth:`ContactForceBalance.capture_point`) is within
   :data:`CAPTURE_POINT_ARRIVAL_M` of its target, so that no foot lifts off while the body still
   moves towards the other one (``overrun_s`` in ``finished`` says how long that took
-  beyond its duration); after three times its duration it is ``aborted``. At the start the
+  beyond its duration); after three times its duration it is ``aborted``. A transfer
+  faster than the feet can carry is slowed down when it starts
+  (:meth:`WalkReflex.shortest_transfer_s`; ``duration`` and ``stretched`` in ``started``). At the start the
   reflex crouches to :data:`~humanoid_primitives.core.balance.CROUCH_KNEE_FLEXION_RAD` of
   knee flexion over one second. The legs' part of other kinematic primitives (weight
   acceptance, support stretching, inclination) is subsumed by
@@ -105,6 +107,7 @@ from humanoid_primitives.core.robot_model import SIDES, RobotModel
 from humanoid_primitives.core.simulator import SimState
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 
+STRETCHED_TRANSFER = "slowed down until the centre of pressure stays inside the feet"  # a weight transfer's
 SET_DOWN_INTENSITY = 1.0  # the learned stretching's, swinging a dynamic step's leg forward (learned_set_down):
 # its ankle target is then 16.5 cm ahead of the hip, at the sole's height in the walk's crouch
 SET_DOWN_MIN_STEP_M = 0.2  # shorter dynamic steps (and the closing one) are set down by the reflex
@@ -527,7 +530,10 @@ class ExecutorCore:
             if self.walk is not None and run.started and run.command.primitive == "weight_transfer":
                 # the centre of mass goes on from where its path is now to the new end
                 remaining = max(activation.end - now, 1e-3)
-                self.walk.transfer(run.command.side, activation.intensity, now, remaining, retarget=True)
+                feasible = self.walk.transfer(run.command.side, activation.intensity, now, remaining, retarget=True)
+                if feasible > remaining + 1e-9:  # stretched: the path's centre of pressure in the feet
+                    activation.retarget(now, None, now + feasible - activation.start)
+                    run.duration = activation.duration
         self.outbox.append(
             protocol.status_message("accepted", command.id, now, op="update", intensity=run.intensity
                                     if run.learned else run.instance.activation.intensity, duration=run.duration)
@@ -842,8 +848,13 @@ class ExecutorCore:
             walk.step_off(run.command.id)
             return {"foothold_m": walk.footsteps[run.command.id].foothold.round(4).tolist()}
         if primitive == "weight_transfer":
-            walk.transfer(side, intensity, t, run.duration)
-            return {"com_target_m": walk.com_path[3].round(4).tolist()}
+            duration = walk.transfer(side, intensity, t, run.duration)
+            details = {"com_target_m": walk.com_path[3].round(4).tolist()}
+            if duration > run.duration + 1e-9:
+                run.instance.activation.retarget(t, None, duration)
+                run.duration = run.instance.activation.duration
+                details.update(duration=round(run.duration, 3), stretched=STRETCHED_TRANSFER)
+            return details
         if primitive == "leg_bending" and self._dynamic_steps():
             run.riding = True  # (with no swing of its side to ride on, it is aborted this tick)
             return {"rides_on": walk.swing_key} if self._riding(run) else {}
