@@ -63,7 +63,7 @@ def test_a_walk_command_from_another_process_runs_through_the_launched_graph(ros
 
         assert spin_until(executor, ready, timeout=90.0), "the launched graph did not come up"
         command = String(
-            data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.0, "gait": "static"})
+            data=json.dumps({"v": 1, "op": "walk", "id": "e2e", "steps": 1, "duration": 2.5, "gait": "static"})
         )
         for _ in range(20):  # as a user would: again while the planner has not matched the executor
             walk.publish(command)
@@ -137,7 +137,10 @@ def test_bad_launcher_options_are_refused():
     [
         ("--walk 4 --duration 2.0", "--duration must be in [0.9, 1.5] s per half-step for the dynamic gait"),
         ("--walk 2 --change-after 1 --new-duration 2.0", "--new-duration must be in [0.9, 1.5]"),
-        ("--walk 2 --gait static --duration 0.5", "--duration must be in [1, 60] s per half-step for the static gait"),
+        (
+            "--walk 2 --gait static --duration 0.5",
+            "--duration must be in [2.5, 60] s per half-step for the static gait",
+        ),
         ("--walk 2 --change-after 2 --new-intensity 0.5", "--change-after must be in [0, --walk), got 2"),
         ("--walk 2 --change-after 1", "--change-after needs --new-intensity or --new-duration"),
         ("--walk 2 --new-intensity 0.5", "need --change-after"),
@@ -168,7 +171,7 @@ def test_the_walk_scenario_prints_a_summary_and_writes_a_report_a_recording_and_
         "--gait",
         "static",
         "--duration",
-        "2.0",
+        "2.5",
         "--report",
         str(report),
         "--output",

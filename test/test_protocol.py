@@ -181,7 +181,7 @@ def finish(planner, outgoing, role, t):
 
 def test_the_planner_issues_the_phases_of_a_walk_in_order():
     planner = WalkPlanner("left")
-    out = planner.command('{"v": 1, "op": "walk", "gait": "static", "id": "w", "steps": 2, "duration": 2.0}', 0.0)
+    out = planner.command('{"v": 1, "op": "walk", "gait": "static", "id": "w", "steps": 2, "duration": 2.5}', 0.0)
     assert [s["status"] for s in statuses(out, "walk")] == ["accepted", "started"]
     first = statuses(out, "primitive")
     assert [(c["primitive"], c["side"], c["intensity"]) for c in first] == [("weight_transfer", "right", 0.5)]
@@ -439,7 +439,7 @@ def test_dynamic_steps_follow_each_other_as_sent_whatever_the_rounding():
 def test_a_walk_too_slow_for_the_default_gait_is_told_which_gait_takes_it():
     with pytest.raises(protocol.ProtocolError) as caught:
         protocol.parse_walk_command('{"v": 1, "op": "walk", "duration": 2.5}')
-    assert caught.value.field == "duration" and '"gait": "static" takes [1, 60]' in caught.value.reason
+    assert caught.value.field == "duration" and '"gait": "static" takes [2.5, 60]' in caught.value.reason
 
 
 def test_a_push_parses():
