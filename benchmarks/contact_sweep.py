@@ -1,5 +1,5 @@
 """Sweep of the foot contact's stiffness and damping (prints a table; the choice in
-config/simulator.yaml is documented in the README from this output).
+config/simulator.yaml is documented in docs/robot_and_simulator.md from this output).
 
 For each (stiffness, damping): the robot is dropped from 1 cm onto its feet and then held
 standing by the posture controller for 2 s. Reported: static sink of the loaded contact

@@ -1,4 +1,4 @@
-"""How fast the simulator runs (prints figures; quoted in the README).
+"""How fast the simulator runs (prints figures; quoted in docs/robot_and_simulator.md).
 
 1. Free-running real-time factor of the headless core (DIRECT mode, 1 ms step) while the
    robot stands under the posture controller (the controller's own time is excluded):

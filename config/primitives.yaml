@@ -7,7 +7,7 @@
 # to -1 for roll (x) and yaw (z) joints and +1 for pitch (y) joints (the URDF's axes are
 # not mirrored). A joint entry is a number, or {amplitude: A, mirror: 1 or -1}.
 #
-# Sign conventions (README): pitch positive = hip extension, knee flexion, ankle
+# Sign conventions (docs/robot_and_simulator.md): pitch positive = hip extension, knee flexion, ankle
 # plantarflexion, trunk forward, shoulder extension; roll positive moves a left limb outward.
 # Amplitudes are for a full step (intensity 1) of the kinematic walk
 # (humanoid_primitives.core.gait), with the knees flexed 0.5 rad at the start: in double

@@ -34,7 +34,7 @@ def test_four_dynamic_half_steps_walk_at_the_pace_of_the_goal():
     strict=True,
     reason="a known regression: since the balance fixes of 2026-12-17 (the weight for a tilted pelvis, the "
     "vertical damping) the learned stretching's inputs leave its training domain for whole set-downs "
-    "(fallback share 1.0 in some, 0.13 % of the torque learned); README, The walk",
+    "(fallback share 1.0 in some, 0.13 % of the torque learned); docs/walk.md",
 )
 def test_the_learned_stretching_swings_the_dynamic_steps_forward():
     """With ``learned_set_down`` the reflex lifts each 0.35 m step's foot, the learned leg

@@ -702,7 +702,7 @@ class ExecutorCore:
         the foothold), if the foot has not landed.
         The model's movement carries the foot forward, then back as it descends to its
         target (16.5 cm ahead of the hip), at times past the foothold or down early; the
-        hand-back lands it where and when the walk planned (the README gives what each
+        hand-back lands it where and when the walk planned (docs/walk.md gives what each
         rule mended). Steps shorter than :data:`SET_DOWN_MIN_STEP_M` (a closing step) are
         the reflex's. The model ignores the foothold, so a detected push (the step
         adjustment moves the foothold) or a stale state hands the leg back to the reflex

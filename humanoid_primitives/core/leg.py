@@ -20,7 +20,7 @@ class LegKinematics:
 
     The URDF is checked for that structure when the object is built. Poses are in the world
     frame: positions (3,) m, rotations (3, 3). The ankle is the foot link's origin. Angles
-    come back in :data:`WHOLE_LEG_JOINTS` order (rad, signs as in the README: pitch positive
+    come back in :data:`WHOLE_LEG_JOINTS` order (rad, signs as in docs/robot_and_simulator.md: pitch positive
     is hip extension, knee flexion, ankle plantarflexion), with ``indices`` their positions
     in the robot's joint vector. Out-of-reach targets are clamped to the stretched leg (the
     knee at its lower limit), so the answer is always finite.
