@@ -187,3 +187,113 @@ def test_leg_inverse_kinematics_refuses_another_leg_structure(robot_model):
     text = robot_model.urdf_text.replace('<origin xyz="0 0 -0.42875"', '<origin xyz="0.02 0 -0.42875"', 1)
     with pytest.raises(ValueError, match="not a yaw-roll-pitch"):
         LegKinematics(RobotModel(text), "left")
+
+
+# ------------------------------------------------------------- a foot held on the ground
+@pytest.fixture(scope="module")
+def foot_held(robot_model):
+    """The robot rooted at its left foot, the foot fixed: a support leg's dynamics."""
+    model = RigidBodyDynamics(robot_model.rooted_at("left_foot"), fixed_base=True)
+    yield model
+    model.close()
+
+
+def _foot_flat(dynamics, q):
+    """The pelvis pose (position, quaternion) that puts the left foot flat at the origin."""
+    position, orientation = dynamics.link_pose("left_foot", q)
+    return pybullet.invertTransform(position.tolist(), orientation.tolist())
+
+
+def _random_postures(robot_model, count, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = robot_model.standing_posture() + rng.normal(0.0, 0.3, robot_model.n_joints)
+        yield np.clip(q, robot_model.lower_limits, robot_model.upper_limits)
+
+
+def test_a_model_rooted_at_a_foot_is_the_same_robot(robot_model, dynamics, foot_held):
+    """Same joints in the same order with the same limits and mass; with the foot where the
+    floating robot has it, the same centre of mass and the same poses of every link off
+    the way from the foot to the pelvis (those on it take their joint's frame)."""
+    rooted = foot_held.model
+    assert rooted.base_link == "left_foot" and rooted.joint_names == robot_model.joint_names
+    np.testing.assert_array_equal(rooted.lower_limits, robot_model.lower_limits)
+    np.testing.assert_array_equal(rooted.upper_limits, robot_model.upper_limits)
+    assert rooted.total_mass == pytest.approx(robot_model.total_mass)
+    assert list(foot_held._to_pybullet) != list(range(robot_model.n_joints)), "pybullet walks this tree otherwise"
+    with pytest.raises(ValueError, match="no link 'tail'"):
+        robot_model.rooted_at("tail")
+    for q in _random_postures(robot_model, 3, seed=5):
+        base = _foot_flat(dynamics, q)
+        np.testing.assert_allclose(foot_held.center_of_mass(q, (0, 0, 0), (0, 0, 0, 1)),
+                                   dynamics.center_of_mass(q, *base), atol=1e-6)  # fmt: skip
+        for link in ("right_foot", "right_hand", "left_hand", "head", "left_toes"):
+            held_position, held_orientation = foot_held.link_pose(link, q)
+            position, orientation = dynamics.link_pose(link, q, *base)
+            np.testing.assert_allclose(held_position, position, atol=1e-6)
+            assert abs(np.dot(held_orientation, orientation)) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_the_foot_held_model_carries_the_body_as_the_floating_one_on_that_foot(robot_model, dynamics, foot_held):
+    """At rest, its joint torques are the floating robot's gravity torques less the foot's
+    reaction (the wrench that balances the floating base), posture by posture."""
+    zeros = np.zeros(robot_model.n_joints)
+    for q in _random_postures(robot_model, 3, seed=3):
+        base = _foot_flat(dynamics, q)
+        gravity = dynamics.generalized_gravity(q, *base)
+        foot = dynamics.point_jacobian("left_foot", q, (0, 0, 0), *base)
+        reaction = np.linalg.solve(foot[:, :6].T, gravity[:6])
+        assert reaction[2] == pytest.approx(robot_model.total_mass * GRAVITY_MPS2, rel=1e-6)
+        expected = gravity[6:] - foot[:, 6:].T @ reaction
+        np.testing.assert_allclose(foot_held.inverse_dynamics(q, zeros, zeros)[6:], expected, atol=1e-3)
+
+
+def test_the_foot_held_models_mass_matrix_agrees_with_its_inverse_dynamics(robot_model, foot_held):
+    rng = np.random.default_rng(8)
+    q = next(_random_postures(robot_model, 1, seed=8))
+    ddq = rng.normal(0.0, 1.0, robot_model.n_joints)
+    zeros = np.zeros(robot_model.n_joints)
+    inertial = foot_held.inverse_dynamics(q, zeros, ddq) - foot_held.inverse_dynamics(q, zeros, zeros)
+    np.testing.assert_allclose(foot_held.mass_matrix(q) @ np.r_[np.zeros(6), ddq], inertial, atol=1e-6)
+
+
+def test_the_foot_held_models_torques_move_the_body_over_a_welded_foot_as_planned(robot_model, dynamics, foot_held):
+    """The floating robot with its left foot welded to the ground (a fixed constraint),
+    driven by the foot-held model's inverse dynamics for a minimum-jerk motion of the six
+    leg joints (every other joint kept still), follows that motion within 1°."""
+    from humanoid_primitives.core.primitives import s_profile
+    from humanoid_primitives.core.simulator import _ClientBound, load_robot, robot_indices
+
+    n, dt, duration = robot_model.n_joints, 1e-3, 0.4
+    leg = [robot_model.joint_index[f"left_{j}"] for j in ("hip_z", "hip_x", "hip_y", "knee", "ankle_y", "ankle_x")]
+    start = robot_model.standing_posture()
+    change = np.zeros(n)
+    change[leg] = [0.0, 0.1, -0.5, 0.7, -0.2, -0.1]
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        pb = _ClientBound(client)
+        pb.setGravity(0, 0, -GRAVITY_MPS2)
+        pb.setTimeStep(dt)
+        body = load_robot(pb, robot_model, fixed_base=False)
+        joints, links = robot_indices(pb, body, robot_model)
+        pb.resetBasePositionAndOrientation(body, *_foot_flat(dynamics, start))
+        pb.resetJointStatesMultiDof(body, joints, [[angle] for angle in start])
+        pb.setJointMotorControlArray(body, joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * n)
+        foot = pb.getLinkState(body, links["left_foot"])
+        weld = pb.createConstraint(body, links["left_foot"], -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
+                                   foot[0], [0, 0, 0, 1], foot[1])  # fmt: skip
+        pb.changeConstraint(weld, maxForce=1e6)
+        worst = 0.0
+        for k in range(int(duration / dt)):
+            q, dq = (np.array(values) for values in zip(*[s[:2] for s in pb.getJointStates(body, joints)]))
+            moving = np.zeros(n)
+            moving[leg] = dq[leg]
+            ddq = change * s_profile(k * dt / duration)[2] / duration**2
+            tau = foot_held.inverse_dynamics(q, moving, ddq)[6:]
+            pb.setJointMotorControlArray(body, joints, pybullet.TORQUE_CONTROL, forces=tau.tolist())
+            pb.stepSimulation()
+            reached = np.array([s[0] for s in pb.getJointStates(body, joints)])
+            worst = max(worst, float(np.abs(reached - start - change * s_profile((k + 1) * dt / duration)[0]).max()))
+    finally:
+        pybullet.disconnect(client)
+    assert worst < np.radians(1.0), f"largest joint error {np.degrees(worst):.2f} deg"

@@ -49,8 +49,15 @@ class RigidBodyDynamics:
         except BaseException:
             pybullet.disconnect(self._client)  # no physics server left behind by a failed start
             raise
+        if fixed_base:  # pybullet gives a fixed base no mass; it has the rest of the URDF's
+            masses[0] = self.model.total_mass - sum(masses[1:])
         self._link_masses = np.array(masses)
         self._joint_id_list = [int(j) for j in self._joint_ids]
+        # pybullet's calculate* calls take and give the joints in its own index order, which
+        # is the URDF's joint order only while the tree is walked as written (not so for a
+        # model re-rooted at a foot): q_pybullet = q[_to_pybullet], values = out[_from_pybullet]
+        self._to_pybullet = np.argsort(self._joint_ids)
+        self._from_pybullet = np.argsort(self._to_pybullet)
         self.n = self.model.n_joints
         self._base_key: tuple | None = None  # the base pose and the joint angles the client is at
         self._joints_key: bytes | None = None
@@ -110,14 +117,14 @@ class RigidBodyDynamics:
         point_in_link = np.asarray(local_point, float)
         zeros = [0.0] * self.n
         linear, angular = self._pb.calculateJacobian(
-            self.robot_id, index, point_in_link.tolist(), q.tolist(), zeros, zeros
+            self.robot_id, index, point_in_link.tolist(), q[self._to_pybullet].tolist(), zeros, zeros
         )
         # pybullet gives the joint columns in the base frame; rotate them into the world.
         _, base_orientation_now = self._pb.getBasePositionAndOrientation(self.robot_id)
         base_rotation = rotation_matrix(base_orientation_now)
         jacobian = np.zeros((6, 6 + self.n))
-        jacobian[:3, 6:] = base_rotation @ np.asarray(linear)[:, -self.n :]
-        jacobian[3:, 6:] = base_rotation @ np.asarray(angular)[:, -self.n :]
+        jacobian[:3, 6:] = base_rotation @ np.asarray(linear)[:, -self.n :][:, self._from_pybullet]
+        jacobian[3:, 6:] = base_rotation @ np.asarray(angular)[:, -self.n :][:, self._from_pybullet]
         if not self.fixed_base:
             # Base columns for a world-frame base twist (v, ω) about the pelvis origin:
             # the point moves with v + ω × (p − p_base) and turns with ω.
@@ -161,20 +168,24 @@ class RigidBodyDynamics:
         turned back into the world. (A fixed base stays as loaded, upright.)
         """
         q, dq, ddq = self._check(q), self._check(dq, "dq"), self._check(ddq, "ddq")
+        order = self._to_pybullet
         if self.fixed_base:
             self._set_configuration(q, base_position, base_orientation)
-            forces = self._pb.calculateInverseDynamics(self.robot_id, q.tolist(), dq.tolist(), ddq.tolist())
-            return np.concatenate([np.zeros(6), forces])
+            forces = self._pb.calculateInverseDynamics(
+                self.robot_id, q[order].tolist(), dq[order].tolist(), ddq[order].tolist()
+            )
+            return np.concatenate([np.zeros(6), np.asarray(forces)[self._from_pybullet]])
         rotation = rotation_matrix(base_orientation)
         self._set_configuration(q, base_position, IDENTITY_QUATERNION)
         self._pb.setGravity(*(rotation.T @ np.array([0.0, 0.0, -GRAVITY_MPS2])).tolist())
         try:
-            positions = list(base_position) + IDENTITY_QUATERNION.tolist() + q.tolist()
+            positions = list(base_position) + IDENTITY_QUATERNION.tolist() + q[order].tolist()
             forces = np.asarray(self._pb.calculateInverseDynamics(
-                self.robot_id, positions, [0.0] * 6 + dq.tolist(), [0.0] * 6 + ddq.tolist()
+                self.robot_id, positions, [0.0] * 6 + dq[order].tolist(), [0.0] * 6 + ddq[order].tolist()
             ))  # fmt: skip
         finally:
             self._pb.setGravity(0.0, 0.0, -GRAVITY_MPS2)
+        forces[6:] = forces[6:][self._from_pybullet]
         forces[:3] = rotation @ forces[:3]
         forces[3:6] = rotation @ forces[3:6]
         return forces
@@ -193,15 +204,18 @@ class RigidBodyDynamics:
         base the base rows and columns are zero."""
         q = self._check(q)
         self._set_configuration(q, base_position, base_orientation)
+        joints = self._from_pybullet
         if self.fixed_base:
             padded = np.zeros((6 + self.n, 6 + self.n))
-            padded[6:, 6:] = self._pb.calculateMassMatrix(self.robot_id, q.tolist())
+            padded[6:, 6:] = np.asarray(self._pb.calculateMassMatrix(self.robot_id, q[self._to_pybullet].tolist()))[
+                np.ix_(joints, joints)
+            ]
             return padded
         # flags=1: world-frame base coordinates [linear, angular, (a dummy for the
         # quaternion's fourth entry), joints]; drop the dummy.
-        positions = list(base_position) + list(base_orientation) + q.tolist()
+        positions = list(base_position) + list(base_orientation) + q[self._to_pybullet].tolist()
         full = np.asarray(self._pb.calculateMassMatrix(self.robot_id, positions, flags=1))
-        keep = np.r_[0:6, 7 : full.shape[0]]
+        keep = np.r_[0:6, 7 + joints]
         return full[np.ix_(keep, keep)]
 
     def effective_joint_inertia(

@@ -17,6 +17,7 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from humanoid_primitives import paths
 
@@ -113,6 +114,48 @@ class RobotModel:
         path = Path(path) if path is not None else paths.urdf_path()
         return cls(path.read_text(), source=str(path))
 
+    def rooted_at(self, link: str) -> RobotModel:
+        """The same robot with ``link`` as its root (e.g. a support foot): the joints on the
+        way from it to the present root turn round (parent and child swapped, the axis
+        negated, so that every joint angle, limit and the joint order stay as they are),
+        and the links on that way take the frame of the joint towards the new root, their
+        inertial, visual and collision origins and their other joints' origins expressed in
+        it. Loaded with a fixed base, its inverse dynamics gives the torques that move the
+        body with ``link`` held in place: a support leg's, a foot on the ground."""
+        if link not in self.links:
+            raise ValueError(f"no link {link!r} in {self.source}")
+        root = ET.fromstring(self.urdf_text)
+        joints = {element.find("child").get("link"): element for element in root.findall("joint")}
+        path, below = [], link  # the joints from the new root up to the present one
+        while below in joints:
+            path.append(joints[below])
+            below = joints[below].find("parent").get("link")
+        # each link on the way but the new root -> its new frame in its old one (4, 4): the
+        # frame of its joint towards the new root
+        to_new_frame = {joint.find("parent").get("link"): _origin_matrix(joint) for joint in path}
+        on_path = {id(joint) for joint in path}
+        for element in root.findall("link"):
+            shift = to_new_frame.get(element.get("name"))
+            for part in element if shift is not None else ():
+                if part.tag in ("inertial", "visual", "collision"):
+                    _set_origin(part, np.linalg.inv(shift) @ _origin_matrix(part))
+        for joint in root.findall("joint"):
+            parent = joint.find("parent").get("link")
+            if id(joint) not in on_path and parent in to_new_frame:
+                _set_origin(joint, np.linalg.inv(to_new_frame[parent]) @ _origin_matrix(joint))
+        for joint in path:
+            parent, child = joint.find("parent"), joint.find("child")
+            new_parent = child.get("link")  # its origin: from the new parent's new frame to the old joint frame
+            _set_origin(joint, np.linalg.inv(to_new_frame.get(new_parent, np.eye(4))))
+            parent_name = parent.get("link")
+            parent.set("link", new_parent)
+            child.set("link", parent_name)
+            axis = joint.find("axis")
+            if axis is not None:
+                axis.set("xyz", " ".join(f"{0.0 - v:.12g}" for v in _triple(axis.get("xyz"))))
+        text = ET.tostring(root, encoding="unicode")
+        return RobotModel(text, source=f"{self.source} rooted at {link}")
+
     @cached_property
     def joint_names(self) -> tuple[str, ...]:
         return tuple(j.name for j in self.joints)
@@ -172,6 +215,27 @@ class RobotModel:
             q[self.joint_index[f"{side}_ankle_y"]] = -knee_flexion / 2
             q[self.joint_index[f"{side}_elbow"]] = STANDING_ELBOW_FLEXION_RAD
         return q
+
+
+def _origin_matrix(element: ET.Element) -> np.ndarray:
+    """(4, 4): the homogeneous transform of an element's ``<origin>`` (identity without one)."""
+    origin = element.find("origin")
+    matrix = np.eye(4)
+    if origin is not None:
+        matrix[:3, :3] = Rotation.from_euler("xyz", _triple(origin.get("rpy"))).as_matrix()  # URDF rpy: fixed axes
+        matrix[:3, 3] = _triple(origin.get("xyz"))
+    return matrix
+
+
+def _set_origin(element: ET.Element, matrix: np.ndarray) -> None:
+    origin = element.find("origin")
+    if origin is None:
+        origin = ET.Element("origin")
+        element.insert(0, origin)
+    turned = not np.allclose(matrix[:3, :3], np.eye(3))
+    rpy = Rotation.from_matrix(matrix[:3, :3]).as_euler("xyz") if turned else (0.0, 0.0, 0.0)
+    origin.set("xyz", " ".join(f"{v + 0.0:.12g}" for v in matrix[:3, 3]))
+    origin.set("rpy", " ".join(f"{v + 0.0:.12g}" for v in rpy))
 
 
 def _triple(text: str | None) -> tuple[float, float, float]:

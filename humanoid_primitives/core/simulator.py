@@ -20,6 +20,7 @@ import math
 import numbers
 import os
 import sys
+import tempfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -455,15 +456,22 @@ class HumanoidSim:
 
 def load_robot(pb: _ClientBound, model: RobotModel, fixed_base: bool) -> int:
     """Load the model's URDF into a client: inertias from the file (not recomputed from the
-    collision shapes) and fixed links merged into their parents. Returns the body id."""
-    source = model.source if Path(model.source).is_file() else str(paths.urdf_path())
-    with _quiet_stdout():  # pybullet prints every merged link to stdout
-        return pb.loadURDF(
-            source,
-            basePosition=[0, 0, 0],
-            useFixedBase=fixed_base,
-            flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_MERGE_FIXED_LINKS,
-        )
+    collision shapes) and fixed links merged into their parents. Returns the body id. A
+    model read from text (no file behind its ``source``, e.g. :meth:`RobotModel.rooted_at`)
+    goes through a temporary file: pybullet loads URDF from files only."""
+    with contextlib.ExitStack() as stack:
+        source = model.source
+        if not Path(source).is_file():
+            directory = stack.enter_context(tempfile.TemporaryDirectory(prefix="humanoid_urdf_"))
+            source = str(Path(directory) / "robot.urdf")
+            Path(source).write_text(model.urdf_text)
+        with _quiet_stdout():  # pybullet prints every merged link to stdout
+            return pb.loadURDF(
+                source,
+                basePosition=[0, 0, 0],
+                useFixedBase=fixed_base,
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_MERGE_FIXED_LINKS,
+            )
 
 
 def robot_indices(pb: _ClientBound, body: int, model: RobotModel) -> tuple[list[int], dict[str, int]]:
