@@ -1,5 +1,5 @@
-"""Why support-leg stretching is not learned by the paper's pipeline, and where the walk's
-torque goes (prints figures).
+"""Why support-leg stretching is not learned by the paper's pipeline, what data with the
+foot held instead would say, and where the walk's torque goes (prints figures).
 
 The learned primitives' data come from inverse dynamics of the robot with the pelvis held
 and the foot in the air (the paper's eq. 3, no contact: ``learning/dataset.py``). A
@@ -7,7 +7,12 @@ support leg carries the body instead. This walks each gait in lockstep in one pr
 (``--steps`` half-steps, default parameters) and, every 20 ms of single support, compares
 the torques applied to the support leg's learned joints (hip roll, hip pitch, knee) with
 the held-pelvis inverse dynamics of the same leg state (the torques the pipeline would
-have recorded for it; no acceleration term, which is small in stance). It also splits
+have recorded for it; no acceleration term, which is small in stance), and with the
+inverse dynamics of the whole robot rooted at the support foot, held in place
+(``RobotModel.rooted_at``: every joint's angle and speed, accelerations from the speeds
+of the tick before) — what a support-leg primitive learned from foot-held data would be
+trained on; its median difference from the applied torques says how far the walk's foot
+is from held. It also splits
 the Σ|τ| applied over the whole walk (every tick from the walk command on) by the role of
 the joints: the joints the learned primitives drive (a swing leg's hip roll, hip pitch and
 knee; the lumbar pitch), the support legs', and the rest — the ceiling on the share of
@@ -23,6 +28,7 @@ import argparse
 import numpy as np
 
 from humanoid_primitives.core.chains import LEG_JOINTS, SwingLeg
+from humanoid_primitives.core.dynamics import RigidBodyDynamics
 from humanoid_primitives.core.robot_model import SIDES
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.lockstep import walk_in_process
@@ -62,17 +68,18 @@ def joint_roles(model, loads: np.ndarray) -> np.ndarray:
     return roles
 
 
-def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
-    """(applied (k, 3), held-pelvis inverse dynamics (k, 3)) N·m at the support leg's
-    learned joints, Σ|τ| (len(ROLES),) N·m·ticks applied by role over the walk, and the
-    walk's summary."""
-    applied, held = [], []
+def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+    """(applied (k, 3), held-pelvis inverse dynamics (k, 3), foot-held inverse dynamics
+    (k, 3)) N·m at the support leg's learned joints, Σ|τ| (len(ROLES),) N·m·ticks applied
+    by role over the walk, and the walk's summary."""
+    applied, held, foot_held = [], [], []
     by_role = np.zeros(len(ROLES))
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         model = sim.model
         legs = {side: SwingLeg(model, side, posture=model.standing_posture()) for side in SIDES}
-
+        feet = {side: RigidBodyDynamics(model.rooted_at(f"{side}_foot"), fixed_base=True) for side in SIDES}
         roles_by_loads = {}  # (left loaded, right loaded) -> joint_roles of such loads, computed once
+        before = {}  # the tick before: time s, joint speeds (n_joints,) rad/s
 
         def on_tick(state, record):
             if record.walk_statuses:  # from the walk command on
@@ -80,7 +87,9 @@ def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.n
                 if loaded not in roles_by_loads:
                     roles_by_loads[loaded] = joint_roles(model, state.foot_loads)
                 np.add.at(by_role, roles_by_loads[loaded], np.abs(state.tau))
-            if round(state.time_s * 1000) % SAMPLE_PERIOD_MS or state.time_s < SETTLED_S:
+            last_t, last_dq = before.get("t", -1.0), before.get("dq")
+            before.update(t=state.time_s, dq=state.dq.copy())
+            if round(state.time_s * 1000) % SAMPLE_PERIOD_MS or state.time_s < SETTLED_S or last_dq is None:
                 return []
             for k, side in enumerate(SIDES):
                 if state.foot_loads[k] > SINGLE_SUPPORT_LOAD_N and state.foot_loads[1 - k] <= 0.0:
@@ -88,14 +97,17 @@ def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.n
                     q_leg, dq_leg = state.q[leg.indices], state.dq[leg.indices]
                     applied.append(np.abs(state.tau[leg.indices]))
                     held.append(np.abs(leg.torques(q_leg, dq_leg, np.zeros(3))))
+                    ddq = (state.dq - last_dq) / (state.time_s - last_t)
+                    foot_held.append(feet[side].inverse_dynamics(state.q, state.dq, ddq)[6 + leg.indices]
+                                     - state.tau[leg.indices])  # fmt: skip
             return []
 
         try:
             run = walk_in_process(sim, {"v": 1, "op": "walk", "steps": steps, "gait": gait}, on_tick=on_tick)
         finally:
-            for leg in legs.values():
-                leg.close()
-    return np.array(applied), np.array(held), by_role, run.summary
+            for dynamics in (*legs.values(), *feet.values()):
+                dynamics.close()
+    return np.array(applied), np.array(held), np.array(foot_held), by_role, run.summary
 
 
 def main() -> None:
@@ -103,18 +115,21 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=8)
     parser.add_argument("--gaits", nargs="+", default=["dynamic", "static"], choices=["dynamic", "static"])
     args = parser.parse_args()
-    print(f"support leg in single support, median |torque| N·m ({', '.join(LEG_JOINTS)})")
-    print(f"{'gait':8} {'half-steps':>10} {'samples':>8}   {'applied (the walk)':>22}   {'held pelvis, foot free':>22}")
+    print(f"support leg in single support, median |torque| N·m ({', '.join(LEG_JOINTS)}); last column: median "
+          "|foot-held inverse dynamics - applied|")  # fmt: skip
+    print(f"{'gait':8} {'half-steps':>10} {'samples':>8}   {'applied (the walk)':>22}   {'held pelvis, foot free':>22}"
+          f"   {'foot held: difference':>22}")  # fmt: skip
     shares = {}
     for gait in args.gaits:
-        applied, held, by_role, summary = support_torques(gait, args.steps)
+        applied, held, foot_held, by_role, summary = support_torques(gait, args.steps)
         shares[gait] = (by_role / by_role.sum(), summary)
         if not len(applied):
             print(f"{gait:8} {summary['steps_completed']:>10} {0:>8}   (no single support sampled)")
             continue
-        ours = " ".join(f"{v:6.1f}" for v in np.median(applied, axis=0))
-        theirs = " ".join(f"{v:6.1f}" for v in np.median(held, axis=0))
-        print(f"{gait:8} {summary['steps_completed']:>10} {len(applied):>8}   {ours:>22}   {theirs:>22}")
+        columns = [" ".join(f"{v:6.1f}" for v in np.median(values, axis=0)) for values in (applied, held)]
+        columns.append(" ".join(f"{v:6.1f}" for v in np.median(np.abs(foot_held), axis=0)))
+        row = "   ".join(f"{column:>22}" for column in columns)
+        print(f"{gait:8} {summary['steps_completed']:>10} {len(applied):>8}   {row}")
     print()
     print("share of the walk's Σ|τ| by the joints' role (the same walks)")
     print(f"{'':46}" + "".join(f"{gait:>10}" for gait in shares))
