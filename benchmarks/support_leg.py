@@ -12,7 +12,8 @@ inverse dynamics of the whole robot rooted at the support foot, held in place
 (``RobotModel.rooted_at``: every joint's angle and speed, accelerations from the speeds
 of the tick before) — what a support-leg primitive learned from foot-held data would be
 trained on; its median difference from the applied torques says how far the walk's foot
-is from held. It also splits
+is from held, and so does the support foot's linear acceleration (every tick of single
+support; a held foot has none). It also splits
 the Σ|τ| applied over the whole walk (every tick from the walk command on) by the role of
 the joints: the joints the learned primitives drive (a swing leg's hip roll, hip pitch and
 knee; the lumbar pitch), the support legs', and the rest — the ceiling on the share of
@@ -68,18 +69,20 @@ def joint_roles(model, loads: np.ndarray) -> np.ndarray:
     return roles
 
 
-def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-    """(applied (k, 3), held-pelvis inverse dynamics (k, 3), foot-held inverse dynamics
-    (k, 3)) N·m at the support leg's learned joints, Σ|τ| (len(ROLES),) N·m·ticks applied
+def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+    """(applied (k, 3), held-pelvis inverse dynamics (k, 3), foot-held inverse dynamics less
+    applied (k, 3)) N·m at the support leg's learned joints, the support foot's linear
+    acceleration m/s² at every tick of single support, Σ|τ| (len(ROLES),) N·m·ticks applied
     by role over the walk, and the walk's summary."""
-    applied, held, foot_held = [], [], []
+    applied, held, foot_held, foot_acceleration = [], [], [], []
     by_role = np.zeros(len(ROLES))
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         model = sim.model
         legs = {side: SwingLeg(model, side, posture=model.standing_posture()) for side in SIDES}
         feet = {side: RigidBodyDynamics(model.rooted_at(f"{side}_foot"), fixed_base=True) for side in SIDES}
         roles_by_loads = {}  # (left loaded, right loaded) -> joint_roles of such loads, computed once
-        before = {}  # the tick before: time s, joint speeds (n_joints,) rad/s
+        floating = RigidBodyDynamics(model)
+        before = {}  # the tick before: time s, joint speeds (n_joints,) rad/s, support foot and its velocity (3,) m/s
 
         def on_tick(state, record):
             if record.walk_statuses:  # from the walk command on
@@ -87,8 +90,17 @@ def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.n
                 if loaded not in roles_by_loads:
                     roles_by_loads[loaded] = joint_roles(model, state.foot_loads)
                 np.add.at(by_role, roles_by_loads[loaded], np.abs(state.tau))
-            last_t, last_dq = before.get("t", -1.0), before.get("dq")
-            before.update(t=state.time_s, dq=state.dq.copy())
+            last_t, last_dq, last_foot = before.get("t", -1.0), before.get("dq"), before.get("foot")
+            single = [side for k, side in enumerate(SIDES)
+                      if state.foot_loads[k] > SINGLE_SUPPORT_LOAD_N and state.foot_loads[1 - k] <= 0.0]  # fmt: skip
+            foot = None
+            if single and state.time_s >= SETTLED_S:
+                jacobian = floating.point_jacobian(f"{single[0]}_foot", state.q, (0.0, 0.0, 0.0), state.base_position,
+                                                   state.base_orientation)[:3]  # fmt: skip
+                foot = (single[0], jacobian @ np.r_[state.base_linear_velocity, state.base_angular_velocity, state.dq])
+                if last_foot is not None and last_foot[0] == single[0]:
+                    foot_acceleration.append(np.linalg.norm(foot[1] - last_foot[1]) / (state.time_s - last_t))
+            before.update(t=state.time_s, dq=state.dq.copy(), foot=foot)
             if round(state.time_s * 1000) % SAMPLE_PERIOD_MS or state.time_s < SETTLED_S or last_dq is None:
                 return []
             for k, side in enumerate(SIDES):
@@ -105,9 +117,9 @@ def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.n
         try:
             run = walk_in_process(sim, {"v": 1, "op": "walk", "steps": steps, "gait": gait}, on_tick=on_tick)
         finally:
-            for dynamics in (*legs.values(), *feet.values()):
+            for dynamics in (*legs.values(), *feet.values(), floating):
                 dynamics.close()
-    return np.array(applied), np.array(held), np.array(foot_held), by_role, run.summary
+    return np.array(applied), np.array(held), np.array(foot_held), np.array(foot_acceleration), by_role, run.summary
 
 
 def main() -> None:
@@ -119,9 +131,9 @@ def main() -> None:
           "|foot-held inverse dynamics - applied|")  # fmt: skip
     print(f"{'gait':8} {'half-steps':>10} {'samples':>8}   {'applied (the walk)':>22}   {'held pelvis, foot free':>22}"
           f"   {'foot held: difference':>22}")  # fmt: skip
-    shares = {}
+    shares, shaking = {}, {}
     for gait in args.gaits:
-        applied, held, foot_held, by_role, summary = support_torques(gait, args.steps)
+        applied, held, foot_held, shaking[gait], by_role, summary = support_torques(gait, args.steps)
         shares[gait] = (by_role / by_role.sum(), summary)
         if not len(applied):
             print(f"{gait:8} {summary['steps_completed']:>10} {0:>8}   (no single support sampled)")
@@ -130,6 +142,12 @@ def main() -> None:
         columns.append(" ".join(f"{v:6.1f}" for v in np.median(np.abs(foot_held), axis=0)))
         row = "   ".join(f"{column:>22}" for column in columns)
         print(f"{gait:8} {summary['steps_completed']:>10} {len(applied):>8}   {row}")
+    print()
+    print("support foot's linear acceleration in single support, every tick, m/s² (a held foot: 0)")
+    for gait, accelerations in shaking.items():
+        if len(accelerations):
+            p50, p90, top = np.percentile(accelerations, [50, 90, 100])
+            print(f"{gait:8} {len(accelerations):>8} ticks   p50 {p50:5.2f}   p90 {p90:5.2f}   max {top:6.1f}")
     print()
     print("share of the walk's Σ|τ| by the joints' role (the same walks)")
     print(f"{'':46}" + "".join(f"{gait:>10}" for gait in shares))
