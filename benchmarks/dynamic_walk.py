@@ -28,6 +28,7 @@ from humanoid_primitives.recording import RecordedRun
 
 DEFAULT_WALKS = ("1.0:1.0", "0.3:1.0", "0.5:1.0", "0.7:1.0", "1.0:0.9", "1.0:1.05", "1.0:1.1", "1.0:1.2",
                  "1.0:1.3", "1.0:1.4", "1.0:1.5", "0.5:1.5")  # fmt: skip
+DEFAULT_STATIC_WALKS = ("1.0:2.5", "0.3:2.5", "0.6:2.5", "0.8:2.5", "0.8:3.0", "1.0:4.0")  # the static gait's
 GOAL_MPS = 0.3
 STEP_M_PER_INTENSITY = {"dynamic": DYNAMIC_STEP_LENGTH_PER_INTENSITY_M, "static": STEP_LENGTH_PER_INTENSITY_M}
 
@@ -74,7 +75,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--gait", choices=("dynamic", "static"), default="dynamic")
-    parser.add_argument("--walks", nargs="+", default=list(DEFAULT_WALKS))
+    parser.add_argument("--walks", nargs="+", help="default: a dozen dynamic walks, or six static ones")
     parser.add_argument("--figures", type=Path, help="directory for a stick diagram and a GIF of the first walk")
     parser.add_argument("--figure-steps", type=int, default=8)
     parser.add_argument(
@@ -89,6 +90,7 @@ def main() -> None:
         help="the executor's learned_set_down on (the learned stretching swings the legs forward)",
     )
     args = parser.parse_args()
+    args.walks = args.walks or list(DEFAULT_STATIC_WALKS if args.gait == "static" else DEFAULT_WALKS)
     with Pool(2) as pool:
         jobs = [(args.steps, spec, args.gait, args.step_adjustment, args.learned_swing, args.learned_set_down)
                 for spec in args.walks]  # fmt: skip

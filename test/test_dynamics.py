@@ -234,6 +234,20 @@ def test_a_model_rooted_at_a_foot_is_the_same_robot(robot_model, dynamics, foot_
             assert abs(np.dot(held_orientation, orientation)) == pytest.approx(1.0, abs=1e-6)
 
 
+def test_a_joint_without_an_axis_is_turned_round_about_urdfs_default_one(robot_model):
+    """URDF's default axis is x: a turned-round joint that had none gets -x written out."""
+    import re
+
+    from humanoid_primitives.core.robot_model import RobotModel
+
+    block = re.search(r'<joint name="left_ankle_x".*?</joint>', robot_model.urdf_text, re.S).group(0)
+    assert '<axis xyz="1 0 0" />' in block
+    trimmed = RobotModel(robot_model.urdf_text.replace(block, block.replace('<axis xyz="1 0 0" />', "")))
+    assert trimmed.joints[trimmed.joint_index["left_ankle_x"]].axis == (1.0, 0.0, 0.0), "read as the default"
+    rooted = trimmed.rooted_at("left_foot")
+    assert rooted.joints[rooted.joint_index["left_ankle_x"]].axis == (-1.0, 0.0, 0.0)
+
+
 def test_the_foot_held_model_carries_the_body_as_the_floating_one_on_that_foot(robot_model, dynamics, foot_held):
     """At rest, its joint torques are the floating robot's gravity torques less the foot's
     reaction (the wrench that balances the floating base), posture by posture."""

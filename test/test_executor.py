@@ -146,6 +146,19 @@ def test_a_weight_transfer_too_fast_for_the_feet_is_slowed_down():
     assert "stretched" not in started and "duration" not in started
 
 
+def test_an_update_that_hurries_a_transfer_is_slowed_down_too():
+    """Cut short mid-way to 0.6 s (0.3 s left, from standing), the transfer's new path is
+    stretched again, and the update's acceptance says so."""
+    transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 1.0}
+    update = {"op": "update", "id": "w", "duration": 0.6}
+    fell, _, statuses, _ = run({300: transfer, 600: update}, 2.0)
+    assert not fell
+    accepted = next(s for s in statuses if s["status"] == "accepted" and s.get("op") == "update")
+    assert "centre of pressure" in accepted["stretched"] and accepted["duration"] > 0.6, accepted
+    finished = next(s for s in statuses if s["id"] == "w" and s["status"] == "finished")
+    assert finished["t"] == pytest.approx(0.3 + accepted["duration"], abs=2e-3)
+
+
 def test_the_slowed_down_transfer_keeps_the_pendulum_pressure_on_the_edge_of_the_feet():
     """At the shortest duration the linear inverted pendulum's centre of pressure along the
     path just touches the hull of the soles; 5 % faster it leaves it."""

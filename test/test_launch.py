@@ -243,7 +243,7 @@ def test_a_stand_in_the_dynamic_walk_through_the_launched_graph(tmp_path):
 
 @pytest.mark.slow
 def test_a_users_push_script_against_the_launched_graph():
-    """examples/push_client.py, as the README runs it, against `hp launch` (no scenario):
+    """examples/push_client.py, as docs/walk.md runs it, against `hp launch` (no scenario):
     the pushed walk finishes, and the pushed step's foothold moved out to catch the push."""
     launcher = start_launcher()
     client = [sys.executable, os.path.join(os.path.dirname(__file__), "..", "examples", "push_client.py"),

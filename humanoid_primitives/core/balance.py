@@ -518,19 +518,23 @@ class WalkReflex:
         wanted = origin[1] + intensity * (to[1] - away[1])
         end_y = max(wanted, limit) if inward > 0 else min(wanted, limit)
         end = np.array([to[0], end_y])
-        duration = max(duration, self.shortest_transfer_s(start, end))
+        shortest = self.shortest_transfer_s(start, end)
+        if math.isfinite(shortest):  # (none is: the capture point's wait and abort guard it)
+            duration = max(duration, shortest)
         self.com_path = (t0, duration, start, end)
         return duration
 
     def shortest_transfer_s(self, start: np.ndarray, end: np.ndarray) -> float:
         """s: the shortest duration of a weight transfer's minimum-jerk centre-of-mass path
         from ``start`` to ``end`` (2,) m whose centre of pressure stays
-        :data:`TRANSFER_PRESSURE_MARGIN_M` inside both feet's soles (their convex hull, the
-        feet flat at their anchors). The pressure is the linear inverted pendulum's,
-        ``p = c − c̈·h/g`` (h: the centre of mass above the soles); along the path
-        ``c̈ = Δ·s''(τ)/d²``, so each instant and each edge of the hull bound ``h/(g·d²)``."""
+        :data:`TRANSFER_PRESSURE_MARGIN_M` inside the supporting feet's soles (their convex
+        hull, the feet flat at their anchors). The pressure is the linear inverted
+        pendulum's, ``p = c − c̈·h/g`` (h: the centre of mass above the soles); along the path
+        ``c̈ = Δ·s''(τ)/d²``, so each instant and each edge of the hull bound ``h/(g·d²)``.
+        ``inf`` when no duration does (the path itself runs along or outside the hull)."""
         balance = self.balance
-        corners = np.vstack([balance.anchors[side][:2] + balance.corners[side][:, :2] for side in SIDES])
+        feet = [side for side in SIDES if side in self.support and side in balance.anchors]
+        corners = np.vstack([balance.anchors[side][:2] + balance.corners[side][:, :2] for side in feet])
         hull = ConvexHull(corners).equations  # (edges, 3): n·p + offset <= 0 inside (n a unit normal)
         normals, offsets = hull[:, :2], hull[:, 2]
         s, _, dds = s_profile(np.linspace(0.0, 1.0, 101))
@@ -540,9 +544,11 @@ class WalkReflex:
         outward = push > 1e-12
         if not outward.any():
             return 0.0
-        bound = np.maximum(slack[outward], 0.0) / push[outward]  # h/(g·d²) at most
-        height = max(float(balance.com[2]) - min(balance.sole_centre(side)[2] for side in SIDES), 0.1)
-        return math.sqrt(height / GRAVITY_MPS2 / max(float(bound.min()), 1e-9))
+        bound = float((slack[outward] / push[outward]).min())  # h/(g·d²) at most
+        if bound <= 0.0:
+            return math.inf
+        height = max(float(balance.com[2]) - min(balance.sole_centre(side)[2] for side in feet), 0.1)
+        return math.sqrt(height / GRAVITY_MPS2 / bound)
 
     def bend(self, side: str, intensity: float, t0: float, duration: float) -> None:
         anchors = self.balance.anchors

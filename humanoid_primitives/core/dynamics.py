@@ -33,7 +33,8 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 
 class RigidBodyDynamics:
-    """Model queries on the humanoid; ``fixed_base=True`` bolts the pelvis to the world."""
+    """Model queries on the humanoid; ``fixed_base=True`` bolts the root link (the
+    pelvis; a foot for a model :meth:`~RobotModel.rooted_at` it) to the world."""
 
     def __init__(self, model: RobotModel | None = None, fixed_base: bool = False) -> None:
         self.model = model or RobotModel.load()

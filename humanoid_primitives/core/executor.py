@@ -107,7 +107,8 @@ from humanoid_primitives.core.robot_model import SIDES, RobotModel
 from humanoid_primitives.core.simulator import SimState
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 
-STRETCHED_TRANSFER = "slowed down until the centre of pressure stays inside the feet"  # a weight transfer's
+# a weight transfer whose path was slowed down (started, or the accepted of an update):
+STRETCHED_TRANSFER = "slowed down until the centre of pressure stays inside the feet"
 SET_DOWN_INTENSITY = 1.0  # the learned stretching's, swinging a dynamic step's leg forward (learned_set_down):
 # its ankle target is then 16.5 cm ahead of the hip, at the sole's height in the walk's crouch
 SET_DOWN_MIN_STEP_M = 0.2  # shorter dynamic steps (and the closing one) are set down by the reflex
@@ -504,6 +505,7 @@ class ExecutorCore:
 
     def _update(self, command: protocol.UpdateCommand, now: float) -> None:
         run = self._running(command.id)
+        stretched = False  # a running weight transfer's path slowed down to what the feet carry
         if run.learned:
             intensity = run.intensity if command.intensity is None else command.intensity
             duration = run.duration if command.duration is None else command.duration
@@ -533,10 +535,12 @@ class ExecutorCore:
                 feasible = self.walk.transfer(run.command.side, activation.intensity, now, remaining, retarget=True)
                 if feasible > remaining + 1e-9:  # stretched: the path's centre of pressure in the feet
                     activation.retarget(now, None, now + feasible - activation.start)
-                    run.duration = activation.duration
+                    run.duration, stretched = activation.duration, True
+        details = {"duration": round(run.duration, 3), "stretched": STRETCHED_TRANSFER} if stretched else {}
         self.outbox.append(
             protocol.status_message("accepted", command.id, now, op="update", intensity=run.intensity
-                                    if run.learned else run.instance.activation.intensity, duration=run.duration)
+                                    if run.learned else run.instance.activation.intensity,
+                                    **({"duration": run.duration} | details))
         )  # fmt: skip
 
     # -------------------------------------------------------------------- loop
@@ -850,8 +854,8 @@ class ExecutorCore:
         if primitive == "weight_transfer":
             duration = walk.transfer(side, intensity, t, run.duration)
             details = {"com_target_m": walk.com_path[3].round(4).tolist()}
-            if duration > run.duration + 1e-9:
-                run.instance.activation.retarget(t, None, duration)
+            if duration > run.duration + 1e-9:  # counted from the run's start, the path from now
+                run.instance.activation.retarget(t, None, t + duration - run.instance.activation.start)
                 run.duration = run.instance.activation.duration
                 details.update(duration=round(run.duration, 3), stretched=STRETCHED_TRANSFER)
             return details

@@ -392,7 +392,7 @@ DEFAULT_HALF_STEP_DURATION_S = {"static": 2.5, "dynamic": 1.0}
 # at step intensities of 0.6 and more (the lateral sway grew over the long double supports
 # until the robot fell sideways; benchmarks/dynamic_walk.py); 0.9-1.5 s walked 20 of 20 at
 # every intensity tried. The static gait's: 2.0 s fell at I = 0.8 (after 8 of 20 half-steps),
-# 1.5 and 1.75 s at I = 0.8-1.0; from 2.5 s on every walk tried made 20 of 20 (I 0.3-1.0).
+# 1.5 s at I = 0.8-1.0 and 1.75 s at I = 1.0; from 2.5 s on every walk tried made 20 of 20 (I 0.3-1.0).
 HALF_STEP_DURATION_RANGE_S = {"static": (2.5, MAX_DURATION_S), "dynamic": (0.9, 1.5)}
 MAX_WALK_STEPS = 10_000
 

@@ -150,8 +150,10 @@ class RobotModel:
             parent_name = parent.get("link")
             parent.set("link", new_parent)
             child.set("link", parent_name)
-            axis = joint.find("axis")
-            if axis is not None:
+            if joint.get("type") != "fixed":
+                axis = joint.find("axis")
+                if axis is None:  # URDF's default axis, written out to be turned round
+                    axis = ET.SubElement(joint, "axis", xyz="1 0 0")
                 axis.set("xyz", " ".join(f"{0.0 - v:.12g}" for v in _triple(axis.get("xyz"))))
         text = ET.tostring(root, encoding="unicode")
         return RobotModel(text, source=f"{self.source} rooted at {link}")
