@@ -185,14 +185,21 @@ def test_the_slowed_down_transfer_keeps_the_pendulum_pressure_on_the_edge_of_the
     assert walk.shortest_transfer_s(start, start + [0.0, 0.01]) < 0.3 < shortest, "a small shift is fast"
 
 
-def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point(monkeypatch):
+@pytest.fixture
+def unslowed_transfers(monkeypatch):
+    """Weight transfers run on their own duration, however fast (not slowed down to what
+    the feet carry), so that the capture point's wait and abort get something to guard."""
+    from humanoid_primitives.core.balance import WalkReflex
+
+    monkeypatch.setattr(WalkReflex, "shortest_transfer_s", lambda self, start, end: 0.0)
+
+
+def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point(unslowed_transfers):
     """Lifting a foot while the body still moves sideways tips the robot over: a transfer
     ends only once the capture point has arrived, later than planned if need be (here its
     path is not slowed down to what the feet can follow)."""
-    from humanoid_primitives.core.balance import WalkReflex
     from humanoid_primitives.core.executor import CAPTURE_POINT_ARRIVAL_M
 
-    monkeypatch.setattr(WalkReflex, "shortest_transfer_s", lambda self, start, end: 0.0)
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.65}
     fell, _, statuses, _ = run({300: transfer}, 2.2)
     assert not fell
@@ -202,10 +209,7 @@ def test_a_weight_transfer_too_fast_to_follow_waits_for_the_capture_point(monkey
     assert finished["result"]["capture_point_error_m"] <= CAPTURE_POINT_ARRIVAL_M
 
 
-def test_a_weight_transfer_waiting_for_its_capture_point_cannot_be_updated(monkeypatch):
-    from humanoid_primitives.core.balance import WalkReflex
-
-    monkeypatch.setattr(WalkReflex, "shortest_transfer_s", lambda self, start, end: 0.0)
+def test_a_weight_transfer_waiting_for_its_capture_point_cannot_be_updated(unslowed_transfers):
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.65}
     update = {"op": "update", "id": "w", "intensity": 0.25}
     _, _, statuses, _ = run({300: transfer, 1100: update}, 1.3)
@@ -213,11 +217,10 @@ def test_a_weight_transfer_waiting_for_its_capture_point_cannot_be_updated(monke
     assert len(rejected) == 1 and rejected[0]["field"] == "id" and "duration" in rejected[0]["reason"]
 
 
-def test_a_weight_transfer_whose_capture_point_never_arrives_is_aborted(monkeypatch):
+def test_a_weight_transfer_whose_capture_point_never_arrives_is_aborted(monkeypatch, unslowed_transfers):
     from humanoid_primitives.core import executor
 
     monkeypatch.setattr(executor, "CAPTURE_POINT_ARRIVAL_M", 0.0)
-    monkeypatch.setattr(executor.WalkReflex, "shortest_transfer_s", lambda self, start, end: 0.0)
     transfer = {"id": "w", "primitive": "weight_transfer", "side": "left", "intensity": 0.5, "duration": 0.5}
     fell, _, statuses, core = run({0: transfer}, 1.7)
     ends = [s for s in statuses if s["id"] == "w" and s["status"] in ("finished", "aborted")]

@@ -505,7 +505,7 @@ class ExecutorCore:
 
     def _update(self, command: protocol.UpdateCommand, now: float) -> None:
         run = self._running(command.id)
-        stretched = False  # a running weight transfer's path slowed down to what the feet carry
+        stretched = {}  # a running weight transfer's path slowed down to what the feet carry
         if run.learned:
             intensity = run.intensity if command.intensity is None else command.intensity
             duration = run.duration if command.duration is None else command.duration
@@ -532,16 +532,25 @@ class ExecutorCore:
             if self.walk is not None and run.started and run.command.primitive == "weight_transfer":
                 # the centre of mass goes on from where its path is now to the new end
                 remaining = max(activation.end - now, 1e-3)
-                feasible = self.walk.transfer(run.command.side, activation.intensity, now, remaining, retarget=True)
-                if feasible > remaining + 1e-9:  # stretched: the path's centre of pressure in the feet
-                    activation.retarget(now, None, now + feasible - activation.start)
-                    run.duration, stretched = activation.duration, True
-        details = {"duration": round(run.duration, 3), "stretched": STRETCHED_TRANSFER} if stretched else {}
+                path_s = self.walk.transfer(run.command.side, activation.intensity, now, remaining, retarget=True)
+                stretched = self._stretch_transfer(run, now, path_s, remaining)
         self.outbox.append(
             protocol.status_message("accepted", command.id, now, op="update", intensity=run.intensity
                                     if run.learned else run.instance.activation.intensity,
-                                    **({"duration": run.duration} | details))
+                                    **{"duration": run.duration, **stretched})
         )  # fmt: skip
+
+    @staticmethod
+    def _stretch_transfer(run: _Run, now: float, path_s: float, planned_s: float) -> dict:
+        """A weight transfer whose centre-of-mass path from ``now`` takes ``path_s`` where
+        ``planned_s`` was asked (the walk slowed it down to what the feet carry) ends that
+        much later; the status fields that say so (empty when it was not slowed)."""
+        if path_s <= planned_s + 1e-9:
+            return {}
+        activation = run.instance.activation  # (its duration counts from its start)
+        activation.retarget(now, None, now + path_s - activation.start)
+        run.duration = activation.duration
+        return {"duration": round(run.duration, 3), "stretched": STRETCHED_TRANSFER}
 
     # -------------------------------------------------------------------- loop
     def step(self, state: SimState) -> np.ndarray:
@@ -852,13 +861,9 @@ class ExecutorCore:
             walk.step_off(run.command.id)
             return {"foothold_m": walk.footsteps[run.command.id].foothold.round(4).tolist()}
         if primitive == "weight_transfer":
-            duration = walk.transfer(side, intensity, t, run.duration)
-            details = {"com_target_m": walk.com_path[3].round(4).tolist()}
-            if duration > run.duration + 1e-9:  # counted from the run's start, the path from now
-                run.instance.activation.retarget(t, None, t + duration - run.instance.activation.start)
-                run.duration = run.instance.activation.duration
-                details.update(duration=round(run.duration, 3), stretched=STRETCHED_TRANSFER)
-            return details
+            path_s = walk.transfer(side, intensity, t, run.duration)
+            return {"com_target_m": walk.com_path[3].round(4).tolist(),
+                    **self._stretch_transfer(run, t, path_s, run.duration)}  # fmt: skip
         if primitive == "leg_bending" and self._dynamic_steps():
             run.riding = True  # (with no swing of its side to ride on, it is aborted this tick)
             return {"rides_on": walk.swing_key} if self._riding(run) else {}

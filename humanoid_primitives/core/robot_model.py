@@ -136,7 +136,9 @@ class RobotModel:
         on_path = {id(joint) for joint in path}
         for element in root.findall("link"):
             shift = to_new_frame.get(element.get("name"))
-            for part in element if shift is not None else ():
+            if shift is None:
+                continue
+            for part in element:
                 if part.tag in ("inertial", "visual", "collision"):
                     _set_origin(part, np.linalg.inv(shift) @ _origin_matrix(part))
         for joint in root.findall("joint"):

@@ -456,19 +456,16 @@ class HumanoidSim:
 
 def load_robot(pb: _ClientBound, model: RobotModel, fixed_base: bool) -> int:
     """Load the model's URDF into a client: inertias from the file (not recomputed from the
-    collision shapes) and fixed links merged into their parents. Returns the body id. A
-    model read from text (no file behind its ``source``, e.g. :meth:`RobotModel.rooted_at`)
-    goes through a temporary file (pybullet loads URDF from files only), and so does one
-    whose file no longer holds its text."""
-    with contextlib.ExitStack() as stack:
-        source = model.source
-        if not Path(source).is_file() or Path(source).read_text() != model.urdf_text:
-            directory = stack.enter_context(tempfile.TemporaryDirectory(prefix="humanoid_urdf_"))
-            source = str(Path(directory) / "robot.urdf")
-            Path(source).write_text(model.urdf_text)
+    collision shapes) and fixed links merged into their parents. Returns the body id. The
+    model's own text is loaded (it may have been read from text, e.g.
+    :meth:`RobotModel.rooted_at`, or its file changed since), through a temporary file:
+    pybullet loads URDF from files only."""
+    with tempfile.TemporaryDirectory(prefix="humanoid_urdf_") as directory:
+        source = Path(directory) / "robot.urdf"
+        source.write_text(model.urdf_text)
         with _quiet_stdout():  # pybullet prints every merged link to stdout
             return pb.loadURDF(
-                source,
+                str(source),
                 basePosition=[0, 0, 0],
                 useFixedBase=fixed_base,
                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_MERGE_FIXED_LINKS,
