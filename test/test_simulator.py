@@ -8,7 +8,13 @@ import numpy as np
 import pybullet
 import pytest
 
-from humanoid_primitives.core.simulator import GRAVITY_MPS2, ContactParams, HumanoidSim, SimConfig
+from humanoid_primitives.core.simulator import (
+    GRAVITY_MPS2,
+    HELD_FOOT_CLEARANCE_M,
+    ContactParams,
+    HumanoidSim,
+    SimConfig,
+)
 
 
 @pytest.fixture(scope="module")
@@ -203,3 +209,29 @@ def test_a_push_gives_its_impulse_and_then_stops(sim):
 def test_a_bad_push_is_refused(sim, force, duration):
     with pytest.raises(ValueError, match="push"):
         sim.push(force, duration)
+
+
+def test_a_foot_held_flat_stays_put_and_a_reset_lets_it_go(sim):
+    """hold_foot_flat turns the robot so that the foot is flat with its sole just above the
+    ground and welds it there: with no torques the body slumps about it but the foot stays; the
+    next reset removes the weld."""
+    q = sim.model.standing_posture()
+    q[sim.model.joint_index["left_knee"]] = 0.7
+    q[sim.model.joint_index["right_hip_y"]], q[sim.model.joint_index["right_knee"]] = -0.75, 1.3
+    sim.reset(q)
+    state = sim.hold_foot_flat("left_foot")
+    start = sim.link_position("left_foot")
+    rotation = np.reshape(pybullet.getMatrixFromQuaternion(sim._pb.getLinkState(sim.robot_id,
+                          sim._link_index["left_foot"])[5]), (3, 3))  # fmt: skip
+    np.testing.assert_allclose(rotation, np.eye(3), atol=1e-6)
+    soles = sim.contact_point_positions()[:4, 2] - sim._contact_radius  # the left heel's and ball's
+    np.testing.assert_allclose(soles, HELD_FOOT_CLEARANCE_M, atol=1e-6)
+    assert state.contact_forces.shape == (12,)
+    for _ in range(300):
+        sim.step(np.zeros(sim.model.n_joints))
+    assert np.linalg.norm(sim.link_position("left_foot") - start) < 1e-3
+    assert sim._pb.getNumConstraints() == 1
+    sim.reset()
+    assert sim._pb.getNumConstraints() == 0
+    with pytest.raises(ValueError, match="no foot link 'pelvis'"):
+        sim.hold_foot_flat("pelvis")

@@ -32,6 +32,7 @@ import yaml
 from humanoid_primitives import paths
 from humanoid_primitives.core.robot_model import RobotModel
 
+HELD_FOOT_CLEARANCE_M = 0.005  # m between a held foot's sole and the ground (hold_foot_flat)
 GRAVITY_MPS2 = 9.81
 
 
@@ -160,6 +161,7 @@ class HumanoidSim:
         self._steps = 0
         self._kinematics_stale = True
         self._push: tuple[np.ndarray, float] | None = None  # force (3,) N, until (s)
+        self._foot_weld: int | None = None  # the constraint of hold_foot_flat, until the next reset
         try:
             self._load_world()
             self.reset()
@@ -261,6 +263,9 @@ class HumanoidSim:
         base[2] -= self._lowest_contact_height() - (self.config.base_lift if self.config.fixed_base else 0.0)
         pb.resetBasePositionAndOrientation(self.robot_id, base.tolist(), [0, 0, 0, 1])
         pb.resetBaseVelocity(self.robot_id, [0, 0, 0], [0, 0, 0])
+        if self._foot_weld is not None:
+            pb.removeConstraint(self._foot_weld)
+            self._foot_weld = None
         if self._servo_active:
             self._disable_motors()
         self._tau = np.zeros(self._n)
@@ -268,6 +273,37 @@ class HumanoidSim:
         self._push = None
         self._kinematics_stale = True  # poses were set by hand: link frames need updating
         self._pb.performCollisionDetection()  # contacts of the new pose, not the old one
+        return self.read_state()
+
+    def hold_foot_flat(self, foot_link: str) -> SimState:
+        """Turn the robot, in the posture it has, so that ``foot_link`` is flat with its sole
+        :data:`HELD_FOOT_CLEARANCE_M` above the ground (a contact would fight the weld), and
+        weld the foot there (a fixed constraint, until the next
+        :meth:`reset`): a support leg's data-generation setup, for the closed-loop
+        evaluation of a learned support leg (:mod:`humanoid_primitives.learning.evaluate`),
+        as ``fixed_base`` holds the pelvis for a swing leg's. Nothing in the walk uses it."""
+        if foot_link not in self._link_index or self._link_index[foot_link] not in self._slots_of_link:
+            raise ValueError(f"no foot link {foot_link!r}; the feet: {sorted(self._link_name[i] for i in self._slots_of_link)}")
+        if self.config.fixed_base:
+            raise ValueError("the pelvis is held already (fixed_base): a foot cannot be held too")
+        pb, link = self._pb, self._link_index[foot_link]
+        foot = pb.getLinkState(self.robot_id, link, computeForwardKinematics=True)[4:6]
+        base = pb.getBasePositionAndOrientation(self.robot_id)
+        base_in_foot = pb.multiplyTransforms(*pb.invertTransform(*foot), *base)
+        base = pb.multiplyTransforms(foot[0], [0, 0, 0, 1], *base_in_foot)  # the foot turned flat where it is
+        pb.resetBasePositionAndOrientation(self.robot_id, *base)
+        sole = self.contact_point_positions()[self._slots_of_link[link], 2].min() - self._contact_radius
+        position = np.array(base[0]) - [0.0, 0.0, sole - HELD_FOOT_CLEARANCE_M]
+        pb.resetBasePositionAndOrientation(self.robot_id, position.tolist(), base[1])
+        # the constraint's frame on a link is its centre of mass frame (getLinkState's first pose)
+        foot_inertial = pb.getLinkState(self.robot_id, link, computeForwardKinematics=True)[:2]
+        self._foot_weld = pb.createConstraint(
+            self.robot_id, link, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], foot_inertial[0],
+            [0, 0, 0, 1], foot_inertial[1],
+        )  # fmt: skip
+        pb.changeConstraint(self._foot_weld, maxForce=1e6)
+        self._kinematics_stale = True
+        pb.performCollisionDetection()
         return self.read_state()
 
     def clamp(self, tau: np.ndarray) -> np.ndarray:
