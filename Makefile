@@ -33,6 +33,7 @@ models: $(STAMP)
 	$(BIN)/hp train leg_bending --dataset data/leg_bending
 	$(BIN)/hp train leg_stretching
 	$(BIN)/hp train inclination
+	$(BIN)/hp train support_stretching
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info .pytest_cache

@@ -107,3 +107,51 @@ inclination:
       C: 100.0
       epsilon: 0.1
       gamma_grid: [0.05, 0.1]
+
+# Support-leg stretching, learned with the same pipeline with the foot held instead of the
+# pelvis (core.chains.SupportLeg): the robot rooted at its left foot, which carries the
+# whole body (single support; the other leg lifted), its ankle pitch, knee and hip pitch
+# take the hip to where `support_stretching` at I takes it from the walk's crouch; the task
+# point is the hip [x, z, pitch] in the foot frame (m, m, rad), the inputs
+# [I, S, v_hip_x, v_hip_z, pitch rate, q (3), dq (3)]. Trained and evaluated with the foot
+# held; the executor does not run it yet.
+support_stretching:
+  default:
+    side: left
+    movements: 178
+    seed: 20260404
+    sample_period: 0.001
+    # (starts the foot cannot hold still, the pressure outside its sole, are drawn again)
+    start_ranges:
+      ankle_y: [-0.42, -0.15]
+      knee: [0.45, 0.95]
+      hip_y: [-0.55, -0.15]
+    intensity_range: [0.2, 1.0]
+    speed_range: [0.0, 0.4]    # durations 0.74-1.10 s (support_stretching's default: 1.0 s)
+    # the walk's crouch (knee 0.7 rad, the pelvis upright over the ankle)
+    target_reference: [-0.35, 0.70, -0.35]
+    hold: 0.05
+    # Moving the whole body, fast starts ask for pressures outside the sole: movements whose
+    # pressure leaves the sole (less 1 cm) or whose torques pass the effort limits are
+    # rejected (about 6 in 7 of these). The paper's min_jerk line (gain 5, spread 0.05;
+    # 60 movements) did worse in closed loop than the attractor: 4 of 16 trials fell about
+    # the held foot and the rest ended 4-9 mm short (the attractor: 1 of 16, 0.5 mm).
+    start_speed_spread: 0.1
+    ankle_motion: attractor
+    ik_gain: 40.0
+    min_knee: 0.05
+    training:
+      subsample: 0.10
+      held_out_movements: 0.2
+      C: 100.0
+      epsilon: 0.1
+      gamma_grid: [0.01, 0.02, 0.05]
+  quick:
+    inherit: default
+    movements: 12
+    training:
+      subsample: 0.10
+      held_out_movements: 0.25
+      C: 100.0
+      epsilon: 0.1
+      gamma_grid: [0.05, 0.1]

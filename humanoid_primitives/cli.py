@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES
+from humanoid_primitives.core.svr_model import TRAINED_PRIMITIVES
 
 
 def positive_int(text: str) -> int:
@@ -202,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     urdf.set_defaults(run=_urdf)
 
     train = sub.add_parser("train", help="generate the dataset of a learned primitive and train its SVR model")
-    train.add_argument("primitive", choices=LEARNED_PRIMITIVES)
+    train.add_argument("primitive", choices=TRAINED_PRIMITIVES)
     train.add_argument("--recipe", default="default", help="recipe in config/learning.yaml (default: default)")
     train.add_argument(
         "--output", type=Path, help="model path without suffix (default: the package's models/<primitive>)"
@@ -212,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.set_defaults(run=_train)
 
     evaluation = sub.add_parser("evaluate", help="closed-loop evaluation of a learned primitive (paper Fig. 7)")
-    evaluation.add_argument("primitive", choices=LEARNED_PRIMITIVES)
+    evaluation.add_argument("primitive", choices=TRAINED_PRIMITIVES)
     evaluation.add_argument(
         "--trials", type=int, default=20, help="random trials besides the paper's cases (default 20)"
     )

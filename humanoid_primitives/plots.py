@@ -182,21 +182,23 @@ def plot_learned_primitive(
     path: Path, paper_trials: list, random_trials: list, primitive: str, chain, time_step: float
 ) -> Path:
     """Paths of a learned primitive's task point in closed loop (like the paper's Figs. 5
-    and 7): for a leg the ankle in the sagittal plane, for the trunk its lean against time
-    (samples ``time_step`` s apart); start (circle), intensity target (cross), where it ended (dot); the
-    paper's cases (leg bending only) on the left."""
+    and 7): for a leg the ankle (a support leg: the hip) in the sagittal plane
+    (``chain.PLANE``), for the trunk its lean against time (samples ``time_step`` s apart);
+    start (circle), intensity target (cross), where it ended (dot); the paper's cases (leg
+    bending only) on the left."""
     from humanoid_primitives.learning.evaluate import format_error
 
     unit = chain.TASK_UNIT
-    if unit == "m":
-        labels = ("ankle x, forward of the pelvis (m)", "ankle z, relative to the pelvis (m)")
+    if chain.PLANE is not None:
+        components = [index for index, _ in chain.PLANE]
+        labels = tuple(label for _, label in chain.PLANE)
     else:
         labels = ("time (s)", f"{chain.JOINTS[0]}, the trunk's lean (rad)")
 
     def planar(points: np.ndarray) -> np.ndarray:
         """(k, 2) plotted coordinates of task-point samples (k, 3) or (k, 1)."""
-        if points.shape[1] == 3:
-            return points[:, [0, 2]]
+        if chain.PLANE is not None:
+            return points[:, components]
         return np.column_stack([np.arange(len(points)) * time_step, points[:, 0]])
 
     panels = [(paper_trials, "the paper's two cases")] if paper_trials else []
@@ -205,7 +207,7 @@ def plot_learned_primitive(
     for axis, (trials, title) in zip(axes[0], panels):
         for trial in trials:
             points = planar(trial.path)
-            if len(trial.target) == 3:
+            if chain.PLANE is not None:
                 target = planar(trial.target[None])[0]
             else:  # a lean: at the end of its time axis
                 target = np.array([points[-1, 0], trial.target[0]])
@@ -224,7 +226,7 @@ def plot_learned_primitive(
             title += f" (n={len(errors)})"
         axis.set_title(title, fontsize=10)
         axis.set_xlabel(labels[0])
-        if unit == "m":
+        if chain.PLANE is not None:
             axis.set_aspect("equal", adjustable="datalim")
         axis.grid(alpha=0.3)
     axes[0, 0].set_ylabel(labels[1])

@@ -13,10 +13,24 @@ import pytest
 from sklearn.svm import SVR
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.chains import SwingLeg, TrunkLean, chain_class, primitive_target
+from humanoid_primitives.core.chains import (
+    SupportLeg,
+    SwingLeg,
+    TrunkLean,
+    chain_class,
+    pelvis_pitch,
+    primitive_target,
+)
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
-from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, ModelFileError, SvrModel, load_learned
+from humanoid_primitives.core.simulator import GRAVITY_MPS2
+from humanoid_primitives.core.svr_model import (
+    LEARNED_PRIMITIVES,
+    TRAINED_PRIMITIVES,
+    ModelFileError,
+    SvrModel,
+    load_learned,
+)
 from humanoid_primitives.learning import dataset, train
 
 
@@ -33,14 +47,91 @@ def leg(robot_model):
     swing.close()
 
 
-def test_leg_jacobian_matches_finite_differences(leg):
-    q = np.array([0.05, -0.3, 0.6])
-    jacobian = leg.jacobian(q)
+@pytest.fixture(scope="module")
+def support(robot_model):
+    chain = SupportLeg(robot_model, "left")
+    yield chain
+    chain.close()
+
+
+@pytest.mark.parametrize(("chain", "q"), [("leg", [0.05, -0.3, 0.6]), ("support", [-0.3, 0.6, -0.2])])
+def test_leg_jacobian_matches_finite_differences(request, chain, q):
+    chain, q = request.getfixturevalue(chain), np.array(q)
+    jacobian = chain.jacobian(q)
     eps = 1e-3
     numeric = np.column_stack(
-        [(leg.ankle_position(q + eps * e) - leg.ankle_position(q - eps * e)) / (2 * eps) for e in np.eye(3)]
+        [(chain.task_position(q + eps * e) - chain.task_position(q - eps * e)) / (2 * eps) for e in np.eye(3)]
     )
     np.testing.assert_allclose(jacobian, numeric, atol=2e-4)
+
+
+def test_the_support_leg_carries_the_whole_body_on_its_foot(support, robot_model):
+    """Rooted at the foot: at rest the ankle's torque is the body's weight moment about the
+    ankle (m g times the centre of mass's lead), the hip centre is straight above the
+    ankle when the pelvis is upright over it, and the pitch is about the leg's joint
+    angles' sum turned round; a lean beyond the sole is not feasible, nor is a torque beyond an
+    effort limit."""
+    zeros = np.zeros(3)
+    for q in ([-0.35, 0.7, -0.35], [-0.2, 0.6, -0.3], [-0.4, 0.5, -0.2]):
+        q = np.array(q)
+        tau = support.torques(q, zeros, zeros)
+        com = support.dynamics.center_of_mass(support.full(q), (0, 0, 0), (0, 0, 0, 1))
+        # (the toes' weight, carried by the foot itself, and the ankle axis's roll with the
+        # body rolled over the foot aside: 1.5 %)
+        assert tau[0] == pytest.approx(robot_model.total_mass * GRAVITY_MPS2 * com[0], rel=0.02)
+        assert support.task_position(q)[2] == pytest.approx(-q.sum(), abs=2e-3)  # (exact without the roll)
+    hip = support.task_position(np.array([-0.35, 0.7, -0.35]))
+    assert abs(hip[0]) < 2e-3 and 0.7 < hip[1] < 0.85 and abs(hip[2]) < 1e-6
+    assert support.sole_x == pytest.approx((-0.05, 0.1295))
+    weight = robot_model.total_mass * GRAVITY_MPS2
+    assert support.feasible(np.array([0.05 * weight, -70.0, 20.0]))
+    assert not support.feasible(np.array([0.125 * weight, -70.0, 20.0])), "the pressure 5 mm from the ball"
+    assert not support.feasible(np.array([-0.045 * weight, -70.0, 20.0])), "the pressure 5 mm from the heel"
+    assert not support.feasible(np.array([0.05 * weight, -201.0, 20.0])), "beyond the knee's 200 N·m"
+    assert support.can_start(np.array([-0.35, 0.7, -0.35]))
+    assert not support.can_start(np.array([-0.35, 0.7, -0.15])), "the pelvis 0.2 rad from level"
+    assert not support.can_start(np.array([-0.1, 0.7, -0.6])), "the pressure behind the heel"
+    with pytest.raises(ValueError, match="needs the robot rooted at right_foot"):
+        SupportLeg(robot_model, "right", dynamics=support.dynamics)
+
+
+def test_the_support_leg_stands_over_its_foot_and_feeds_back_the_upper_bodys_pitch(support, robot_model):
+    """Its posture rolls the body over the foot (the centre of mass above the ankle
+    sideways, the pelvis level), and the joint vectors it is fed count the spine's pitch
+    bend against the hip, so that the pitch it sees is the upper body's (as in the data,
+    where the spine is held straight)."""
+    from types import SimpleNamespace
+
+    crouch = np.array([-0.35, 0.7, -0.35])
+    assert abs(support.dynamics.center_of_mass(support.full(crouch), (0, 0, 0), (0, 0, 0, 1))[1]) < 0.01
+    assert abs(support.task_position(crouch)[2]) < 1e-6, "the pelvis level"
+    q_full, dq_full = support.posture.copy(), np.zeros(robot_model.n_joints)
+    q_full[support.indices], dq_full[support.indices] = crouch, [0.1, -0.2, 0.3]
+    q_full[robot_model.joint_index["lumbar_y"]] += 0.04
+    dq_full[robot_model.joint_index["thoracolumbar_y"]] = 0.5
+    state = SimpleNamespace(q=q_full, dq=dq_full)
+    q, dq = support.training_frame(crouch, dq_full[support.indices], state)
+    np.testing.assert_allclose(q, crouch - [0.0, 0.0, 0.04])
+    np.testing.assert_allclose(dq, [0.1, -0.2, 0.3 - 0.5])
+    upper_body = support.dynamics.link_pose("upper_thorax", q_full)[1]
+    assert support.task_position(q)[2] == pytest.approx(pelvis_pitch(upper_body), abs=1e-3)  # (rolled: not exact)
+
+
+def test_the_support_leg_recipe_runs_through_the_same_pipeline(support, robot_model):
+    """Movements from nearly at rest end settled at the hip target of the intensity, with
+    the foot's pressure inside the sole at every sample."""
+    recipe = dataclasses.replace(dataset.Recipe.load("quick", "support_stretching"), movements=3)
+    data = dataset.generate(recipe, workers=1)
+    assert data.meta["inputs"] == list(SupportLeg.INPUT_NAMES) and data.Y.shape[1] == 3
+    assert data.meta["counts"]["rejected_movements"] > 0, "some random starts cannot stand on the foot"
+    pressure = data.Y[:, 0] / (robot_model.total_mass * GRAVITY_MPS2)
+    assert np.all(pressure >= -0.04) and np.all(pressure <= 0.1195)
+    library = PrimitiveLibrary.load(model=robot_model)
+    for movement in range(3):
+        rows = data.X[data.movement == movement]
+        target = primitive_target(support, library, rows[0, 0], np.array(recipe.target_reference),
+                                  "support_stretching")  # fmt: skip
+        assert np.linalg.norm(support.task_position(rows[-1, 5:8]) - target) < 2e-3
 
 
 def test_primitive_target_rises_with_intensity(robot_model, leg):
@@ -243,7 +334,7 @@ def test_fast_evaluator_equals_sklearn(quick):
     np.testing.assert_allclose(model.predict_many(tests), expected, rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("primitive", LEARNED_PRIMITIVES)
+@pytest.mark.parametrize("primitive", TRAINED_PRIMITIVES)
 def test_shipped_model_loads_and_belongs_to_this_robot(robot_model, primitive):
     model = SvrModel.load(paths.share_dir() / "models" / primitive)
     assert model.meta["robot_model_sha256"] == robot_model.sha256, "URDF changed: run `make models`"
@@ -303,3 +394,14 @@ def test_closed_loop_evaluation_of_the_shipped_inclination(tmp_path):
     assert report["unit"] == "rad" and report["paper_cases"] == [] and report["random"]["n"] == 3
     assert report["random"]["max_error_rad"] < np.radians(0.5), report["random"]
     assert "deg" in result.stdout and png.stat().st_size > 10_000
+
+
+def test_closed_loop_evaluation_of_the_shipped_support_leg(tmp_path):
+    """The same test for the support leg, its foot welded flat to the ground: the learned
+    torques alone take the whole body's hip to the intensity's target."""
+    result, report, png = hp_evaluate(tmp_path, "support_stretching", trials=3, seed=5)
+    assert report["unit"] == "m" and report["paper_cases"] == [] and report["random"]["n"] == 3
+    assert report["random"]["max_error_m"] < 0.01, report["random"]
+    for trial in report["random"]["trials"]:
+        assert abs(trial["residual"][2]) < np.radians(2.0), "the pelvis's pitch reached too"
+    assert png.stat().st_size > 10_000

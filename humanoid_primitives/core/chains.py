@@ -1,6 +1,6 @@
 """The joint chains the learned primitives drive, with the pelvis held (the paper's data
-generation setup), behind one interface for the dataset, the closed-loop evaluation and
-the executor.
+generation setup) or, for a support leg, its foot held, behind one interface for the
+dataset, the closed-loop evaluation and the executor.
 
 A chain has a few joints and a *task point* whose motion a primitive's intensity sets:
 
@@ -11,9 +11,16 @@ A chain has a few joints and a *task point* whose motion a primitive's intensity
   which leans the whole upper body (the spine's other joints hold their posture); the task
   point is the upper body's lean (rad: the inclination's target is a lean, not a place),
   inputs ``[I, S, lean, lean rate]``.
+* :class:`SupportLeg` (support-leg stretching): one leg's ankle pitch, knee and hip pitch
+  with that foot held flat on the ground (the robot :meth:`~RobotModel.rooted_at` the
+  foot, which carries the whole body: single support); the task point is the hip, ``[x,
+  z, pitch]``: the hip joint centre forward of and above the ankle (m) and the pelvis's
+  pitch (rad), inputs ``[I, S, v_hip_x, v_hip_z, pitch rate, q (3), q̇ (3)]``. Trained and
+  evaluated with its foot held; the executor does not run it yet (in the walk the balance
+  reflex places the support legs).
 
-The data are generated with the pelvis held upright and still, so the pelvis frame is an
-inertial one there. A chain's ``training_frame(q, dq, state)`` gives the joint vectors as
+The data are generated with the pelvis (or the support foot) held still, so its frame is
+an inertial one there. A chain's ``training_frame(q, dq, state)`` gives the joint vectors as
 the model saw them: for a leg the joint angles themselves; for the trunk the lumbar angle
 plus the pelvis's pitch (and rates), i.e. the upper body's lean in the world, which is what
 its torque depends on (its weight's moment) and what it should damp. Fed the relative angle
@@ -21,14 +28,17 @@ on the ground, the learned damping (about 58 N·m·s/rad, the upper body's 4.5 k
 held pelvis) acted on a joint whose effective inertia on the free pelvis is 0.028 kg·m²:
 beyond the bound of an explicit 1 ms step, the lumbar chattered at about 110 Hz.
 
-Both (on :class:`HeldPelvisChain`) expose ``joint_names``, ``indices``, ``lower``, ``upper``
-(rad), ``full(q)`` (the whole posture), ``task_position(q)``
-(n,), ``jacobian(q)`` (n, n), ``torques(q, dq, ddq)`` (n,) N·m by inverse dynamics,
-``inputs(intensity, speed, q, dq, velocity[, out])`` (the model's input vector), ``valid(q,
-min_knee)``, ``training_frame(q, dq, state)`` and the class attributes ``JOINTS``,
-``SIDED``, ``TASK`` (the name of the task point), ``TASK_UNIT``, ``INPUT_NAMES``,
-``OUTPUT_NAMES``, ``MIRROR_Q`` and ``MIRROR_TASK`` (the signs that map the trained side's
-vectors onto the other side).
+All (on :class:`HeldChain`) expose ``joint_names``, ``indices``, ``lower``, ``upper``
+(rad), ``held_link`` (the link bolted to the world), ``posture`` (the whole body's, the
+other joints held there), ``full(q)`` (the whole posture), ``task_position(q)`` (n,),
+``task_error(reached, target)`` (in ``TASK_UNIT``), ``jacobian(q)`` (n, n), ``torques(q,
+dq, ddq)`` (n,) N·m by inverse dynamics, ``inputs(intensity, speed, q, dq, velocity[,
+out])`` (the model's input vector), ``valid(q, min_knee)``, ``training_frame(q, dq,
+state)`` and the class attributes ``JOINTS``, ``SIDED``, ``TASK`` (the name of the task
+point), ``TASK_UNIT``, ``PLANE`` (the task components a figure plots against each other,
+with their labels; None: the task against time), ``INPUT_NAMES``, ``OUTPUT_NAMES``,
+``MIRROR_Q`` and ``MIRROR_TASK`` (the signs that map the trained side's vectors onto the
+other side).
 """
 
 from __future__ import annotations
@@ -37,17 +47,29 @@ import numpy as np
 
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
 from humanoid_primitives.core.primitives import PrimitiveLibrary
-from humanoid_primitives.core.robot_model import RobotModel
-from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES
+from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.simulator import GRAVITY_MPS2
+from humanoid_primitives.core.svr_model import TRAINED_PRIMITIVES
 
 LEG_JOINTS = ("hip_x", "hip_y", "knee")
 TRUNK_JOINTS = ("lumbar_y",)
+SUPPORT_JOINTS = ("ankle_y", "knee", "hip_y")  # from the held foot up
+# The other leg while a support leg is learned: bent, its foot well off the ground (the
+# joint angles of leg_bending at intensity 1 from the walk's crouch)
+LIFTED_LEG = {"hip_y": -0.75, "knee": 1.3, "ankle_y": -0.55}
+SPINE_PITCH_JOINTS = ("lumbar_y", "thoracolumbar_y", "midthoracic_y")
+SOLE_MARGIN_M = 0.01  # a support leg's centre of pressure at least this far inside its sole
+# a support leg's movements start with the pelvis's pitch in this range (rad; negative: tilted back)
+START_PITCH_RANGE_RAD = (-0.10, 0.15)
 
 
-class HeldPelvisChain:
-    """A chain's joints ``joint_names`` on a fixed-base model (the pelvis held).
-    ``posture``: (n_joints,) rad, the angles of every other joint, held still; chain
-    vectors are (n,) in ``joint_names`` order (rad, rad/s, rad/s²)."""
+class HeldChain:
+    """A chain's joints ``joint_names`` on a fixed-base model (its root link held: the
+    pelvis, or a foot of a model rooted there). ``posture``: (n_joints,) rad, the angles of
+    every other joint, held still; chain vectors are (n,) in ``joint_names`` order (rad,
+    rad/s, rad/s²)."""
+
+    PLANE: tuple | None = None
 
     def __init__(
         self,
@@ -63,9 +85,10 @@ class HeldPelvisChain:
         self.lower = model.lower_limits[self.indices]
         self.upper = model.upper_limits[self.indices]
         if dynamics is not None and not dynamics.fixed_base:
-            raise ValueError(f"{type(self).__name__} needs a fixed-base dynamics model (the pelvis held)")
+            raise ValueError(f"{type(self).__name__} needs a fixed-base dynamics model (its root held)")
         self._owns_dynamics = dynamics is None
         self.dynamics = RigidBodyDynamics(model, fixed_base=True) if dynamics is None else dynamics
+        self.held_link = model.base_link
 
     def full(self, q: np.ndarray) -> np.ndarray:
         """(n_joints,) rad: the posture with the chain at ``q``."""
@@ -75,18 +98,61 @@ class HeldPelvisChain:
 
     def torques(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """(n,) N·m at the chain's joints that realize the motion (inverse dynamics, paper
-        eq. 3; with the pelvis held and the chain in the air there is no contact term)."""
+        eq. 3; the held link takes every reaction, so there is no contact term)."""
         n = self.model.n_joints
         dq_full, ddq_full = np.zeros(n), np.zeros(n)
         dq_full[self.indices], ddq_full[self.indices] = dq, ddq
         return self.dynamics.inverse_dynamics(self.full(q), dq_full, ddq_full)[6 + self.indices]
+
+    def task_error(self, reached: np.ndarray, target: np.ndarray) -> float:
+        """How far the task point ended from its target, in ``TASK_UNIT``."""
+        return float(np.linalg.norm(np.asarray(reached) - target))
+
+    def feasible(self, tau: np.ndarray) -> bool:
+        """Whether a sample's torques (n,) N·m can be realized where the chain is used (the
+        dataset rejects a movement that has one that cannot): here always (a swing leg's
+        or the trunk's data keep the inverse dynamics' torques as they are)."""
+        return True
+
+    def can_start(self, q: np.ndarray) -> bool:
+        """Whether a movement may start still at ``q`` (n,) rad: the chain can hold it
+        (its torques at rest :meth:`feasible`)."""
+        zeros = np.zeros(len(q))
+        return self.feasible(self.torques(q, zeros, zeros))
+
+    @staticmethod
+    def training_frame(q: np.ndarray, dq: np.ndarray, state) -> tuple[np.ndarray, np.ndarray]:
+        """The chain's joint vectors as the model saw them: unchanged (the joints' state
+        relative to the held link)."""
+        return q, dq
 
     def close(self) -> None:
         if self._owns_dynamics:
             self.dynamics.close()
 
 
-class SwingLeg(HeldPelvisChain):
+def task_space_inputs(intensity: float, speed: float, q: np.ndarray, dq: np.ndarray, velocity: np.ndarray,
+                      out: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """(11,) a leg's model inputs ``[I, S, task velocity (3), q (3), q̇ (3)]``; ``velocity``
+    = J q̇; written into ``out`` when given (the executor's buffer)."""
+    return np.concatenate([[intensity, speed], velocity, q, dq], out=out)
+
+
+def knee_bent_in_range(chain: HeldChain, q: np.ndarray, min_knee: float) -> bool:
+    """A leg within its joint range with the knee bent at least ``min_knee`` rad (a
+    straighter knee makes its Jacobian singular)."""
+    knee = chain.JOINTS.index("knee")
+    return bool(q[knee] >= min_knee and np.all(q >= chain.lower) and np.all(q <= chain.upper))
+
+
+def pelvis_pitch(orientation) -> float:
+    """rad: the pitch of an orientation quaternion (x, y, z, w): its rotation about its own
+    y axis, the ZYX Euler pitch."""
+    rotation = rotation_matrix(orientation)
+    return float(np.arctan2(-rotation[2, 0], np.hypot(rotation[2, 1], rotation[2, 2])))
+
+
+class SwingLeg(HeldChain):
     """One leg's hip about x, hip about y and knee (:data:`LEG_JOINTS`); the task point is
     the ankle (the origin of the foot link), positions in the pelvis frame (m)."""
 
@@ -97,6 +163,7 @@ class SwingLeg(HeldPelvisChain):
     INPUT_NAMES = ("intensity", "speed", "v_ankle_x", "v_ankle_y", "v_ankle_z", "q_hip_x", "q_hip_y", "q_knee",
                    "dq_hip_x", "dq_hip_y", "dq_knee")  # fmt: skip
     OUTPUT_NAMES = ("tau_hip_x", "tau_hip_y", "tau_knee")
+    PLANE = ((0, "ankle x, forward of the pelvis (m)"), (2, "ankle z, relative to the pelvis (m)"))
     MIRROR_Q = np.array([-1.0, 1.0, 1.0])  # hip_x, hip_y, knee: roll changes sign on the other side
     MIRROR_TASK = np.array([1.0, -1.0, 1.0])  # the ankle: sideways changes sign
 
@@ -122,26 +189,11 @@ class SwingLeg(HeldPelvisChain):
         full = self.dynamics.point_jacobian(self.ankle_link, self.full(q_leg))
         return full[:3, 6 + self.indices]
 
-    @staticmethod
-    def inputs(intensity: float, speed: float, q_leg: np.ndarray, dq_leg: np.ndarray, velocity: np.ndarray,
-               out: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
-        """(11,) ``[I, S, v_ankle (3), q_leg (3), q̇_leg (3)]``; ``velocity`` = J q̇ (m/s);
-        written into ``out`` when given (the executor's buffer)."""
-        return np.concatenate([[intensity, speed], velocity, q_leg, dq_leg], out=out)
-
-    def valid(self, q_leg: np.ndarray, min_knee: float) -> bool:
-        """Within the joint range and the knee bent at least ``min_knee`` rad (a straighter
-        knee makes the Jacobian singular)."""
-        return bool(q_leg[2] >= min_knee and np.all(q_leg >= self.lower) and np.all(q_leg <= self.upper))
-
-    @staticmethod
-    def training_frame(q_leg: np.ndarray, dq_leg: np.ndarray, state) -> tuple[np.ndarray, np.ndarray]:
-        """The leg's joint vectors as the model saw them: unchanged (the swing leg's
-        state relative to the pelvis)."""
-        return q_leg, dq_leg
+    inputs = staticmethod(task_space_inputs)
+    valid = knee_bent_in_range
 
 
-class TrunkLean(HeldPelvisChain):
+class TrunkLean(HeldChain):
     """The spine's lumbar pitch joint (:data:`TRUNK_JOINTS`); the task point is its angle
     (q, rad), so the Jacobian is the identity. Vectors are (1,).
 
@@ -191,14 +243,138 @@ class TrunkLean(HeldPelvisChain):
         angle plus the pelvis's pitch (its rotation about its own y axis: the ZYX Euler
         pitch, and the angular velocity along that axis). With the pelvis held upright, as
         in the data, that is the lumbar angle itself."""
-        rotation = rotation_matrix(state.base_orientation)
-        pitch = np.arctan2(-rotation[2, 0], np.hypot(rotation[2, 1], rotation[2, 2]))
-        pitch_rate = float(rotation[:, 1] @ state.base_angular_velocity)
+        pitch = pelvis_pitch(state.base_orientation)
+        pitch_rate = float(rotation_matrix(state.base_orientation)[:, 1] @ state.base_angular_velocity)
         return q + pitch, dq + pitch_rate
 
 
-CHAIN_OF_PRIMITIVE = {"leg_bending": SwingLeg, "leg_stretching": SwingLeg, "inclination": TrunkLean}
-assert tuple(CHAIN_OF_PRIMITIVE) == LEARNED_PRIMITIVES, "a learned primitive without its chain"
+class SupportLeg(HeldChain):
+    """One leg's ankle pitch, knee and hip pitch (:data:`SUPPORT_JOINTS`, from the foot up)
+    with its foot held flat on the ground: the robot rooted at that foot, which carries the
+    whole body (single support). The task point is the hip, ``[x, z, pitch]`` in the foot
+    frame (its origin the ankle): the hip joint centre (the rooted model's pelvis frame)
+    forward and up (m), and the pelvis's pitch (rad). The rest of the body is carried
+    still: the other leg lifted (:data:`LIFTED_LEG`), the spine and arms in the standing
+    posture. ``task_error`` is the hip centre's distance (m); the pitch's shows in the
+    evaluation's residuals."""
+
+    JOINTS = SUPPORT_JOINTS
+    SIDED = True
+    TASK = "hip"
+    TASK_UNIT = "m"  # the error's: the hip centre's distance (the pitch is in rad)
+    PLANE = ((0, "hip x, forward of the ankle (m)"), (1, "hip z, above the ankle (m)"))
+    INPUT_NAMES = ("intensity", "speed", "v_hip_x", "v_hip_z", "pitch_rate", "q_ankle_y", "q_knee", "q_hip_y",
+                   "dq_ankle_y", "dq_knee", "dq_hip_y")  # fmt: skip
+    OUTPUT_NAMES = ("tau_ankle_y", "tau_knee", "tau_hip_y")
+    MIRROR_Q = np.ones(3)  # pitch joints: the same on both sides
+    MIRROR_TASK = np.ones(3)  # forward, up and pitch: the same on both sides
+    _TASK_ROWS = [0, 2, 4]  # of a point Jacobian: linear x, linear z, angular y
+
+    def __init__(
+        self,
+        model: RobotModel,
+        side: str,
+        posture: np.ndarray | None = None,
+        dynamics: RigidBodyDynamics | None = None,
+    ) -> None:
+        foot = f"{side}_foot"
+        if dynamics is not None and dynamics.model.base_link != foot:
+            raise ValueError(f"a {side} support leg needs the robot rooted at {foot}, got {dynamics.model.base_link}")
+        rooted = model.rooted_at(foot) if dynamics is None else dynamics.model
+        lean = posture is None
+        if lean:
+            other = SIDES[1 - SIDES.index(side)]
+            posture = model.standing_posture()
+            for joint, angle in LIFTED_LEG.items():
+                posture[model.joint_index[f"{other}_{joint}"]] = angle
+        super().__init__(rooted, tuple(f"{side}_{j}" for j in SUPPORT_JOINTS), posture, dynamics)
+        self.side = side
+        self._spine = np.array([rooted.joint_index[joint] for joint in SPINE_PITCH_JOINTS])
+        if lean:
+            self._lean_over_the_foot()
+        self.effort_limits = rooted.effort_limits[self.indices]
+        sole = [offset[0] for _, parent, offset in rooted.contact_points if parent == foot]
+        self.sole_x = (min(sole), max(sole))  # m: the heel's and the ball's contact points forward of the ankle
+
+    def _lean_over_the_foot(self) -> None:
+        """Roll the body over the foot, as single support has it: the hip's and the
+        ankle's roll by opposite angles (the pelvis stays level) so that the centre of
+        mass is above the ankle sideways, in the posture's own leg angles (the centre of
+        mass's sideways place hardly depends on the pitch joints). Without it the ankle's roll would carry the body's whole
+        sideways moment, more than its effort limit."""
+        hip_x, ankle_x = (self.model.joint_index[f"{self.side}_{joint}"] for joint in ("hip_x", "ankle_x"))
+
+        def sideways(roll: float) -> float:
+            posture = self.posture.copy()
+            posture[hip_x], posture[ankle_x] = roll, -roll
+            return float(self.dynamics.center_of_mass(posture, (0, 0, 0), (0, 0, 0, 1))[1])
+
+        roll, step = 0.0, 0.01
+        for _ in range(3):  # secant steps: sideways(roll) is nearly linear
+            offset = sideways(roll)
+            roll -= offset * step / (sideways(roll + step) - offset)
+        self.posture[hip_x], self.posture[ankle_x] = roll, -roll
+
+    def task_position(self, q: np.ndarray) -> np.ndarray:
+        """(3,) the hip centre's x, z (m) and the pelvis's pitch (rad), in the foot frame."""
+        position, orientation = self.dynamics.link_pose("pelvis", self.full(q))
+        return np.array([position[0], position[2], pelvis_pitch(orientation)])
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(3, 3): d(task point) / d(q)."""
+        full = self.dynamics.point_jacobian("pelvis", self.full(q))
+        return full[self._TASK_ROWS][:, 6 + self.indices]
+
+    def task_error(self, reached: np.ndarray, target: np.ndarray) -> float:
+        return float(np.linalg.norm(np.asarray(reached)[:2] - target[:2]))
+
+    def training_frame(self, q: np.ndarray, dq: np.ndarray, state) -> tuple[np.ndarray, np.ndarray]:
+        """The leg's joint vectors as the model saw them: the hip's angle (and rate) less
+        the spine's pitch joints' bend from the posture, so that the pitch the model
+        feeds back is the upper body's, as in the data (the spine held straight there:
+        the same). Fed the pelvis's own pitch, the learned hip damping (sized for the
+        whole upper body) met the pelvis alone, 0.06 kg·m² on the spine's compliant hold,
+        and the hip chattered at 500 Hz."""
+        bend = float(np.sum(state.q[self._spine] - self.posture[self._spine]))
+        bend_rate = float(np.sum(state.dq[self._spine]))
+        hip = SUPPORT_JOINTS.index("hip_y")
+        q, dq = np.array(q, dtype=float), np.array(dq, dtype=float)
+        q[hip] -= bend
+        dq[hip] -= bend_rate
+        return q, dq
+
+    def feasible(self, tau: np.ndarray) -> bool:
+        """Within the joints' effort limits, and the foot could carry it standing free:
+        the centre of pressure the ankle's torque asks for, ``tau_ankle / (m g)`` forward
+        of the ankle (the body's weight taken as the vertical load), at least
+        :data:`SOLE_MARGIN_M` inside the sole's heel and ball."""
+        pressure_x = tau[0] / (self.model.total_mass * GRAVITY_MPS2)
+        heel, ball = self.sole_x
+        inside = heel + SOLE_MARGIN_M <= pressure_x <= ball - SOLE_MARGIN_M
+        return bool(inside and np.all(np.abs(tau) <= self.effort_limits))
+
+    def can_start(self, q: np.ndarray) -> bool:
+        """Held still by the foot (:meth:`feasible`), with the pelvis's pitch in
+        :data:`START_PITCH_RANGE_RAD`, near level as a support leg's starts in a walk.
+        Tilted further back, the foot can hold few movements (their pressure goes behind
+        the heel) and the model learned little. Drawn from the joint ranges alone, 11 of
+        the 23 closed-loop trials (of 200) that started tilted back 0.15-0.35 rad fell
+        about the held foot; with ±0.15 rad, 8 of the 20 that started
+        0.10-0.15 rad back fell, none of the other 180 (2 ended more than 1 cm off)."""
+        low, high = START_PITCH_RANGE_RAD
+        return low <= self.task_position(q)[2] <= high and super().can_start(q)
+
+    inputs = staticmethod(task_space_inputs)
+    valid = knee_bent_in_range
+
+
+CHAIN_OF_PRIMITIVE = {
+    "leg_bending": SwingLeg,
+    "leg_stretching": SwingLeg,
+    "inclination": TrunkLean,
+    "support_stretching": SupportLeg,
+}
+assert tuple(CHAIN_OF_PRIMITIVE) == TRAINED_PRIMITIVES, "a learned primitive without its chain"
 
 
 def chain_class(primitive: str) -> type:
@@ -206,7 +382,7 @@ def chain_class(primitive: str) -> type:
     try:
         return CHAIN_OF_PRIMITIVE[primitive]
     except KeyError:
-        raise KeyError(f"no learned primitive {primitive!r}; learned: {', '.join(LEARNED_PRIMITIVES)}") from None
+        raise KeyError(f"no learned primitive {primitive!r}; learned: {', '.join(TRAINED_PRIMITIVES)}") from None
 
 
 def primitive_target(chain, library: PrimitiveLibrary, intensity: float, reference, primitive: str) -> np.ndarray:

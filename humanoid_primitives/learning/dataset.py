@@ -22,8 +22,9 @@ At every 1 ms sample (step 4) the joint accelerations follow from the 3×3 Jacob
 q̈ = J⁻¹(a − J̇q̇), the driving torques from inverse dynamics of the robot with the pelvis
 held (eq. 3; the foot is in the air), and the state is integrated. A movement ends after a
 short hold once settled at the target (step 5); then the next (step 6). Movements that
-leave the joint range, come near the straight-knee singularity or do not settle are
-rejected and counted.
+leave the joint range, come near the straight-knee singularity, do not settle or need
+torques the chain cannot have (a support leg: beyond the effort limits, or a centre of
+pressure outside its sole) are rejected and counted.
 
 Each sample's inputs are the chain's (a leg: ``[I, S, v_ankle (3), q_L (3), q̇_L (3)]``,
 dimension 11; the trunk: ``[I, S, q, q̇]``, dimension 4) and its outputs the torques at its
@@ -165,15 +166,23 @@ class Dataset:
     meta: dict
 
 
-def sample_start(recipe: Recipe, rng: np.random.Generator) -> np.ndarray:
-    """(n,) rad: a random starting posture of the chain's joints within the recipe's ranges."""
-    return np.array([rng.uniform(*recipe.start_ranges[joint]) for joint in chain_class(recipe.primitive).JOINTS])
+def sample_start(chain, recipe: Recipe, rng: np.random.Generator) -> np.ndarray:
+    """(n,) rad: a random starting posture of ``chain``'s joints within the recipe's
+    ranges, drawn again until a movement may start there
+    (:meth:`~humanoid_primitives.core.chains.HeldChain.can_start`: for a support leg its
+    pressure inside its sole and the pelvis near level; any posture of a swing leg or the
+    trunk)."""
+    for _ in range(MAX_ATTEMPTS):
+        q = np.array([rng.uniform(*recipe.start_ranges[joint]) for joint in chain.JOINTS])
+        if chain.can_start(q):
+            return q
+    raise ValueError(f"recipe {recipe.name}: {MAX_ATTEMPTS} starting postures in a row cannot start a movement; check its ranges")
 
 
 def _movement(chain, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Generator):
     """One movement's samples (inputs, outputs) of ``chain``, or None when it is
     rejected."""
-    q = sample_start(recipe, rng)
+    q = sample_start(chain, recipe, rng)
     dq = rng.normal(0.0, recipe.start_speed_spread, len(q))  # perturbed starts (0: at rest)
     intensity = rng.uniform(*recipe.intensity_range)
     speed = rng.uniform(*recipe.speed_range)
@@ -198,8 +207,11 @@ def _movement(chain, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.G
         h = 1e-5
         drift = (chain.jacobian(q + h * dq) @ dq - velocity) / h  # J̇ q̇
         ddq = np.linalg.solve(jacobian, acceleration - drift)
+        tau = chain.torques(q, dq, ddq)
+        if not chain.feasible(tau):
+            return None
         rows.append(chain.inputs(intensity, speed, q, dq, velocity))
-        taus.append(chain.torques(q, dq, ddq))
+        taus.append(tau)
         if np.linalg.norm(target - position) < SETTLED_DISTANCE and np.linalg.norm(velocity) < SETTLED_SPEED:
             settled_for += dt
             if settled_for >= recipe.hold:

@@ -1,12 +1,14 @@
 """Closed-loop evaluation of a learned primitive (the paper's Fig. 7 test).
 
-In the simulator, with the pelvis held as in the data generation, the three learned joints
-(the trunk: its one) get only the SVR torques, computed every millisecond from the current state; all other
-joints hold their posture (PD within the explicit-stability bound plus gravity). Measured:
-the distance between the intensity's target of the task point (the ankle, or for the
-trunk its joint angles: :mod:`humanoid_primitives.core.chains`) and where it ends up, in
-the task point's unit (m or rad), and the movement time t_prim (until its speed stays
-below 2 cm/s, or 0.02 rad/s).
+In the simulator, held as in the data generation (the pelvis; for a support leg its foot,
+welded flat to the ground: :meth:`HumanoidSim.hold_foot_flat`), the learned joints (three
+of a leg, the trunk's one) get only the SVR torques, computed every millisecond from the
+current state; all other joints hold the chain's posture (PD within the explicit-stability
+bound plus gravity, both of the held model). Measured: the distance between the
+intensity's target of the task point (the ankle, the hip centre, or for the trunk its
+joint angles: :mod:`humanoid_primitives.core.chains`) and where it ends up, in the task
+point's unit (m or rad), every component's residual, and the movement time t_prim (until
+its speed stays below 2 cm/s, or 0.02 rad/s).
 
 The paper gives its starting angles as hip about x, hip about y and knee: 0°, 40°, 10° and
 0°, 30°, 15°. It does not give its sign convention; here they are read as hip flexion (the
@@ -24,8 +26,8 @@ import numpy as np
 from humanoid_primitives import paths
 from humanoid_primitives.core.chains import chain_class, primitive_target
 from humanoid_primitives.core.control import bounded_gains, gains_by_pattern
-from humanoid_primitives.core.dynamics import RigidBodyDynamics
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed
+from humanoid_primitives.core.robot_model import RobotModel
 from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import SvrModel
 from humanoid_primitives.learning.dataset import Recipe, sample_start
@@ -47,6 +49,7 @@ class Trial:
     speed: float
     start: list[float]
     error: float  # in the task point's unit (m, rad)
+    residual: list[float]  # target - reached, per task component (m or rad; a support leg's hip: m, m, rad)
     t_prim_s: float
     outside_domain_share: float
     path: np.ndarray  # (k, 3 or 1): the task point (the ankle in the pelvis frame, m; the trunk's lean, rad)
@@ -55,27 +58,34 @@ class Trial:
 
 class PrimitiveEvaluation:
     """Runs closed-loop trials of a learned primitive's model (leg bending, leg stretching,
-    inclination)."""
+    inclination, support stretching)."""
 
     def __init__(self, model: SvrModel, recipe: Recipe) -> None:
         self.model = model
         self.recipe = recipe
-        self.sim = HumanoidSim(dataclasses.replace(SimConfig.from_yaml(), fixed_base=True, base_lift=PELVIS_LIFT_M))
-        robot = self.sim.model
-        self.library = PrimitiveLibrary.load(model=robot)
+        robot = RobotModel.load()
         self.chain = chain_class(recipe.primitive)(robot, recipe.side)
+        self.foot_held = self.chain.held_link != robot.base_link
+        config = SimConfig.from_yaml()
+        if not self.foot_held:
+            config = dataclasses.replace(config, fixed_base=True, base_lift=PELVIS_LIFT_M)
+        self.sim = HumanoidSim(config, model=robot)
+        self.library = PrimitiveLibrary.load(model=robot)
         self.unit = self.chain.TASK_UNIT
         self.time_step = self.sim.time_step  # s between the samples of a trial's path
-        self.fixed = RigidBodyDynamics(robot, fixed_base=True)
-        self.posture = robot.standing_posture()
+        self.held = self.chain.dynamics  # the held model: the pelvis's, or the foot's
+        self.posture = self.chain.posture
         kp, kd = gains_by_pattern(robot)
-        self.kp, self.kd = bounded_gains(kp, kd, self.fixed.effective_joint_inertia(self.posture), self.sim.time_step)
+        inertia = self.held.effective_joint_inertia(self.posture)
+        self.kp, self.kd = bounded_gains(kp, kd, inertia, self.sim.time_step)
 
     def trial(self, start, intensity: float, speed: float) -> Trial:
         start = np.asarray(start, dtype=float)
         q = self.posture.copy()
         q[self.chain.indices] = start
         state = self.sim.reset(q)
+        if self.foot_held:
+            state = self.sim.hold_foot_flat(self.chain.held_link)
         target = primitive_target(
             self.chain, self.library, intensity, np.array(self.recipe.target_reference), self.recipe.primitive
         )
@@ -89,7 +99,7 @@ class PrimitiveEvaluation:
             velocity = jacobian @ dq_chain
             prediction = self.model.evaluate(self.chain.inputs(intensity, speed, q_chain, dq_chain, velocity))
             outside += not prediction.in_domain
-            tau = self.fixed.generalized_gravity(state.q)[6:] + self.kp * (self.posture - state.q) - self.kd * state.dq
+            tau = self.held.generalized_gravity(state.q)[6:] + self.kp * (self.posture - state.q) - self.kd * state.dq
             tau[self.chain.indices] = prediction.outputs
             self.sim.step(tau)
             state = self.sim.read_state()
@@ -98,15 +108,15 @@ class PrimitiveEvaluation:
         moving = np.flatnonzero(speeds >= SETTLED_SPEED)
         t_prim = (moving[-1] + 1) * self.sim.time_step if len(moving) else 0.0
         return Trial(
-            intensity, speed, start.tolist(), float(np.linalg.norm(path[-1] - target)), float(t_prim),
-            outside / steps, path, target,
+            intensity, speed, start.tolist(), self.chain.task_error(path[-1], target), (target - path[-1]).tolist(),
+            float(t_prim), outside / steps, path, target,
         )  # fmt: skip
 
     def random_trials(self, n: int, seed: int) -> list[Trial]:
         rng = np.random.default_rng(seed)
         trials = []
         for _ in range(n):
-            start = sample_start(self.recipe, rng)
+            start = sample_start(self.chain, self.recipe, rng)
             trials.append(
                 self.trial(start, rng.uniform(*self.recipe.intensity_range), rng.uniform(*self.recipe.speed_range))
             )
@@ -114,7 +124,6 @@ class PrimitiveEvaluation:
 
     def close(self) -> None:
         self.sim.close()
-        self.fixed.close()
         self.chain.close()
 
 
