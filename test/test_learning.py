@@ -22,8 +22,7 @@ from humanoid_primitives.core.chains import (
     primitive_target,
 )
 from humanoid_primitives.core.primitives import PrimitiveLibrary
-from humanoid_primitives.core.simulator import HumanoidSim, SimConfig
-from humanoid_primitives.core.simulator import GRAVITY_MPS2
+from humanoid_primitives.core.simulator import GRAVITY_MPS2, HumanoidSim, SimConfig
 from humanoid_primitives.core.svr_model import (
     LEARNED_PRIMITIVES,
     TRAINED_PRIMITIVES,

@@ -300,8 +300,8 @@ class SupportLeg(HeldChain):
         """Roll the body over the foot, as single support has it: the hip's and the
         ankle's roll by opposite angles (the pelvis stays level) so that the centre of
         mass is above the ankle sideways, in the posture's own leg angles (the centre of
-        mass's sideways place hardly depends on the pitch joints). Without it the ankle's roll would carry the body's whole
-        sideways moment, more than its effort limit."""
+        mass's sideways place hardly depends on the pitch joints). Without it the ankle's
+        roll would carry the body's whole sideways moment, more than its effort limit."""
         hip_x, ankle_x = (self.model.joint_index[f"{self.side}_{joint}"] for joint in ("hip_x", "ankle_x"))
 
         def sideways(roll: float) -> float:

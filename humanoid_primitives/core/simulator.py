@@ -283,7 +283,8 @@ class HumanoidSim:
         evaluation of a learned support leg (:mod:`humanoid_primitives.learning.evaluate`),
         as ``fixed_base`` holds the pelvis for a swing leg's. Nothing in the walk uses it."""
         if foot_link not in self._link_index or self._link_index[foot_link] not in self._slots_of_link:
-            raise ValueError(f"no foot link {foot_link!r}; the feet: {sorted(self._link_name[i] for i in self._slots_of_link)}")
+            feet = sorted(self._link_name[i] for i in self._slots_of_link)
+            raise ValueError(f"no foot link {foot_link!r}; the feet: {feet}")
         if self.config.fixed_base:
             raise ValueError("the pelvis is held already (fixed_base): a foot cannot be held too")
         pb, link = self._pb, self._link_index[foot_link]

@@ -176,7 +176,9 @@ def sample_start(chain, recipe: Recipe, rng: np.random.Generator) -> np.ndarray:
         q = np.array([rng.uniform(*recipe.start_ranges[joint]) for joint in chain.JOINTS])
         if chain.can_start(q):
             return q
-    raise ValueError(f"recipe {recipe.name}: {MAX_ATTEMPTS} starting postures in a row cannot start a movement; check its ranges")
+    raise ValueError(
+        f"recipe {recipe.name}: {MAX_ATTEMPTS} starting postures in a row cannot start a movement; check its ranges"
+    )
 
 
 def _movement(chain, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.Generator):
