@@ -133,10 +133,12 @@ support_stretching:
     hold: 0.05
     # Moving the whole body, fast starts ask for pressures outside the sole: movements whose
     # pressure leaves the sole (less 1 cm) or whose torques pass the effort limits are
-    # rejected (about 6 in 7 of these). The paper's min_jerk line (gain 5, spread 0.05;
+    # rejected (about 8 in 9 of these). The paper's min_jerk line (gain 5, spread 0.05;
     # 60 movements) did worse in closed loop than the attractor: 4 of 16 trials fell about
     # the held foot and the rest ended 4-9 mm short (the attractor: 1 of 16, 0.5 mm).
-    start_speed_spread: 0.1
+    # rad/s: with 0.1 the model was in its domain on 12-14 % of the static walk's
+    # single-support ticks (learned_support), with 0.3 on 24-26 %; closed loop max 1.2 cm -> 0.03 cm
+    start_speed_spread: 0.3
     ankle_motion: attractor
     ik_gain: 40.0
     min_knee: 0.05
