@@ -6,7 +6,8 @@ one row per walk beside the issue's goal (0.3 m/s) and the paper's pace (two hal
 in 2.3 s).
 
 Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...] [--gait static]
-       [--no-step-adjustment] [--learned-swing] [--learned-set-down] [--figures DIR [--figure-steps 8]]
+       [--no-step-adjustment] [--learned-swing] [--learned-set-down] [--learned-support]
+       [--figures DIR [--figure-steps 8]]
 (each walk as step intensity : half-step duration s; a dynamic step of intensity I lands
 I × 0.35 m ahead of the other foot, a static one I × 0.15 m; ``--figures`` also walks the first one
 ``--figure-steps`` half-steps and draws DIR/dynamic_walk_stick.png and
@@ -44,13 +45,12 @@ def walk_timeout_s(steps: int, spec: str) -> float:
     return 10.0 + 3.0 * steps * max(float(spec.split(":")[1]), 1.0)
 
 
-def walk(job: tuple[int, str, str, bool, bool, bool]) -> tuple[str, LockstepRun, float]:
-    steps, spec, gait, step_adjustment, learned_swing, learned_set_down = job
+def walk(job: tuple[int, str, str, dict]) -> tuple[str, LockstepRun, float]:
+    """One walk: (half-steps, spec, gait, options of :func:`walk_in_process`)."""
+    steps, spec, gait, options = job
     started = time.perf_counter()
     with HumanoidSim(SimConfig.from_yaml()) as sim:
-        run = walk_in_process(sim, command(steps, spec, gait), timeout_s=walk_timeout_s(steps, spec),
-                              step_adjustment=step_adjustment, learned_swing=learned_swing,
-                              learned_set_down=learned_set_down)  # fmt: skip
+        run = walk_in_process(sim, command(steps, spec, gait), timeout_s=walk_timeout_s(steps, spec), **options)
     return spec, run, time.perf_counter() - started
 
 
@@ -89,14 +89,20 @@ def main() -> None:
         action="store_true",
         help="the executor's learned_set_down on (the learned stretching swings the legs forward)",
     )
+    parser.add_argument(
+        "--learned-support",
+        action="store_true",
+        help="the executor's learned_support on (the learned support leg drives the static gait's single support)",
+    )
     args = parser.parse_args()
     args.walks = args.walks or list(DEFAULT_STATIC_WALKS if args.gait == "static" else DEFAULT_WALKS)
+    options = {"step_adjustment": args.step_adjustment, "learned_swing": args.learned_swing,
+               "learned_set_down": args.learned_set_down, "learned_support": args.learned_support}  # fmt: skip
     with Pool(2) as pool:
-        jobs = [(args.steps, spec, args.gait, args.step_adjustment, args.learned_swing, args.learned_set_down)
-                for spec in args.walks]  # fmt: skip
-        results = pool.map(walk, jobs)
+        results = pool.map(walk, [(args.steps, spec, args.gait, options) for spec in args.walks])
     adjustment = "on" if args.step_adjustment else "off"
     swing = (", learned swing" if args.learned_swing else "") + (", learned set-down" if args.learned_set_down else "")
+    swing += ", learned support leg" if args.learned_support else ""
     print(f"{args.gait} walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment}{swing} "
           f"(goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")  # fmt: skip
     print(f"{'I':>5} {'D s':>5} {'step m':>7} {'half-steps':>11} {'outcome':>9} {'distance m':>11} {'drift m':>8} "
@@ -116,8 +122,7 @@ def main() -> None:
           "the time from the walk command to the walk's end (the first step starts 1 s after the command), or to "
           "the last 1 Hz sample before a fall")  # fmt: skip
     if args.figures is not None:
-        draw(args.figures, args.figure_steps, args.walks[0], args.gait, step_adjustment=args.step_adjustment,
-             learned_swing=args.learned_swing, learned_set_down=args.learned_set_down)  # fmt: skip
+        draw(args.figures, args.figure_steps, args.walks[0], args.gait, **options)
 
 
 if __name__ == "__main__":

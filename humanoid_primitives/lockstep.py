@@ -22,7 +22,7 @@ from humanoid_primitives.core.executor import ExecutorCore
 from humanoid_primitives.core.planner import WalkPlanner
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.simulator import HumanoidSim, SimState
-from humanoid_primitives.core.svr_model import load_learned
+from humanoid_primitives.core.svr_model import load_learned, load_model
 from humanoid_primitives.scenario import WalkRecord, summarize
 
 FEEDBACK_DELAY_S = 0.008  # the executor node's default (config/primitive_executor.yaml)
@@ -51,6 +51,7 @@ def walk_in_process(
     learned_swing: bool = False,
     step_adjustment: bool = True,
     learned_set_down: bool = False,
+    learned_support: bool = False,
     sample_every: int = 0,
     on_tick: Callable[[SimState, WalkRecord], list[dict]] | None = None,
 ) -> LockstepRun:
@@ -58,13 +59,14 @@ def walk_in_process(
     command ``walk`` (a /walk_commands document) and run until the walk ends (then
     ``after_s`` more), the robot falls, or ``timeout_s`` of sim time. ``on_tick`` may
     return more /walk_commands documents to send (e.g. a ``set`` after some steps).
-    ``use_learned``, ``step_adjustment``, ``learned_set_down``, ``learned_swing``: as the
-    executor's and the planner's parameters."""
+    ``use_learned``, ``step_adjustment``, ``learned_set_down``, ``learned_support``,
+    ``learned_swing``: as the executor's and the planner's parameters."""
     model = sim.model
     learned = load_learned() if use_learned else []
+    support = load_model("support_stretching") if use_learned and learned_support else None
     core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step,
                         feedback_delay=FEEDBACK_DELAY_S, step_adjustment=step_adjustment,
-                        learned_set_down=learned_set_down)  # fmt: skip
+                        learned_set_down=learned_set_down, support_model=support)  # fmt: skip
     try:
         return _run(
             sim,

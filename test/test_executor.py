@@ -95,6 +95,14 @@ def test_learned_leg_bending_on_one_foot_with_the_balance_reflex(stance):
     assert core.learned_torque_share > 0
 
 
+def test_a_support_model_of_another_primitive_is_refused(robot_model):
+    from humanoid_primitives.core.svr_model import load_model
+
+    library = PrimitiveLibrary.load(model=robot_model)
+    with pytest.raises(ValueError, match="the support model is one of 'leg_bending'"):
+        ExecutorCore(robot_model, library, [], 0.001, support_model=load_model("leg_bending"))
+
+
 def test_a_stretching_foot_that_never_lands_is_aborted_not_finished(monkeypatch):
     """A swing that finds no ground (here: no load ever counts as a landing) must not pass
     for a finished step: the planner would go on and shift the weight onto a foot in the air."""

@@ -338,3 +338,22 @@ def test_learned_set_down_is_a_parameter_off_by_default(ros_context):
             assert node.core.learned_set_down is expected
         finally:
             node.destroy_node()
+
+
+def test_learned_support_is_a_parameter_off_by_default_and_its_model_is_checked(ros_context):
+    """``learned_support`` loads the learned support leg into the executor core (by default
+    none); a ``support_stretching_model`` that holds another primitive's model is refused."""
+    from humanoid_primitives import paths
+    from humanoid_primitives.core.svr_model import ModelFileError
+
+    for chosen, expected in (({}, None), ({"learned_support": True}, "support_stretching")):
+        node = ExecutorNode(context=ros_context, parameter_overrides=overrides(**chosen))
+        try:
+            model = node.core.support_model
+            assert (model.meta["primitive"] if model is not None else None) == expected
+        finally:
+            node.destroy_node()
+    swapped = str(paths.share_dir() / "models" / "leg_bending")
+    with pytest.raises(ModelFileError, match="a model of 'leg_bending', expected support_stretching"):
+        ExecutorNode(context=ros_context,
+                     parameter_overrides=overrides(learned_support=True, support_stretching_model=swapped))  # fmt: skip

@@ -67,6 +67,13 @@ Torque laws:
   learned bending and a learned stretching make the paper's swing. On the ground a leg
   (and the trunk) has at most one learned primitive scheduled at a time.
 
+With a **learned support leg** (``support_model``, off by default: the executor node's
+``learned_support``), the static gait's single support leg is driven by the learned
+support-leg stretching (trained with its foot held) on its ankle pitch, knee and hip
+pitch, the reflex keeping its roll and yaw, the swing leg and the trunk; on ticks outside
+the model's training domain those joints keep the reflex's torques
+(:meth:`ExecutorCore._learned_support`).
+
 Whenever the set of feet carrying load changes (a foot with more than
 :data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
 planner times touchdown by it without subscribing to the 1 kHz contact stream.
@@ -93,7 +100,7 @@ from humanoid_primitives.core.balance import (
     ReferenceVelocity,
     WalkReflex,
 )
-from humanoid_primitives.core.chains import chain_class
+from humanoid_primitives.core.chains import SupportLeg, chain_class
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
 from humanoid_primitives.core.primitives import (
@@ -116,6 +123,10 @@ SET_DOWN_TURN_BACK_M = 0.01  # a learned set-down's ankle this much further from
 SET_DOWN_LOWEST_M = 0.015  # a learned set-down's ankle this high above where it stands
 SET_DOWN_EARLY_S = 0.1  # this long or longer before the set-down's planned end: the reflex's, to land on time
 SET_DOWN_DRIVEN = ("hip_y", "knee")  # the model's joints it drives; its hip roll places the foot sideways by the reflex
+# The learned support leg (support_model): its intensity puts its hip target 5.3 cm ahead of the ankle, where the
+# static walk's single support ends (measured: 5.0-5.7 cm); its speed that of the walk's 1.0 s of single support
+SUPPORT_INTENSITY = 0.8
+SUPPORT_DURATION_S = 1.0
 SETTLED_TASK_SPEED = 0.02  # m/s (the ankle), rad/s (the trunk): a learned primitive has arrived
 LEARNED_TIMEOUT_FACTOR = 3.0
 CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
@@ -278,6 +289,9 @@ class ExecutorCore:
     push (:meth:`WalkReflex.adjust_step`).
     ``learned_set_down``: the learned leg stretching sets a dynamic step's foot down
     (:meth:`_learned_set_down`; without its model: the reflex).
+    ``support_model``: the learned support-leg stretching
+    (:func:`~humanoid_primitives.core.svr_model.load_model`); with it the static gait's
+    single support leg is driven by it (:meth:`_learned_support`).
     """
 
     def __init__(
@@ -291,6 +305,7 @@ class ExecutorCore:
         feedback_delay: float = 0.0,
         step_adjustment: bool = True,
         learned_set_down: bool = False,
+        support_model: SvrModel | None = None,
     ) -> None:
         if not (isinstance(hold_refresh_ticks, int) and hold_refresh_ticks >= 1):
             raise ValueError(f"hold_refresh_ticks must be a positive integer, got {hold_refresh_ticks!r}")
@@ -317,6 +332,15 @@ class ExecutorCore:
             side: np.isin(chain.joint_names, [f"{side}_{joint}" for joint in SET_DOWN_DRIVEN])
             for side, chain in stretching.chains.items()
         }  # fmt: skip
+        if support_model is not None and support_model.meta.get("primitive") != "support_stretching":
+            raise ValueError(f"the support model is one of {support_model.meta.get('primitive')!r}")
+        self.support_model = support_model
+        self._support_legs = {} if support_model is None or fixed_base else {
+            side: SupportLeg(model, side) for side in SIDES
+        }  # fmt: skip
+        if support_model is not None:
+            low, high = support_model.meta["recipe"]["speed_range"]
+            self._support_speed = float(np.clip(speed_from_duration(SUPPORT_DURATION_S), low, high))
         # Gains are bounded for the step plus the state-to-command delay of the loop (a
         # torque computed from an old state acts like a longer explicit step).
         self.walk = None if fixed_base else self._new_walk_reflex()
@@ -327,6 +351,7 @@ class ExecutorCore:
         self.now = 0.0
         self.ticks = 0
         self.torque_sums = {"learned": 0.0, "fallback": 0.0, "reflex": 0.0, "hold": 0.0}
+        self.support_ticks = {True: 0, False: 0}  # the learned support leg's ticks in and out of its domain
         self._hold_torque = np.zeros(model.n_joints)
         self._hold_support: tuple[str, ...] = SIDES
         self._last_state: SimState | None = None
@@ -612,6 +637,9 @@ class ExecutorCore:
             tau, set_down = self._walk_torques(state, q_ref, refresh)
             if set_down is not None:
                 modelled.append(set_down)
+            support_leg = self._learned_support(state, tau)
+            if support_leg is not None:
+                modelled.append(support_leg)
         held = self._held_lean  # (an inclination finishing this tick holds its lean from the next one)
         for run in list(self.runs.values()):
             if not run.started or run.command.id not in self.runs:
@@ -760,6 +788,29 @@ class ExecutorCore:
         record.fallback_ticks += not in_domain
         driven = self._set_down_driven[side]
         return _SetDownTick(side, ankle, joints, joints[driven], torques[driven] if in_domain else None)
+
+    def _learned_support(self, state: SimState, tau: np.ndarray) -> tuple[float, bool, bool] | None:
+        """With ``support_model``, in the static gait's single support (a swing running, no
+        dynamic step, one foot carrying load) the support leg's ankle pitch, knee and hip
+        pitch get the learned support-leg stretching's torques, written into ``tau``, at
+        :data:`SUPPORT_INTENSITY` and the speed of :data:`SUPPORT_DURATION_S`; on ticks
+        outside its training domain they keep the reflex's (the fallback). The reflex keeps
+        the rest: the leg's roll and yaw, the swing leg, the trunk. Returns (Σ|τ| N·m of
+        those joints, in domain, True: a leg's), or None when it does not drive the leg."""
+        if not self._support_legs or self.walk is None or self.walk.swing is None:
+            return None
+        support = self._support(state)
+        dynamic = any(run.started and run.command.primitive == "dynamic_step" for run in self.runs.values())
+        if len(support) != 1 or dynamic:
+            return None
+        leg = self._support_legs[support[0]]
+        q, dq = leg.training_frame(state.q[leg.indices], state.dq[leg.indices], state)
+        x = leg.inputs(SUPPORT_INTENSITY, self._support_speed, q, dq, leg.jacobian(q) @ dq)
+        prediction = self.support_model.evaluate(x)  # (trained on the left: its vectors are the same on the right)
+        if prediction.in_domain:
+            tau[leg.indices] = prediction.outputs
+        self.support_ticks[prediction.in_domain] += 1
+        return float(np.abs(tau[leg.indices]).sum()), prediction.in_domain, True
 
     def _hand_back_set_down(self, reason: str, state: SimState) -> None:
         """The learned set-down running now ends before its time: the reflex sets the foot
@@ -1055,6 +1106,8 @@ class ExecutorCore:
         return statuses
 
     def close(self) -> None:
+        for leg in self._support_legs.values():
+            leg.close()
         if self._fixed is not self.dynamics:
             self._fixed.close()
         self.dynamics.close()

@@ -211,11 +211,15 @@ def load_learned(paths_by_primitive: dict[str, str | Path] | None = None) -> lis
     unknown = set(paths_by_primitive or {}) - set(LEARNED_PRIMITIVES)
     if unknown:
         raise ValueError(f"no learned primitive {', '.join(sorted(unknown))}; learned: {', '.join(LEARNED_PRIMITIVES)}")
-    models = []
-    for primitive in LEARNED_PRIMITIVES:
-        path = (paths_by_primitive or {}).get(primitive) or paths.share_dir() / "models" / primitive
-        model = SvrModel.load(path)
-        if model.meta.get("primitive") != primitive:
-            raise ModelFileError(f"{path}: a model of {model.meta.get('primitive')!r}, expected {primitive}")
-        models.append(model)
-    return models
+    return [load_model(primitive, (paths_by_primitive or {}).get(primitive)) for primitive in LEARNED_PRIMITIVES]
+
+
+def load_model(primitive: str, path: str | Path | None = None) -> SvrModel:
+    """The model of ``primitive`` (one of :data:`TRAINED_PRIMITIVES`) from ``path`` (None or
+    empty: the package's ``models/<primitive>``); a file that holds another primitive's
+    model is refused."""
+    path = path or paths.share_dir() / "models" / primitive
+    model = SvrModel.load(path)
+    if model.meta.get("primitive") != primitive:
+        raise ModelFileError(f"{path}: a model of {model.meta.get('primitive')!r}, expected {primitive}")
+    return model

@@ -38,7 +38,7 @@ from humanoid_primitives.core.executor import ExecutorCore
 from humanoid_primitives.core.loop import LoopTimer
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
-from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, load_learned
+from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, load_learned, load_model
 from humanoid_primitives.nodes import messages
 from humanoid_primitives.nodes.common import (
     COMMAND_QOS,
@@ -71,14 +71,17 @@ class ExecutorNode(Node):
             raise ValueError(f"parameter feedback_delay must be in [0, 0.05] s, got {delay}")
         step_adjustment = typed_parameter(self, "step_adjustment", True, bool)
         learned_set_down = typed_parameter(self, "learned_set_down", False, bool)
+        learned_support = typed_parameter(self, "learned_support", False, bool)
+        support_path = typed_parameter(self, "support_stretching_model", "", str)
         diagnostics_period = typed_parameter(self, "diagnostics_period", 1.0, float)
         urdf_path = typed_parameter(self, "urdf_path", "", str)
 
         model = RobotModel.load(urdf_path or None)
         learned = load_learned(model_paths) if use_learned else []
+        support = load_model("support_stretching", support_path) if use_learned and learned_support else None
         library = PrimitiveLibrary.load(model=model)
         self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay, step_adjustment,
-                                 learned_set_down)  # fmt: skip
+                                 learned_set_down, support)  # fmt: skip
         self.sync = messages.LatestBaseSynchronizer(model.joint_names)
         self._joint_names = list(model.joint_names)
 
@@ -106,8 +109,9 @@ class ExecutorNode(Node):
         self.loop = FixedRateLoop(self, self.timer, self._tick, "executor loop")
         if own_thread:
             self.loop.start()
+        driven = [*self.core.model_driven, *(["support leg (learned_support)"] if support is not None else [])]
         self.get_logger().info(
-            f"{rate_hz:g} Hz loop, learned: {', '.join(self.core.model_driven) or 'none'}, "
+            f"{rate_hz:g} Hz loop, learned: {', '.join(driven) or 'none'}, "
             f"{'fixed' if fixed_base else 'floating'} base, state timeout {self.state_timeout * 1e3:g} ms"
         )
 
