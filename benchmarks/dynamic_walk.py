@@ -118,6 +118,12 @@ def main() -> None:
               f"{s['lateral_drift_m']:8.3f} {s['speed_mps']:10.3f} {s['learned_torque_share']:8.3f} {landed:>9} "
               f"{wall:7.1f}  "
               f"{(s['reason'] or '')[:70]}")  # fmt: skip
+    if args.learned_support:
+        for spec, run, _ in results:
+            ticks = run.record.diagnostics["/executor_diagnostics"]["support_ticks"]
+            total = max(sum(ticks.values()), 1)
+            print(f"{spec}: the learned support leg's single-support ticks: "
+                  + ", ".join(f"{name} {count} ({count / total:.0%})" for name, count in ticks.items()))  # fmt: skip
     print("step m: asked, ahead of the other foot; landed m: mean between landings; speed: pelvis distance over "
           "the time from the walk command to the walk's end (the first step starts 1 s after the command), or to "
           "the last 1 Hz sample before a fall")  # fmt: skip

@@ -114,7 +114,7 @@ inclination:
 # take the hip to where `support_stretching` at I takes it from the walk's crouch; the task
 # point is the hip [x, z, pitch] in the foot frame (m, m, rad), the inputs
 # [I, S, v_hip_x, v_hip_z, pitch rate, q (3), dq (3)]. Trained and evaluated with the foot
-# held; the executor does not run it yet.
+# held; in the walk only with the executor's learned_support (the static gait's single support).
 support_stretching:
   default:
     side: left

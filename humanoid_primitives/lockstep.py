@@ -136,6 +136,7 @@ def _run(sim, core, planner, walk, stand_s, timeout_s, after_s, sample_every, on
         "/executor_diagnostics": {
             "learned_torque_share": round(core.learned_torque_share, 4),
             "torque_shares": {name: round(share, 4) for name, share in core.torque_shares.items()},
+            "support_ticks": dict(core.support_ticks),  # the learned support leg's (learned_support)
         },
     }
     recorded = {}

@@ -87,6 +87,9 @@ def test_the_support_leg_carries_the_whole_body_on_its_foot(support, robot_model
     assert not support.feasible(np.array([0.125 * weight, -70.0, 20.0])), "the pressure 5 mm from the ball"
     assert not support.feasible(np.array([-0.045 * weight, -70.0, 20.0])), "the pressure 5 mm from the heel"
     assert not support.feasible(np.array([0.05 * weight, -201.0, 20.0])), "beyond the knee's 200 N·m"
+    ball = 0.1295 * weight
+    np.testing.assert_allclose(support.carried(np.array([0.2 * weight, -250.0, 20.0])), [ball, -200.0, 20.0])
+    np.testing.assert_allclose(support.carried(np.array([-0.1 * weight, 50.0, -20.0])), [-0.05 * weight, 50.0, -20.0])
     assert support.can_start(np.array([-0.35, 0.7, -0.35]))
     assert not support.can_start(np.array([-0.35, 0.7, -0.15])), "the pelvis 0.2 rad from level"
     assert not support.can_start(np.array([-0.1, 0.7, -0.6])), "the pressure behind the heel"

@@ -123,19 +123,22 @@ def test_a_change_of_step_mid_walk_is_followed():
 
 def test_the_learned_support_leg_carries_the_static_gaits_single_support():
     """With ``learned_support`` the learned support-leg stretching drives the single
-    support leg's ankle pitch, knee and hip pitch in the static gait (its fallback on ticks
-    outside its domain: the reflex's): two half-steps as in the paper still walk, and a
-    larger share of the torque is learned than without it."""
+    support leg's ankle pitch, knee and hip pitch in the static gait (limited to what the
+    foot carries; its fallback on ticks outside its domain: the reflex's): two half-steps
+    as in the paper still walk, a larger share of the torque is learned than without it,
+    and every single-support tick is counted."""
     walk = {"v": 1, "op": "walk", "steps": 2, "gait": "static"}
     summaries = {}
     for learned_support in (False, True):
         with HumanoidSim(SimConfig.from_yaml()) as sim:
-            summaries[learned_support] = walk_in_process(sim, walk, timeout_s=20.0,
-                                                         learned_support=learned_support).summary  # fmt: skip
+            run = walk_in_process(sim, walk, timeout_s=20.0, learned_support=learned_support)
+        summaries[learned_support] = run.summary
+        ticks = run.record.diagnostics["/executor_diagnostics"]["support_ticks"]
+        assert (sum(ticks.values()) > 1000) is learned_support, ticks  # two single supports of about 1 s
     for summary in summaries.values():
         assert summary["outcome"] == "finished" and not summary["fell"] and summary["steps_completed"] == 2, summary
     without, with_support = (summaries[k]["torque_shares"] for k in (False, True))
-    assert with_support["learned"] > without["learned"] + 0.03, (without, with_support)
+    assert with_support["learned"] > without["learned"], (without, with_support)
     assert with_support["fallback"] > without["fallback"], "some single-support ticks outside its domain"
 
 

@@ -226,7 +226,9 @@ def test_a_foot_held_flat_stays_put_and_a_reset_lets_it_go(sim):
     np.testing.assert_allclose(rotation, np.eye(3), atol=1e-6)
     soles = sim.contact_point_positions()[:4, 2] - sim._contact_radius  # the left heel's and ball's
     np.testing.assert_allclose(soles, HELD_FOOT_CLEARANCE_M, atol=1e-6)
-    assert state.contact_forces.shape == (12,)
+    assert state.contact_forces.sum() == 0.0, "the held foot clear of the ground"
+    with pytest.raises(ValueError, match="a foot is held already"):
+        sim.hold_foot_flat("right_foot")
     for _ in range(300):
         sim.step(np.zeros(sim.model.n_joints))
     assert np.linalg.norm(sim.link_position("left_foot") - start) < 1e-3

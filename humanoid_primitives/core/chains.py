@@ -16,8 +16,8 @@ A chain has a few joints and a *task point* whose motion a primitive's intensity
   foot, which carries the whole body: single support); the task point is the hip, ``[x,
   z, pitch]``: the hip joint centre forward of and above the ankle (m) and the pelvis's
   pitch (rad), inputs ``[I, S, v_hip_x, v_hip_z, pitch rate, q (3), q̇ (3)]``. Trained and
-  evaluated with its foot held; the executor does not run it yet (in the walk the balance
-  reflex places the support legs).
+  evaluated with its foot held; in the walk only as the executor's ``support_model`` (the
+  static gait's single support; otherwise the balance reflex places the support legs).
 
 The data are generated with the pelvis (or the support foot) held still, so its frame is
 an inertial one there. A chain's ``training_frame(q, dq, state)`` gives the joint vectors as
@@ -108,7 +108,7 @@ class HeldChain:
         """How far the task point ended from its target, in ``TASK_UNIT``."""
         return float(np.linalg.norm(np.asarray(reached) - target))
 
-    def feasible(self, tau: np.ndarray) -> bool:
+    def feasible(self, tau: np.ndarray, margin_m: float | None = None) -> bool:
         """Whether a sample's torques (n,) N·m can be realized where the chain is used (the
         dataset rejects a movement that has one that cannot): here always (a swing leg's
         or the trunk's data keep the inverse dynamics' torques as they are)."""
@@ -343,15 +343,29 @@ class SupportLeg(HeldChain):
         dq[hip] -= bend_rate
         return q, dq
 
-    def feasible(self, tau: np.ndarray) -> bool:
+    def feasible(self, tau: np.ndarray, margin_m: float | None = None) -> bool:
         """Within the joints' effort limits, and the foot could carry it standing free:
         the centre of pressure the ankle's torque asks for, ``tau_ankle / (m g)`` forward
-        of the ankle (the body's weight taken as the vertical load), at least
-        :data:`SOLE_MARGIN_M` inside the sole's heel and ball."""
+        of the ankle, at least ``margin_m`` (default :data:`SOLE_MARGIN_M`) inside the
+        sole's heel and ball. An approximation: the body's weight is taken as the vertical
+        load and the horizontal ground force's moment about the ankle (its height above
+        the sole times the force) is left out; on four movements of the data the two
+        together moved the pressure by up to 1.15 cm, about the margin."""
+        margin = SOLE_MARGIN_M if margin_m is None else margin_m
         pressure_x = tau[0] / (self.model.total_mass * GRAVITY_MPS2)
         heel, ball = self.sole_x
-        inside = heel + SOLE_MARGIN_M <= pressure_x <= ball - SOLE_MARGIN_M
+        inside = heel + margin <= pressure_x <= ball - margin
         return bool(inside and np.all(np.abs(tau) <= self.effort_limits))
+
+    def carried(self, tau: np.ndarray) -> np.ndarray:
+        """(3,) N·m: ``tau`` limited to what the foot carries, as :meth:`feasible` (without
+        its margin) estimates it: every torque to its effort limit, the ankle's to the
+        pressure at the heel or the ball (a saturated centre of pressure)."""
+        limited = np.clip(tau, -self.effort_limits, self.effort_limits)
+        weight = self.model.total_mass * GRAVITY_MPS2
+        heel, ball = self.sole_x
+        limited[0] = np.clip(limited[0], heel * weight, ball * weight)
+        return limited
 
     def can_start(self, q: np.ndarray) -> bool:
         """Held still by the foot (:meth:`feasible`), with the pelvis's pitch in

@@ -70,7 +70,8 @@ Torque laws:
 With a **learned support leg** (``support_model``, off by default: the executor node's
 ``learned_support``), the static gait's single support leg is driven by the learned
 support-leg stretching (trained with its foot held) on its ankle pitch, knee and hip
-pitch, the reflex keeping its roll and yaw, the swing leg and the trunk; on ticks outside
+pitch, limited to what the foot carries (the ankle's torque to a pressure inside the
+sole), the reflex keeping its roll and yaw, the swing leg and the trunk; on ticks outside
 the model's training domain those joints keep the reflex's torques
 (:meth:`ExecutorCore._learned_support`).
 
@@ -317,6 +318,8 @@ class ExecutorCore:
         self.feedback_delay = feedback_delay
         self.step_adjustment = bool(step_adjustment)
         self.learned_set_down = bool(learned_set_down)
+        if support_model is not None and support_model.meta.get("primitive") != "support_stretching":
+            raise ValueError(f"the support model is one of {support_model.meta.get('primitive')!r}")
         self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
         self._fixed = self.dynamics if fixed_base else RigidBodyDynamics(model, fixed_base=True)
         self.learned: dict[str, LearnedPrimitive] = {}
@@ -332,8 +335,6 @@ class ExecutorCore:
             side: np.isin(chain.joint_names, [f"{side}_{joint}" for joint in SET_DOWN_DRIVEN])
             for side, chain in stretching.chains.items()
         }  # fmt: skip
-        if support_model is not None and support_model.meta.get("primitive") != "support_stretching":
-            raise ValueError(f"the support model is one of {support_model.meta.get('primitive')!r}")
         self.support_model = support_model
         self._support_legs = {} if support_model is None or fixed_base else {
             side: SupportLeg(model, side) for side in SIDES
@@ -351,7 +352,8 @@ class ExecutorCore:
         self.now = 0.0
         self.ticks = 0
         self.torque_sums = {"learned": 0.0, "fallback": 0.0, "reflex": 0.0, "hold": 0.0}
-        self.support_ticks = {True: 0, False: 0}  # the learned support leg's ticks in and out of its domain
+        # the learned support leg's ticks: its torques as they are, limited to what the foot carries, outside its domain
+        self.support_ticks = {"learned": 0, "limited": 0, "outside": 0}
         self._hold_torque = np.zeros(model.n_joints)
         self._hold_support: tuple[str, ...] = SIDES
         self._last_state: SimState | None = None
@@ -793,8 +795,11 @@ class ExecutorCore:
         """With ``support_model``, in the static gait's single support (a swing running, no
         dynamic step, one foot carrying load) the support leg's ankle pitch, knee and hip
         pitch get the learned support-leg stretching's torques, written into ``tau``, at
-        :data:`SUPPORT_INTENSITY` and the speed of :data:`SUPPORT_DURATION_S`; on ticks
-        outside its training domain they keep the reflex's (the fallback). The reflex keeps
+        :data:`SUPPORT_INTENSITY` and the speed of :data:`SUPPORT_DURATION_S`, limited to
+        what the foot carries (:meth:`~humanoid_primitives.core.chains.SupportLeg.carried`:
+        the effort limits, the ankle's torque to a pressure inside the sole); on ticks
+        outside its training domain they keep the reflex's (the fallback). Ticks are counted
+        in :attr:`support_ticks`. The reflex keeps
         the rest: the leg's roll and yaw, the swing leg, the trunk. Returns (Σ|τ| N·m of
         those joints, in domain, True: a leg's), or None when it does not drive the leg."""
         if not self._support_legs or self.walk is None or self.walk.swing is None:
@@ -808,8 +813,11 @@ class ExecutorCore:
         x = leg.inputs(SUPPORT_INTENSITY, self._support_speed, q, dq, leg.jacobian(q) @ dq)
         prediction = self.support_model.evaluate(x)  # (trained on the left: its vectors are the same on the right)
         if prediction.in_domain:
-            tau[leg.indices] = prediction.outputs
-        self.support_ticks[prediction.in_domain] += 1
+            carried = leg.carried(prediction.outputs)
+            tau[leg.indices] = carried
+            self.support_ticks["limited" if np.any(carried != prediction.outputs) else "learned"] += 1
+        else:
+            self.support_ticks["outside"] += 1
         return float(np.abs(tau[leg.indices]).sum()), prediction.in_domain, True
 
     def _hand_back_set_down(self, reason: str, state: SimState) -> None:

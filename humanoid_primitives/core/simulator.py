@@ -287,6 +287,8 @@ class HumanoidSim:
             raise ValueError(f"no foot link {foot_link!r}; the feet: {feet}")
         if self.config.fixed_base:
             raise ValueError("the pelvis is held already (fixed_base): a foot cannot be held too")
+        if self._foot_weld is not None:
+            raise ValueError("a foot is held already (until the next reset)")
         pb, link = self._pb, self._link_index[foot_link]
         foot = pb.getLinkState(self.robot_id, link, computeForwardKinematics=True)[4:6]
         base = pb.getBasePositionAndOrientation(self.robot_id)

@@ -31,7 +31,8 @@ MODEL_FORMAT = 1
 LEARNED_PRIMITIVES = ("leg_bending", "leg_stretching", "inclination")  # those the executor runs; recipes in
 # config/learning.yaml; the joints each drives: core.chains
 # Every primitive with a recipe and a shipped model: support_stretching is trained and evaluated
-# with its foot held, but not run by the executor yet (the balance reflex places the support legs).
+# with its foot held, and run by the executor only as its support_model (learned_support: the
+# static gait's single support leg), not as a command.
 TRAINED_PRIMITIVES = (*LEARNED_PRIMITIVES, "support_stretching")
 ARRAYS = ("mean", "scale", "support_vectors", "support_sq_norms", "coefficients", "intercepts", "x_min", "x_max")
 

@@ -20,7 +20,8 @@ toward the intensity's target (step 3), one of:
 
 At every 1 ms sample (step 4) the joint accelerations follow from the 3×3 Jacobian,
 q̈ = J⁻¹(a − J̇q̇), the driving torques from inverse dynamics of the robot with the pelvis
-held (eq. 3; the foot is in the air), and the state is integrated. A movement ends after a
+held (eq. 3; the foot is in the air) or, for a support leg, with its foot held (the robot
+rooted there), and the state is integrated. A movement ends after a
 short hold once settled at the target (step 5); then the next (step 6). Movements that
 leave the joint range, come near the straight-knee singularity, do not settle or need
 torques the chain cannot have (a support leg: beyond the effort limits, or a centre of
@@ -261,18 +262,21 @@ def _generate_chunk(args) -> tuple[list, int]:
     library = PrimitiveLibrary.load(model=model)
     chain = chain_class(recipe.primitive)(model, recipe.side)
     results, rejected = [], 0
-    for seed in seeds:
-        rng = np.random.default_rng(seed)
-        for _ in range(MAX_ATTEMPTS):
-            movement = _movement(chain, library, recipe, rng)
-            if movement is not None:
-                results.append(movement)
-                break
-            rejected += 1
-        else:
-            chain.close()
-            raise ValueError(f"recipe {recipe.name}: {MAX_ATTEMPTS} movements in a row were rejected; check its ranges")
-    chain.close()
+    try:
+        for seed in seeds:
+            rng = np.random.default_rng(seed)
+            for _ in range(MAX_ATTEMPTS):
+                movement = _movement(chain, library, recipe, rng)
+                if movement is not None:
+                    results.append(movement)
+                    break
+                rejected += 1
+            else:
+                raise ValueError(
+                    f"recipe {recipe.name}: {MAX_ATTEMPTS} movements in a row were rejected; check its ranges"
+                )
+    finally:
+        chain.close()
     return results, rejected
 
 

@@ -8,7 +8,8 @@ bound plus gravity, both of the held model). Measured: the distance between the
 intensity's target of the task point (the ankle, the hip centre, or for the trunk its
 joint angles: :mod:`humanoid_primitives.core.chains`) and where it ends up, in the task
 point's unit (m or rad), every component's residual, and the movement time t_prim (until
-its speed stays below 2 cm/s, or 0.02 rad/s).
+its speed stays below 2 cm/s, or 0.02 rad/s; for a support leg's hip the norm of its x,
+z and pitch rates together, m/s and rad/s).
 
 The paper gives its starting angles as hip about x, hip about y and knee: 0°, 40°, 10° and
 0°, 30°, 15°. It does not give its sign convention; here they are read as hip flexion (the
@@ -52,7 +53,8 @@ class Trial:
     residual: list[float]  # target - reached, per task component (m or rad; a support leg's hip: m, m, rad)
     t_prim_s: float
     outside_domain_share: float
-    path: np.ndarray  # (k, 3 or 1): the task point (the ankle in the pelvis frame, m; the trunk's lean, rad)
+    path: np.ndarray  # (k, 3 or 1): the task point (the ankle in the pelvis frame, m; the trunk's lean, rad;
+    # a support leg's hip: x, z m and pitch rad in the foot frame)
     target: np.ndarray  # (3,) or (1,)
 
 
@@ -69,7 +71,11 @@ class PrimitiveEvaluation:
         config = SimConfig.from_yaml()
         if not self.foot_held:
             config = dataclasses.replace(config, fixed_base=True, base_lift=PELVIS_LIFT_M)
-        self.sim = HumanoidSim(config, model=robot)
+        try:
+            self.sim = HumanoidSim(config, model=robot)
+        except BaseException:
+            self.chain.close()  # no physics server left behind by a failed start
+            raise
         self.library = PrimitiveLibrary.load(model=robot)
         self.unit = self.chain.TASK_UNIT
         self.time_step = self.sim.time_step  # s between the samples of a trial's path
@@ -128,7 +134,8 @@ class PrimitiveEvaluation:
 
 
 def report(paper_trials: list[Trial], random_trials: list[Trial], seed: int, unit: str = "m") -> dict:
-    """The evaluation as JSON: errors named ``error_m`` (the ankle) or ``error_rad`` (the trunk)."""
+    """The evaluation as JSON: errors named ``error_m`` (the ankle, a support leg's hip
+    centre) or ``error_rad`` (the trunk)."""
     errors = np.array([t.error for t in random_trials])
     return {
         "unit": unit,
