@@ -351,21 +351,23 @@ class SupportLeg(HeldChain):
         load and the horizontal ground force's moment about the ankle (its height above
         the sole times the force) is left out; on four movements of the data the two
         together moved the pressure by up to 1.15 cm, about the margin."""
-        margin = SOLE_MARGIN_M if margin_m is None else margin_m
-        pressure_x = tau[0] / (self.model.total_mass * GRAVITY_MPS2)
-        heel, ball = self.sole_x
-        inside = heel + margin <= pressure_x <= ball - margin
-        return bool(inside and np.all(np.abs(tau) <= self.effort_limits))
+        low, high = self._ankle_band(SOLE_MARGIN_M if margin_m is None else margin_m)
+        return bool(low <= tau[0] <= high and np.all(np.abs(tau) <= self.effort_limits))
 
     def carried(self, tau: np.ndarray) -> np.ndarray:
         """(3,) N·m: ``tau`` limited to what the foot carries, as :meth:`feasible` (without
         its margin) estimates it: every torque to its effort limit, the ankle's to the
         pressure at the heel or the ball (a saturated centre of pressure)."""
         limited = np.clip(tau, -self.effort_limits, self.effort_limits)
+        limited[0] = np.clip(limited[0], *self._ankle_band(0.0))
+        return limited
+
+    def _ankle_band(self, margin_m: float) -> tuple[float, float]:
+        """N·m: the ankle torques whose pressure, ``tau_ankle / (m g)`` forward of the
+        ankle, is at least ``margin_m`` inside the sole's heel and ball."""
         weight = self.model.total_mass * GRAVITY_MPS2
         heel, ball = self.sole_x
-        limited[0] = np.clip(limited[0], heel * weight, ball * weight)
-        return limited
+        return (heel + margin_m) * weight, (ball - margin_m) * weight
 
     def can_start(self, q: np.ndarray) -> bool:
         """Held still by the foot (:meth:`feasible`), with the pelvis's pitch in

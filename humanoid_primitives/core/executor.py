@@ -639,7 +639,7 @@ class ExecutorCore:
             tau, set_down = self._walk_torques(state, q_ref, refresh)
             if set_down is not None:
                 modelled.append(set_down)
-            support_leg = self._learned_support(state, tau)
+            support_leg = self._learned_support(state, support, tau)
             if support_leg is not None:
                 modelled.append(support_leg)
         held = self._held_lean  # (an inclination finishing this tick holds its lean from the next one)
@@ -791,20 +791,22 @@ class ExecutorCore:
         driven = self._set_down_driven[side]
         return _SetDownTick(side, ankle, joints, joints[driven], torques[driven] if in_domain else None)
 
-    def _learned_support(self, state: SimState, tau: np.ndarray) -> tuple[float, bool, bool] | None:
+    def _learned_support(
+        self, state: SimState, support: tuple[str, ...], tau: np.ndarray
+    ) -> tuple[float, bool, bool] | None:
         """With ``support_model``, in the static gait's single support (a swing running, no
-        dynamic step, one foot carrying load) the support leg's ankle pitch, knee and hip
-        pitch get the learned support-leg stretching's torques, written into ``tau``, at
-        :data:`SUPPORT_INTENSITY` and the speed of :data:`SUPPORT_DURATION_S`, limited to
-        what the foot carries (:meth:`~humanoid_primitives.core.chains.SupportLeg.carried`:
-        the effort limits, the ankle's torque to a pressure inside the sole); on ticks
-        outside its training domain they keep the reflex's (the fallback). Ticks are counted
-        in :attr:`support_ticks`. The reflex keeps
-        the rest: the leg's roll and yaw, the swing leg, the trunk. Returns (Σ|τ| N·m of
-        those joints, in domain, True: a leg's), or None when it does not drive the leg."""
+        dynamic step, one foot carrying load: ``support``, this tick's :meth:`_support`)
+        the support leg's ankle pitch, knee and hip pitch get the learned support-leg
+        stretching's torques, written into ``tau``, at :data:`SUPPORT_INTENSITY` and the
+        speed of :data:`SUPPORT_DURATION_S`, limited to what the foot carries
+        (:meth:`~humanoid_primitives.core.chains.SupportLeg.carried`: the effort limits, the
+        ankle's torque to a pressure inside the sole); on ticks outside its training domain
+        they keep the reflex's (the fallback). Ticks are counted in :attr:`support_ticks`.
+        The reflex keeps the rest: the leg's roll and yaw, the swing leg, the trunk. Returns
+        (Σ|τ| N·m of those joints, in domain, True: a leg's), or None when it does not
+        drive the leg."""
         if not self._support_legs or self.walk is None or self.walk.swing is None:
             return None
-        support = self._support(state)
         dynamic = any(run.started and run.command.primitive == "dynamic_step" for run in self.runs.values())
         if len(support) != 1 or dynamic:
             return None
