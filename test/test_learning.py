@@ -261,6 +261,27 @@ def test_inverse_dynamics_torques_reproduce_the_motion_in_the_simulator(quick, l
     assert worst < np.radians(1.0), f"largest tracking error {np.degrees(worst):.2f} deg"
 
 
+def test_forward_dynamics_inverts_the_inverse_dynamics(leg):
+    q, dq, tau = np.array([0.1, -0.4, 0.7]), np.array([0.5, -1.0, 2.0]), np.array([20.0, -35.0, 12.0])
+    np.testing.assert_allclose(leg.torques(q, dq, leg.accelerations(q, dq, tau)), tau, atol=1e-6)
+
+
+def test_a_torque_beyond_its_effort_limit_is_saturated_and_the_motion_follows_from_it(quick, leg):
+    """Fast movements from fast starts ask for more than the motors have in their first
+    instants: the samples keep the saturated torques, and the next sample's speeds are
+    what those torques give."""
+    recipe = dataclasses.replace(quick[0], speed_range=[1.0, 1.0], start_speed_spread=2.0, movements=4)
+    data = dataset.generate(recipe, workers=1)
+    assert np.all(np.abs(data.Y) <= leg.effort_limits)
+    saturated = np.flatnonzero(np.isclose(np.abs(data.Y), leg.effort_limits).any(axis=1)[:-1])
+    saturated = saturated[data.movement[saturated] == data.movement[saturated + 1]]
+    assert len(saturated) > 0, "these movements hit a limit"
+    for k in saturated[:20]:
+        q, dq, next_dq = data.X[k, 5:8], data.X[k, 8:11], data.X[k + 1, 8:11]
+        np.testing.assert_allclose(leg.accelerations(q, dq, data.Y[k]), (next_dq - dq) / recipe.sample_period,
+                                   rtol=1e-6, atol=1e-6)  # fmt: skip
+
+
 def test_training_model_files_and_evaluator(quick, tmp_path):
     recipe, data = quick
     model, report = train.train(data, recipe.training, seed=1)

@@ -89,6 +89,7 @@ class HeldChain:
         self._owns_dynamics = dynamics is None
         self.dynamics = RigidBodyDynamics(model, fixed_base=True) if dynamics is None else dynamics
         self.held_link = model.base_link
+        self.effort_limits = model.effort_limits[self.indices]  # (n,) N·m
 
     def full(self, q: np.ndarray) -> np.ndarray:
         """(n_joints,) rad: the posture with the chain at ``q``."""
@@ -104,21 +105,35 @@ class HeldChain:
         dq_full[self.indices], ddq_full[self.indices] = dq, ddq
         return self.dynamics.inverse_dynamics(self.full(q), dq_full, ddq_full)[6 + self.indices]
 
+    def accelerations(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """(n,) rad/s² of the chain's joints under torques ``tau`` (n,) N·m, the other
+        joints held still (forward dynamics: the chain's block of the inertia matrix
+        against ``tau`` less the gravity, Coriolis and centrifugal torques)."""
+        inertia = self.dynamics.mass_matrix(self.full(q))[np.ix_(6 + self.indices, 6 + self.indices)]
+        return np.linalg.solve(inertia, np.asarray(tau, float) - self.torques(q, dq, np.zeros(len(q))))
+
+    def limited(self, tau: np.ndarray) -> np.ndarray:
+        """(n,) N·m: ``tau`` with each torque saturated at its joint's effort limit, as
+        the motors (and the simulator) apply it."""
+        return np.clip(tau, -self.effort_limits, self.effort_limits)
+
     def task_error(self, reached: np.ndarray, target: np.ndarray) -> float:
         """How far the task point ended from its target, in ``TASK_UNIT``."""
         return float(np.linalg.norm(np.asarray(reached) - target))
 
     def feasible(self, tau: np.ndarray, margin_m: float | None = None) -> bool:
-        """Whether a sample's torques (n,) N·m can be realized where the chain is used (the
-        dataset rejects a movement that has one that cannot): here always (a swing leg's
-        or the trunk's data keep the inverse dynamics' torques as they are)."""
+        """Whether a sample's torques (n,) N·m, within the effort limits
+        (:meth:`limited`), can be realized where the chain is used (the dataset rejects a
+        movement that has one that cannot): here always (a swing leg in the air, the
+        trunk on a held pelvis)."""
         return True
 
     def can_start(self, q: np.ndarray) -> bool:
         """Whether a movement may start still at ``q`` (n,) rad: the chain can hold it
-        (its torques at rest :meth:`feasible`)."""
+        (its torques at rest within the effort limits and :meth:`feasible`)."""
         zeros = np.zeros(len(q))
-        return self.feasible(self.torques(q, zeros, zeros))
+        tau = self.torques(q, zeros, zeros)
+        return bool(np.all(np.abs(tau) <= self.effort_limits)) and self.feasible(tau)
 
     @staticmethod
     def training_frame(q: np.ndarray, dq: np.ndarray, state) -> tuple[np.ndarray, np.ndarray]:
@@ -292,7 +307,6 @@ class SupportLeg(HeldChain):
         self._spine = np.array([rooted.joint_index[joint] for joint in SPINE_PITCH_JOINTS])
         if lean:
             self._lean_over_the_foot()
-        self.effort_limits = rooted.effort_limits[self.indices]
         sole = [offset[0] for _, parent, offset in rooted.contact_points if parent == foot]
         self.sole_x = (min(sole), max(sole))  # m: the heel's and the ball's contact points forward of the ankle
 
@@ -358,7 +372,7 @@ class SupportLeg(HeldChain):
         """(3,) N·m: ``tau`` limited to what the foot carries, as :meth:`feasible` (without
         its margin) estimates it: every torque to its effort limit, the ankle's to the
         pressure at the heel or the ball (a saturated centre of pressure)."""
-        limited = np.clip(tau, -self.effort_limits, self.effort_limits)
+        limited = self.limited(tau)
         limited[0] = np.clip(limited[0], *self._ankle_band(0.0))
         return limited
 

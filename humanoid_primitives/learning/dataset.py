@@ -22,10 +22,13 @@ At every 1 ms sample (step 4) the joint accelerations follow from the 3×3 Jacob
 q̈ = J⁻¹(a − J̇q̇), the driving torques from inverse dynamics of the robot with the pelvis
 held (eq. 3; the foot is in the air) or, for a support leg, with its foot held (the robot
 rooted there), and the state is integrated. A movement ends after a
-short hold once settled at the target (step 5); then the next (step 6). Movements that
-leave the joint range, come near the straight-knee singularity, do not settle or need
-torques the chain cannot have (a support leg: beyond the effort limits, or a centre of
-pressure outside its sole) are rejected and counted.
+short hold once settled at the target (step 5); then the next (step 6). A torque beyond
+its joint's effort limit (the first instants of a fast movement from a perturbed start)
+is saturated at the limit, and the sample's accelerations are then those the saturated
+torques give (forward dynamics), as on the robot: every sample is a state, a torque the
+motors can apply and its motion. Movements that leave the joint range, come near the
+straight-knee singularity, do not settle or need torques the chain cannot carry (a
+support leg: a centre of pressure outside its sole) are rejected and counted.
 
 Each sample's inputs are the chain's (a leg: ``[I, S, v_ankle (3), q_L (3), q̇_L (3)]``,
 dimension 11; the trunk: ``[I, S, q, q̇]``, dimension 4) and its outputs the torques at its
@@ -211,6 +214,9 @@ def _movement(chain, library: PrimitiveLibrary, recipe: Recipe, rng: np.random.G
         drift = (chain.jacobian(q + h * dq) @ dq - velocity) / h  # J̇ q̇
         ddq = np.linalg.solve(jacobian, acceleration - drift)
         tau = chain.torques(q, dq, ddq)
+        limited = chain.limited(tau)
+        if np.any(limited != tau):  # the motors saturate: the motion is what their torques make of it
+            tau, ddq = limited, chain.accelerations(q, dq, limited)
         if not chain.feasible(tau):
             return None
         rows.append(chain.inputs(intensity, speed, q, dq, velocity))
