@@ -29,6 +29,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml
+
 from humanoid_primitives import paths
 from humanoid_primitives.core import protocol
 
@@ -162,14 +164,27 @@ class Launcher:
                 node.reader.join(timeout=2.0)
 
 
+def node_parameters(node: str) -> set[str]:
+    """The parameters ``node`` declares: those of its YAML file (which lists every one)
+    and ``use_sim_time``."""
+    document = yaml.safe_load(paths.config_path(f"{node}.yaml").read_text())
+    return {*document[node]["ros__parameters"], "use_sim_time"}
+
+
 def parse_overrides(values: list[str]) -> dict[str, list[str]]:
-    """``NODE:NAME:=VALUE`` options into {node: ["NAME:=VALUE"]}."""
+    """``NODE:NAME:=VALUE`` options into {node: ["NAME:=VALUE"]}; a parameter the node does
+    not have is refused (rclpy would ignore it without a word)."""
     overrides: dict[str, list[str]] = {}
     names = {name for name, _, _ in NODES}
     for value in values:
         node, _, parameter = value.partition(":")
         if node not in names or ":=" not in parameter:
             raise argparse.ArgumentTypeError(f"--param wants NODE:NAME:=VALUE with NODE one of {sorted(names)}")
+        name = parameter.partition(":=")[0]
+        known = node_parameters(node)
+        if name not in known:
+            raise argparse.ArgumentTypeError(f"--param {value}: {node} has no parameter {name!r}; "
+                                             f"its parameters: {', '.join(sorted(known))}")  # fmt: skip
         overrides.setdefault(node, []).append(parameter)
     return overrides
 
@@ -225,6 +240,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+WALK_ONLY_OPTIONS = ("intensity", "gait", "duration", "change_after", "new_intensity", "new_duration", "stand_after",
+                     "timeout")  # fmt: skip
+
+
+def without_walk_problem(args: argparse.Namespace) -> str | None:
+    """Without ``--walk``: an option that only a ``--walk`` scenario uses (it would be
+    ignored), else None."""
+    given = [name for name in WALK_ONLY_OPTIONS if getattr(args, name, None) is not None]
+    if getattr(args, "no_figures", False):
+        given.append("no_figures")
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        return f"{flags}: only a --walk scenario uses {'it' if len(given) == 1 else 'them'}"
+    return None
+
+
 def scenario_problem(args: argparse.Namespace) -> str | None:
     """What is wrong with the ``--walk`` scenario's options (in their own terms), else None:
     the planner would reject it, or a change or stand would never be sent."""
@@ -262,7 +293,9 @@ def run(args: argparse.Namespace, out=None) -> int:
     except argparse.ArgumentTypeError as error:
         print(f"hp launch: {error}", file=sys.stderr)
         return 2
-    problem = scenario_problem(args) if args.walk is not None else None
+    problem = scenario_problem(args) if args.walk is not None else without_walk_problem(args)
+    if problem is None and args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        problem = "--gui opens pybullet's window, which needs a display: DISPLAY is not set"
     if problem is not None:
         print(f"hp launch: {problem}", file=sys.stderr)
         return 2

@@ -66,7 +66,8 @@ def walk_in_process(
     support = load_model("support_stretching") if use_learned and learned_support else None
     core = ExecutorCore(model, PrimitiveLibrary.load(model=model), learned, sim.time_step,
                         feedback_delay=FEEDBACK_DELAY_S, step_adjustment=step_adjustment,
-                        learned_set_down=learned_set_down, support_model=support)  # fmt: skip
+                        learned_set_down=learned_set_down, support_model=support,
+                        fall_pelvis_height_m=sim.config.fall_pelvis_height)  # fmt: skip
     try:
         return _run(
             sim,

@@ -118,6 +118,43 @@ def test_a_stretching_foot_that_never_lands_is_aborted_not_finished(monkeypatch)
     assert not core.runs
 
 
+def test_a_bending_of_a_foot_that_carries_half_the_weight_is_aborted_not_started():
+    """Standing on both feet, a leg bending would lift a foot that carries half the robot
+    (an outside user's first command dropped the robot this way): it is aborted when due,
+    naming the load and the transfer to send first, and the robot stands on."""
+    bending = {"id": "b", "primitive": "leg_bending", "side": "left", "intensity": 0.6, "duration": 0.5}
+    fell, state, statuses, _ = run({300: bending}, 1.5)
+    assert not fell
+    ours = [s for s in statuses if s["id"] == "b"]
+    assert [s["status"] for s in ours] == ["accepted", "aborted"], ours
+    assert "the left foot carries 5" in ours[1]["reason"] and "(weight_transfer, side right)" in ours[1]["reason"]
+    assert min(state.foot_loads) > 100.0, "both feet still carry the robot"
+
+
+def test_a_fall_is_reported_and_aborts_every_primitive(robot_model):
+    with HumanoidSim(SimConfig.from_yaml(), robot_model) as sim:
+        core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), [], sim.time_step)
+        try:
+            state = sim.reset(robot_model.standing_posture())
+            later = {"v": 1, "id": "t", "primitive": "weight_transfer", "side": "right", "intensity": 0.5,
+                     "duration": 2.0, "start": 5.0}  # fmt: skip
+            core.submit(protocol.parse_primitive_command(json.dumps(later)))
+            core.step(state)
+            down = dataclasses.replace(state, base_position=state.base_position * [1.0, 1.0, 0.3])
+            core.step(down)
+            core.step(down)
+            statuses = [json.loads(text) for text in core.take_statuses()]
+            fallen = [s for s in statuses if s["status"] == "fallen"]
+            assert len(fallen) == 1 and fallen[0]["id"] is None and fallen[0]["pelvis_height_m"] < 0.3, statuses
+            assert {"id": "t", "status": "aborted", "reason": "the robot fell"}.items() <= statuses[-1].items()
+            assert not core.runs
+            core.step(state)  # up again (as after a reset): another fall is reported again
+            core.step(down)
+            assert [json.loads(text)["status"] for text in core.take_statuses()] == ["fallen"]
+        finally:
+            core.close()
+
+
 def test_without_the_reflex_the_robot_falls_from_one_foot():
     fell, _, _, _ = run(one_leg("right"), 5.0, balance=False)
     assert fell

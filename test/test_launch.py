@@ -127,9 +127,40 @@ def test_an_output_that_cannot_be_written_fails_clearly_and_stops_the_nodes(tmp_
     assert not any("Traceback" in line for line in own), "the launcher says why, without a traceback of its own"
 
 
-def test_bad_launcher_options_are_refused():
-    result = subprocess.run([*LAUNCH, "--param", "nonode:x:=1"], capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2 and "NODE:NAME:=VALUE" in result.stderr
+@pytest.mark.parametrize(
+    "options, message, environment",
+    [
+        (["--param", "nonode:x:=1"], "NODE:NAME:=VALUE", {}),
+        (["--param", "planner:bogus_param:=1"], "planner has no parameter 'bogus_param'; its parameters: first", {}),
+        (["--change-after", "3", "--no-figures"], "--change-after, --no-figures: only a --walk scenario uses them", {}),
+        (["--gui"], "--gui opens pybullet's window, which needs a display: DISPLAY is not set",
+         {"DISPLAY": "", "WAYLAND_DISPLAY": ""}),
+    ],
+)  # fmt: skip
+def test_bad_launcher_options_are_refused_before_anything_starts(options, message, environment):
+    """Each refused with a message naming it, not ignored (a misspelled parameter, an
+    option only a scenario reads) or left to fail in a node (no display)."""
+    env = {**os.environ, **environment}
+    result = subprocess.run([*LAUNCH, *options], capture_output=True, text=True, timeout=60, env=env)
+    assert result.returncode == 2 and message in result.stderr, result.stderr
+    assert not result.stdout, "no node was started"
+
+
+def test_every_parameter_a_node_declares_is_in_its_yaml_file():
+    """The launcher checks --param names against the nodes' YAML files: they must list
+    every parameter the nodes declare."""
+    import re
+    from pathlib import Path
+
+    from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES
+
+    nodes = Path(launch.__file__).parent / "nodes"
+    for name, module, _ in launch.NODES:
+        source = (nodes / f"{module.rsplit('.', 1)[1]}.py").read_text()
+        declared = set(re.findall(r'_parameter\((?:self, )?"(\w+)"', source))
+        if name == "primitive_executor":
+            declared |= {f"{primitive}_model" for primitive in LEARNED_PRIMITIVES}  # declared in a loop
+        assert declared and declared <= launch.node_parameters(name), (name, declared - launch.node_parameters(name))
 
 
 @pytest.mark.parametrize(

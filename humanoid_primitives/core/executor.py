@@ -15,7 +15,11 @@ Torque laws:
   towards a posture whose legs come from inverse kinematics. The walk primitives set its
   targets (:class:`WalkReflex`): ``weight_transfer`` moves the centre of mass over a foot,
   ``leg_bending`` lifts the other foot (single support), ``leg_stretching`` places it
-  ahead and ends at **touchdown** (the foot carrying more than 30 N); if the foot has not
+  ahead and ends at **touchdown** (the foot carrying more than 30 N). A bending or a
+  stretching that would lift a foot still carrying more than
+  :data:`MAX_LIFTED_LOAD_SHARE` of the load (no weight transfer before it, and no dynamic
+  step to ride on) is ``aborted`` when it is due, naming the load: lifting it would drop
+  the robot. If the foot has not
   landed after three times its duration it is ``aborted`` (the foot goes straight down,
   the centre of mass is held, and the planner stops the walk). A weight transfer ends
   only once the **capture point** (:meth:`ContactForceBalance.capture_point`) is within
@@ -79,6 +83,11 @@ Whenever the set of feet carrying load changes (a foot with more than
 :data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
 planner times touchdown by it without subscribing to the 1 kHz contact stream.
 
+When the pelvis comes down below ``fall_pelvis_height_m`` (the simulator's fall height) a
+``fallen`` status (``"id": null``, with the pelvis's height) says the robot fell, and
+every primitive running or scheduled is ``aborted`` ("the robot fell"); new commands are
+taken as before (a reset of the simulation stands the robot up again).
+
 Statuses are JSON texts (:func:`protocol.status_message`) collected in :attr:`outbox`.
 """
 
@@ -112,7 +121,7 @@ from humanoid_primitives.core.primitives import (
     speed_from_duration,
 )
 from humanoid_primitives.core.robot_model import SIDES, RobotModel
-from humanoid_primitives.core.simulator import SimState
+from humanoid_primitives.core.simulator import SimConfig, SimState
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 
 # a weight transfer whose path was slowed down (started, or the accepted of an update):
@@ -131,6 +140,10 @@ SUPPORT_DURATION_S = 1.0
 SETTLED_TASK_SPEED = 0.02  # m/s (the ankle), rad/s (the trunk): a learned primitive has arrived
 LEARNED_TIMEOUT_FACTOR = 3.0
 CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
+# A bending or stretching due on the ground may lift a foot carrying at most this share of the load on the feet
+# (the static gait's bendings start at 7-17 %; standing on both feet each carries about half)
+MAX_LIFTED_LOAD_SHARE = 0.35
+LIFTING_PRIMITIVES = ("leg_bending", "leg_stretching")
 STATIC_WALK_PRIMITIVES = ("weight_transfer", "leg_bending", "leg_stretching")  # the quasi-static walk's
 WALK_PRIMITIVES = (*STATIC_WALK_PRIMITIVES, "dynamic_step")  # the walk reflex's targets on the ground
 MAX_START_AHEAD_S = 600.0
@@ -307,6 +320,7 @@ class ExecutorCore:
         step_adjustment: bool = True,
         learned_set_down: bool = False,
         support_model: SvrModel | None = None,
+        fall_pelvis_height_m: float = SimConfig.fall_pelvis_height,
     ) -> None:
         if not (isinstance(hold_refresh_ticks, int) and hold_refresh_ticks >= 1):
             raise ValueError(f"hold_refresh_ticks must be a positive integer, got {hold_refresh_ticks!r}")
@@ -318,6 +332,8 @@ class ExecutorCore:
         self.feedback_delay = feedback_delay
         self.step_adjustment = bool(step_adjustment)
         self.learned_set_down = bool(learned_set_down)
+        self.fall_pelvis_height_m = float(fall_pelvis_height_m)
+        self.fallen = False  # the pelvis came down below the fall height (until a reset or it is up again)
         if support_model is not None and support_model.meta.get("primitive") != "support_stretching":
             raise ValueError(f"the support model is one of {support_model.meta.get('primitive')!r}")
         self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
@@ -528,7 +544,7 @@ class ExecutorCore:
     def _accept(self, runs: list[_Run], now: float) -> list[str]:
         for run in runs:
             self.runs[run.command.id] = run
-        return [protocol.status_message("accepted", r.command.id, now, start=r.start) for r in runs]
+        return [protocol.status_message("accepted", r.command.id, now, start=round(r.start, 6)) for r in runs]
 
     def _update(self, command: protocol.UpdateCommand, now: float) -> None:
         run = self._running(command.id)
@@ -601,9 +617,10 @@ class ExecutorCore:
         for run in list(self.runs.values()):  # a dynamic step ends before the next one starts
             if run.started and run.command.primitive == "dynamic_step" and self.walk is not None and t >= run.end:
                 self._end_dynamic_step(run)
+        self._check_fall(state)
         for run in list(self.runs.values()):
             if run.command.id in self.runs and not run.started and run.start <= t + 1e-9:
-                if self._dynamic_step_blocked(run):
+                if self._dynamic_step_blocked(run) or self._lifts_a_loaded_foot(run, state):
                     continue
                 run.started = True
                 if run.learned:
@@ -849,6 +866,37 @@ class ExecutorCore:
         run.started = True  # it was due: ending it halts the walk
         self._end(run, "aborted", reason=f"the {swing[0]} foot had not landed when this step was due")
         return True
+
+    def _lifts_a_loaded_foot(self, run: _Run, state: SimState) -> bool:
+        """A leg bending or stretching due on the ground, with no dynamic step to ride on,
+        whose foot still carries more than :data:`MAX_LIFTED_LOAD_SHARE` of the load on the
+        feet (the weight was not transferred to the other foot first): lifting it would
+        drop the robot, so it is aborted instead of started."""
+        if self.walk is None or run.command.primitive not in LIFTING_PRIMITIVES or self._dynamic_steps():
+            return False
+        loads = dict(zip(SIDES, state.foot_loads))
+        total = sum(loads.values())
+        share = loads[run.command.side] / total if total > 0.0 else 0.0
+        if share <= MAX_LIFTED_LOAD_SHARE:
+            return False
+        other = SIDES[1 - SIDES.index(run.command.side)]
+        self._end(run, "aborted", reason=f"the {run.command.side} foot carries {share:.0%} of the load, more than "
+                                         f"{MAX_LIFTED_LOAD_SHARE:.0%}: transfer the weight to the {other} foot first "
+                                         f"(weight_transfer, side {other})")  # fmt: skip
+        return True
+
+    def _check_fall(self, state: SimState) -> None:
+        """The robot fell (its pelvis below the fall height): ``fallen``, once, and every
+        primitive aborted; up again (a reset), it may fall again."""
+        height = float(state.base_position[2])
+        if self.fixed_base or height >= self.fall_pelvis_height_m:
+            self.fallen = False
+            return
+        if self.fallen:
+            return
+        self.fallen = True
+        self.outbox.append(protocol.status_message("fallen", None, state.time_s, pelvis_height_m=round(height, 4)))
+        self._end_all("the robot fell")
 
     def _riding(self, run: _Run) -> bool:
         """A learned leg bending in the dynamic gait drives its leg while a dynamic step of

@@ -30,7 +30,9 @@ rejected, and so is one further ahead than the executor schedules: 600 s, a dyna
 
 Executor events that belong to no command have ``"id": null`` (``stale_state``,
 ``state_resumed``, ``reset``: the simulation went back in time, every primitive was
-aborted and the executor holds the new posture); ``contact`` (with ``feet``, the feet now
+aborted and the executor holds the new posture; ``fallen``, with ``pelvis_height_m``: the
+pelvis came down below the simulator's fall height, and every primitive was aborted,
+"the robot fell"); ``contact`` (with ``feet``, the feet now
 carrying load) whenever that set changes; ``fallback`` reports a learned primitive whose
 input left its training domain (the executor then drives those joints by its documented
 fallback: with the pelvis held the hold law towards the intensity's target posture, on
@@ -86,7 +88,7 @@ ID_PATTERN = re.compile(r"[A-Za-z0-9_.:\-]{1,64}")
 
 STATUSES = (
     "accepted", "rejected", "started", "finished", "aborted", "fallback", "contact", "stale_state", "state_resumed",
-    "reset",
+    "reset", "fallen",
 )  # fmt: skip
 WALK_STATUSES = ("accepted", "rejected", "started", "step", "finished", "stopped", "aborted")
 
@@ -243,11 +245,12 @@ class _Fields:
         return ProtocolError(self.prefix + name, reason, self.id)
 
     def identifier(self, name: str = "id") -> str:
-        value = self.document.get(name)
-        if value is None:
+        if name not in self.document:
             raise self.error(name, "missing")
+        value = self.document[name]
         if not isinstance(value, str) or not ID_PATTERN.fullmatch(value):
-            raise self.error(name, "must be 1-64 characters of letters, digits and _ . : -")
+            got = json.dumps(value)[:40]
+            raise self.error(name, f"must be 1-64 characters of letters, digits and _ . : -, got {got}")
         return value
 
     def number(self, name: str, low: float, high: float, default=None, low_open: bool = False) -> float | None:

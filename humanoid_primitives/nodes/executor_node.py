@@ -38,6 +38,7 @@ from humanoid_primitives.core.executor import ExecutorCore
 from humanoid_primitives.core.loop import LoopTimer
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel
+from humanoid_primitives.core.simulator import SimConfig
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, load_learned, load_model
 from humanoid_primitives.nodes import messages
 from humanoid_primitives.nodes.common import (
@@ -80,8 +81,9 @@ class ExecutorNode(Node):
         learned = load_learned(model_paths) if use_learned else []
         support = load_model("support_stretching", support_path) if use_learned and learned_support else None
         library = PrimitiveLibrary.load(model=model)
+        fall_height = SimConfig.from_yaml().fall_pelvis_height  # the package's simulator config, as the simulator's
         self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay, step_adjustment,
-                                 learned_set_down, support)  # fmt: skip
+                                 learned_set_down, support, fall_height)  # fmt: skip
         self.sync = messages.LatestBaseSynchronizer(model.joint_names)
         self._joint_names = list(model.joint_names)
 
