@@ -14,7 +14,7 @@ primitive_executor:
     hold_refresh_ticks: 10        # ticks between refreshes of the static-equilibrium torque
     step_adjustment: true         # the dynamic walk moves a flying foot's foothold to catch a push (false: as planned)
     learned_set_down: false       # true: the learned leg stretching sets each dynamic step of 0.2 m or more down
-    learned_support: false        # true: the learned support-leg stretching drives the static gait's single support leg
+    learned_support: true         # the learned support-leg stretching drives the static gait's single support leg (false: the reflex)
     support_stretching_model: ""  # empty: the package's models/support_stretching (read with learned_support)
     diagnostics_period: 1.0       # s between /executor_diagnostics messages; 0 disables
     urdf_path: ""                 # empty: the package's urdf/humanoid.urdf

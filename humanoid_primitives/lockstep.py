@@ -51,7 +51,7 @@ def walk_in_process(
     learned_swing: bool = False,
     step_adjustment: bool = True,
     learned_set_down: bool = False,
-    learned_support: bool = False,
+    learned_support: bool = True,
     sample_every: int = 0,
     on_tick: Callable[[SimState, WalkRecord], list[dict]] | None = None,
 ) -> LockstepRun:

@@ -16,8 +16,9 @@ A chain has a few joints and a *task point* whose motion a primitive's intensity
   foot, which carries the whole body: single support); the task point is the hip, ``[x,
   z, pitch]``: the hip joint centre forward of and above the ankle (m) and the pelvis's
   pitch (rad), inputs ``[I, S, v_hip_x, v_hip_z, pitch rate, q (3), q̇ (3)]``. Trained and
-  evaluated with its foot held; in the walk only as the executor's ``support_model`` (the
-  static gait's single support; otherwise the balance reflex places the support legs).
+  evaluated with its foot held; in the walk as the executor's ``support_model`` (the
+  static gait's single support, on by default; otherwise the balance reflex places the
+  support legs).
 
 The data are generated with the pelvis (or the support foot) held still, so its frame is
 an inertial one there. A chain's ``training_frame(q, dq, state)`` gives the joint vectors as

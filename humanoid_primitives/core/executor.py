@@ -71,8 +71,8 @@ Torque laws:
   learned bending and a learned stretching make the paper's swing. On the ground a leg
   (and the trunk) has at most one learned primitive scheduled at a time.
 
-With a **learned support leg** (``support_model``, off by default: the executor node's
-``learned_support``), the static gait's single support leg is driven by the learned
+With a **learned support leg** (``support_model``: the executor node's ``learned_support``,
+on by default), the static gait's single support leg is driven by the learned
 support-leg stretching (trained with its foot held) on its ankle pitch, knee and hip
 pitch, limited to what the foot carries (the ankle's torque to a pressure inside the
 sole), the reflex keeping its roll and yaw, the swing leg and the trunk; on ticks outside
