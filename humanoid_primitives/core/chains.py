@@ -48,7 +48,7 @@ import numpy as np
 
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
 from humanoid_primitives.core.primitives import PrimitiveLibrary
-from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.robot_model import RobotModel, other_side
 from humanoid_primitives.core.simulator import GRAVITY_MPS2
 from humanoid_primitives.core.svr_model import TRAINED_PRIMITIVES
 
@@ -299,7 +299,7 @@ class SupportLeg(HeldChain):
         rooted = model.rooted_at(foot) if dynamics is None else dynamics.model
         lean = posture is None
         if lean:
-            other = SIDES[1 - SIDES.index(side)]
+            other = other_side(side)
             posture = model.standing_posture()
             for joint, angle in LIFTED_LEG.items():
                 posture[model.joint_index[f"{other}_{joint}"]] = angle

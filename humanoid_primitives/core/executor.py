@@ -120,7 +120,7 @@ from humanoid_primitives.core.primitives import (
     duration_from_speed,
     speed_from_duration,
 )
-from humanoid_primitives.core.robot_model import SIDES, RobotModel
+from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
 from humanoid_primitives.core.simulator import SimConfig, SimState
 from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES, SvrModel
 
@@ -879,7 +879,7 @@ class ExecutorCore:
         share = loads[run.command.side] / total if total > 0.0 else 0.0
         if share <= MAX_LIFTED_LOAD_SHARE:
             return False
-        other = SIDES[1 - SIDES.index(run.command.side)]
+        other = other_side(run.command.side)
         self._end(run, "aborted", reason=f"the {run.command.side} foot carries {share:.0%} of the load, more than "
                                          f"{MAX_LIFTED_LOAD_SHARE:.0%}: transfer the weight to the {other} foot first "
                                          f"(weight_transfer, side {other})")  # fmt: skip
