@@ -224,6 +224,9 @@ def test_the_planner_aborts_on_a_rejected_primitive_and_refuses_a_second_walk():
     out = planner.command('{"v": 1, "op": "walk", "gait": "static"}', 0.0)
     second = statuses(planner.command('{"v": 1, "op": "walk", "gait": "static"}', 0.1), "walk")
     assert second[0]["status"] == "rejected" and second[0]["field"] == "op"
+    assert second[0]["reason"] == "walk walk1 is in progress: set, stop or stand"
+    again = statuses(planner.command('{"v": 1, "op": "walk", "id": "walk1"}', 0.1), "walk")[0]
+    assert again["id"] == "walk1" and "sent again with its id, is refused; the walk goes on" in again["reason"]
     identifier = statuses(out, "primitive")[0]["id"]
     out = planner.on_status({"id": identifier, "status": "rejected", "field": "x", "reason": "y"}, 0.2)
     assert statuses(out, "walk")[-1]["status"] == "aborted"

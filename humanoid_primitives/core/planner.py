@@ -160,10 +160,12 @@ class WalkPlanner:
 
     def _command(self, command: protocol.WalkCommand, now: float) -> list[tuple[str, str]]:
         if command.op == "walk":
-            if self.walking:
+            if self.walking:  # (the same id again: this command is refused, not the walk of that id)
+                again = " (this command, sent again with its id, is refused; the walk goes on)"
                 raise protocol.ProtocolError(
-                    "op", f"walk {self.walk_id} is in progress: set, stop or stand", command.id
-                )
+                    "op", f"walk {self.walk_id} is in progress{again if command.id == self.walk_id else ''}: "
+                    "set, stop or stand", command.id,
+                )  # fmt: skip
             self._walks += 1
             self.walk_id = command.id or f"walk{self._walks}"
             self.steps_planned = command.steps
