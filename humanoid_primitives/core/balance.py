@@ -42,7 +42,7 @@ from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import GRAVITY_MPS2, RigidBodyDynamics, rotation_matrix, skew
 from humanoid_primitives.core.leg import LegKinematics
 from humanoid_primitives.core.lipm import Footstep, LipmPattern, next_foothold
-from humanoid_primitives.core.primitives import s_profile
+from humanoid_primitives.core.primitives import dynamic_single_support_s, s_profile
 from humanoid_primitives.core.robot_model import SIDES, RobotModel, other_side
 from humanoid_primitives.core.simulator import SimState
 
@@ -364,13 +364,6 @@ INWARD_MARGIN_M = 0.015  # a weight transfer stops this far inside the support f
 # over sideways), 0.95 s at 0.01 m.
 TRANSFER_PRESSURE_MARGIN_M = 0.0
 DYNAMIC_STEP_LENGTH_PER_INTENSITY_M = 0.35  # dynamic_step: the foot lands this far ahead of the support foot at I = 1
-# A dynamic step's single support: the half-step less 0.3 s, kept within these (s); its
-# double support the rest, at least DYNAMIC_MIN_DOUBLE_SUPPORT_S. Longer single supports
-# asked for more horizontal force than the contact forces give (the body ran ahead, the foot
-# landed short: 0.8 s at 1.0 s half-steps landed 6 cm shorter than 0.7 s); a fixed 0.7 s fell
-# at 1.1 and 2.0 s half-steps, 0.65 s (0.85 s half-steps) fell.
-DYNAMIC_SINGLE_SUPPORT_S = (0.7, 0.8)
-DYNAMIC_MIN_DOUBLE_SUPPORT_S = 0.2
 DYNAMIC_SWING_LIFT_M = 0.04  # a dynamic step's swing foot at mid-swing
 # The set-down's forward motion ends at this share of it (interpolated over the single
 # support, s): with the whole set-down, single supports of 0.8 s (half-steps of 1.1 s and
@@ -399,13 +392,6 @@ CROUCH_KNEE_FLEXION_RAD = 0.7
 SUPPORT_LOAD_N = 30.0  # N: a foot with more normal force carries the robot (a stretching swing foot: has landed)
 DESCENT_MPS = 0.05  # a swing foot still in the air after stretching keeps going down at this speed
 OVERDUE_S = 0.1  # a dynamic step's foot still in the air this long after its touchdown time has missed its foothold
-
-
-def dynamic_single_support_s(duration: float) -> float:
-    """s: the single support of a dynamic step of ``duration`` s (see
-    :data:`DYNAMIC_SINGLE_SUPPORT_S`)."""
-    low, high = DYNAMIC_SINGLE_SUPPORT_S
-    return min(max(duration - 0.3, low), high, duration - DYNAMIC_MIN_DOUBLE_SUPPORT_S)
 
 
 @dataclass(frozen=True)

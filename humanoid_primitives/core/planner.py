@@ -73,8 +73,7 @@ from __future__ import annotations
 import json
 
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.balance import dynamic_single_support_s
-from humanoid_primitives.core.primitives import Activation
+from humanoid_primitives.core.primitives import Activation, dynamic_single_support_s
 from humanoid_primitives.core.robot_model import SIDES, other_side
 
 DOUBLE_SUPPORT_SHARE = 0.6

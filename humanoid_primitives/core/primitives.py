@@ -38,6 +38,22 @@ FASTEST_DURATION_S = 0.184  # S = 1
 MIN_RETARGET_TIME_S = 0.05  # a retarget never asks to finish in less than this
 
 
+# A dynamic step's single support: the half-step less 0.3 s, kept within these (s); its
+# double support the rest, at least DYNAMIC_MIN_DOUBLE_SUPPORT_S. Longer single supports
+# asked for more horizontal force than the contact forces give (the body ran ahead, the foot
+# landed short: 0.8 s at 1.0 s half-steps landed 6 cm shorter than 0.7 s); a fixed 0.7 s fell
+# at 1.1 and 2.0 s half-steps, 0.65 s (0.85 s half-steps) fell.
+DYNAMIC_SINGLE_SUPPORT_S = (0.7, 0.8)
+DYNAMIC_MIN_DOUBLE_SUPPORT_S = 0.2
+
+
+def dynamic_single_support_s(duration: float) -> float:
+    """s: the single support of a dynamic step of ``duration`` s (see
+    :data:`DYNAMIC_SINGLE_SUPPORT_S`)."""
+    low, high = DYNAMIC_SINGLE_SUPPORT_S
+    return min(max(duration - 0.3, low), high, duration - DYNAMIC_MIN_DOUBLE_SUPPORT_S)
+
+
 def duration_from_speed(speed: float) -> float:
     """Duration (s) of a primitive executed at speed S ∈ [0, 1] (see the module text)."""
     if not (isinstance(speed, int | float) and math.isfinite(speed) and 0.0 <= speed <= 1.0):
