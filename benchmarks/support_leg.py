@@ -4,7 +4,8 @@ foot held instead would say, and where the walk's torque goes (prints figures).
 The learned primitives' data come from inverse dynamics of the robot with the pelvis held
 and the foot in the air (the paper's eq. 3, no contact: ``learning/dataset.py``). A
 support leg carries the body instead. This walks each gait in lockstep in one process
-(``--steps`` half-steps, default parameters) and, every 20 ms of single support, compares
+(``--steps`` half-steps, default parameters but the learned support leg off: the reflex's
+support leg is what it measures) and, every 20 ms of single support, compares
 the torques applied to the support leg's learned joints (hip roll, hip pitch, knee) with
 the held-pelvis inverse dynamics of the same leg state (the torques the pipeline would
 have recorded for it; no acceleration term, which is small in stance), and with the
@@ -115,7 +116,9 @@ def support_torques(gait: str, steps: int) -> tuple[np.ndarray, np.ndarray, np.n
             return []
 
         try:
-            run = walk_in_process(sim, {"v": 1, "op": "walk", "steps": steps, "gait": gait}, on_tick=on_tick)
+            run = walk_in_process(
+                sim, {"v": 1, "op": "walk", "steps": steps, "gait": gait}, on_tick=on_tick, learned_support=False
+            )  # the reflex's support leg, as the figures are of it
         finally:
             for dynamics in (*legs.values(), *feet.values(), floating):
                 dynamics.close()

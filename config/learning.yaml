@@ -132,8 +132,8 @@ support_stretching:
     target_reference: [-0.35, 0.70, -0.35]
     hold: 0.05
     # Moving the whole body, fast starts ask for pressures outside the sole: movements whose
-    # pressure leaves the sole (less 1 cm) or whose torques pass the effort limits are
-    # rejected (about 8 in 9 of these). The paper's min_jerk line (gain 5, spread 0.05;
+    # pressure leaves the sole (less 1 cm) are rejected (about 8 in 9 of these; a torque past
+    # its effort limit would be saturated, as for every chain, but none reaches one). The paper's min_jerk line (gain 5, spread 0.05;
     # 60 movements) did worse in closed loop than the attractor: 4 of 16 trials fell about
     # the held foot and the rest ended 4-9 mm short (the attractor: 1 of 16, 0.5 mm).
     # rad/s: with 0.1 the model was in its domain on 12-14 % of the static walk's

@@ -16,6 +16,7 @@ primitive_executor:
     learned_set_down: false       # true: the learned leg stretching sets each dynamic step of 0.2 m or more down
     learned_support: true         # the learned support-leg stretching drives the static gait's single support leg (false: the reflex)
     support_stretching_model: ""  # empty: the package's models/support_stretching (read with learned_support)
+    fall_pelvis_height: 0.6       # m; the pelvis below it: fallen, every primitive aborted (keep it the simulator's)
     diagnostics_period: 1.0       # s between /executor_diagnostics messages; 0 disables
     urdf_path: ""                 # empty: the package's urdf/humanoid.urdf
     spin_executor: single_threaded  # or events (rclpy.experimental.EventsExecutor)

@@ -173,7 +173,8 @@ def node_parameters(node: str) -> set[str]:
 
 def parse_overrides(values: list[str]) -> dict[str, list[str]]:
     """``NODE:NAME:=VALUE`` options into {node: ["NAME:=VALUE"]}; a parameter the node does
-    not have is refused (rclpy would ignore it without a word)."""
+    not have is refused (rclpy would ignore it without a word), and so is one the launcher
+    sets from its own options (:data:`LAUNCHER_PARAMETERS`)."""
     overrides: dict[str, list[str]] = {}
     names = {name for name, _, _ in NODES}
     for value in values:
@@ -181,6 +182,8 @@ def parse_overrides(values: list[str]) -> dict[str, list[str]]:
         if node not in names or ":=" not in parameter:
             raise argparse.ArgumentTypeError(f"--param wants NODE:NAME:=VALUE with NODE one of {sorted(names)}")
         name = parameter.partition(":=")[0]
+        if name in LAUNCHER_PARAMETERS:
+            raise argparse.ArgumentTypeError(f"--param {value}: the launcher sets {name}: {LAUNCHER_PARAMETERS[name]}")
         known = node_parameters(node)
         if name not in known:
             raise argparse.ArgumentTypeError(f"--param {value}: {node} has no parameter {name!r}; "
@@ -241,7 +244,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 WALK_ONLY_OPTIONS = ("intensity", "gait", "duration", "change_after", "new_intensity", "new_duration", "stand_after",
-                     "timeout")  # fmt: skip
+                     "timeout", "report")  # fmt: skip
+# parameters the launcher sets from its own options: a --param for them is refused, naming the option
+LAUNCHER_PARAMETERS = {"spin_executor": "--spin-executor", "use_sim_time": "(always true for the executor and the "
+                       "planner)", "clock_mode": "--clock-mode", "gui": "--gui",
+                       "wait_for_first_command": "(always true: the simulator waits for the executor)"}  # fmt: skip
 
 
 def without_walk_problem(args: argparse.Namespace) -> str | None:
@@ -294,7 +301,7 @@ def run(args: argparse.Namespace, out=None) -> int:
         print(f"hp launch: {error}", file=sys.stderr)
         return 2
     problem = scenario_problem(args) if args.walk is not None else without_walk_problem(args)
-    if problem is None and args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    if problem is None and args.gui and not os.environ.get("DISPLAY"):  # pybullet's window is an X11 one
         problem = "--gui opens pybullet's window, which needs a display: DISPLAY is not set"
     if problem is not None:
         print(f"hp launch: {problem}", file=sys.stderr)

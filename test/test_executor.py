@@ -131,6 +131,23 @@ def test_a_bending_of_a_foot_that_carries_half_the_weight_is_aborted_not_started
     assert min(state.foot_loads) > 100.0, "both feet still carry the robot"
 
 
+def test_a_bending_before_any_foot_contact_is_known_is_aborted(robot_model):
+    """No load on either foot (no /foot_contacts yet): the lift's load is unknown, so the
+    bending does not start."""
+    with HumanoidSim(SimConfig.from_yaml(), robot_model) as sim:
+        core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), [], sim.time_step)
+        try:
+            state = sim.reset(robot_model.standing_posture())
+            unknown = dataclasses.replace(state, contact_forces=np.zeros_like(state.contact_forces))
+            bending = {"v": 1, "id": "b", "primitive": "leg_bending", "side": "left", "intensity": 0.5}
+            core.submit(protocol.parse_primitive_command(json.dumps(bending)))
+            core.step(unknown)
+            ended = [json.loads(text) for text in core.take_statuses() if '"aborted"' in text]
+            assert len(ended) == 1 and ended[0]["reason"].startswith("no foot carries load"), ended
+        finally:
+            core.close()
+
+
 def test_a_fall_is_reported_and_aborts_every_primitive(robot_model):
     with HumanoidSim(SimConfig.from_yaml(), robot_model) as sim:
         core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), [], sim.time_step)

@@ -133,8 +133,9 @@ def test_an_output_that_cannot_be_written_fails_clearly_and_stops_the_nodes(tmp_
         (["--param", "nonode:x:=1"], "NODE:NAME:=VALUE", {}),
         (["--param", "planner:bogus_param:=1"], "planner has no parameter 'bogus_param'; its parameters: first", {}),
         (["--change-after", "3", "--no-figures"], "--change-after, --no-figures: only a --walk scenario uses them", {}),
-        (["--gui"], "--gui opens pybullet's window, which needs a display: DISPLAY is not set",
-         {"DISPLAY": "", "WAYLAND_DISPLAY": ""}),
+        (["--gui"], "--gui opens pybullet's window, which needs a display: DISPLAY is not set", {"DISPLAY": ""}),
+        (["--param", "simulator:gui:=true"], "the launcher sets gui: --gui", {}),
+        (["--report", "r.json"], "--report: only a --walk scenario uses it", {}),
     ],
 )  # fmt: skip
 def test_bad_launcher_options_are_refused_before_anything_starts(options, message, environment):
@@ -152,14 +153,18 @@ def test_every_parameter_a_node_declares_is_in_its_yaml_file():
     import re
     from pathlib import Path
 
+    from humanoid_primitives.core.simulator import ContactParams
     from humanoid_primitives.core.svr_model import LEARNED_PRIMITIVES
 
     nodes = Path(launch.__file__).parent / "nodes"
+    looped = {  # declared in loops, by names made up there
+        "primitive_executor": {f"{primitive}_model" for primitive in LEARNED_PRIMITIVES},
+        "simulator": {f"contact_{name}" for name in vars(ContactParams())},
+    }
     for name, module, _ in launch.NODES:
         source = (nodes / f"{module.rsplit('.', 1)[1]}.py").read_text()
-        declared = set(re.findall(r'_parameter\((?:self, )?"(\w+)"', source))
-        if name == "primitive_executor":
-            declared |= {f"{primitive}_model" for primitive in LEARNED_PRIMITIVES}  # declared in a loop
+        declared = set(re.findall(r'_parameter\((?:self, )?"(\w+)"', source)) | looped.get(name, set())
+        declared.add("spin_executor")  # every node's, declared in nodes/common.py
         assert declared and declared <= launch.node_parameters(name), (name, declared - launch.node_parameters(name))
 
 

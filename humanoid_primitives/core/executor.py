@@ -83,7 +83,8 @@ Whenever the set of feet carrying load changes (a foot with more than
 :data:`SUPPORT_LOAD_N`), a ``contact`` status names the feet now on the ground: the
 planner times touchdown by it without subscribing to the 1 kHz contact stream.
 
-When the pelvis comes down below ``fall_pelvis_height_m`` (the simulator's fall height) a
+When the pelvis comes down below ``fall_pelvis_height_m`` (the simulator's fall height;
+a non-foot link on the ground, which the simulator also counts, is not seen here) a
 ``fallen`` status (``"id": null``, with the pelvis's height) says the robot fell, and
 every primitive running or scheduled is ``aborted`` ("the robot fell"); new commands are
 taken as before (a reset of the simulation stands the robot up again).
@@ -876,13 +877,16 @@ class ExecutorCore:
             return False
         loads = dict(zip(SIDES, state.foot_loads))
         total = sum(loads.values())
-        share = loads[run.command.side] / total if total > 0.0 else 0.0
-        if share <= MAX_LIFTED_LOAD_SHARE:
+        side, other = run.command.side, other_side(run.command.side)
+        if total <= 0.0:  # no contact data yet (or the robot in the air): the lift's load is unknown
+            reason = f"no foot carries load (no /foot_contacts yet?): the {other} foot must carry the robot first"
+        elif loads[side] / total > MAX_LIFTED_LOAD_SHARE:
+            reason = (f"the {side} foot carries {loads[side] / total:.0%} of the load, more than "
+                      f"{MAX_LIFTED_LOAD_SHARE:.0%}: transfer the weight to the {other} foot first "
+                      f"(weight_transfer, side {other})")  # fmt: skip
+        else:
             return False
-        other = other_side(run.command.side)
-        self._end(run, "aborted", reason=f"the {run.command.side} foot carries {share:.0%} of the load, more than "
-                                         f"{MAX_LIFTED_LOAD_SHARE:.0%}: transfer the weight to the {other} foot first "
-                                         f"(weight_transfer, side {other})")  # fmt: skip
+        self._end(run, "aborted", reason=reason)
         return True
 
     def _check_fall(self, state: SimState) -> None:
@@ -897,6 +901,8 @@ class ExecutorCore:
         self.fallen = True
         self.outbox.append(protocol.status_message("fallen", None, state.time_s, pelvis_height_m=round(height, 4)))
         self._end_all("the robot fell")
+        self._release_lean(state)
+        self._hand_back_set_down("the robot fell", state)
 
     def _riding(self, run: _Run) -> bool:
         """A learned leg bending in the dynamic gait drives its leg while a dynamic step of

@@ -174,8 +174,8 @@ def sample_start(chain, recipe: Recipe, rng: np.random.Generator) -> np.ndarray:
     """(n,) rad: a random starting posture of ``chain``'s joints within the recipe's
     ranges, drawn again until a movement may start there
     (:meth:`~humanoid_primitives.core.chains.HeldChain.can_start`: for a support leg its
-    pressure inside its sole and the pelvis near level; any posture of a swing leg or the
-    trunk)."""
+    pressure inside its sole and the pelvis near level; for every chain its torques at rest
+    within the effort limits)."""
     for _ in range(MAX_ATTEMPTS):
         q = np.array([rng.uniform(*recipe.start_ranges[joint]) for joint in chain.JOINTS])
         if chain.can_start(q):

@@ -81,7 +81,9 @@ class ExecutorNode(Node):
         learned = load_learned(model_paths) if use_learned else []
         support = load_model("support_stretching", support_path) if use_learned and learned_support else None
         library = PrimitiveLibrary.load(model=model)
-        fall_height = SimConfig.from_yaml().fall_pelvis_height  # the package's simulator config, as the simulator's
+        fall_height = typed_parameter(self, "fall_pelvis_height", SimConfig.fall_pelvis_height, float)
+        if not 0 <= fall_height < 2:
+            raise ValueError(f"parameter fall_pelvis_height must be in [0, 2) m, got {fall_height}")
         self.core = ExecutorCore(model, library, learned, time_step, fixed_base, refresh, delay, step_adjustment,
                                  learned_set_down, support, fall_height)  # fmt: skip
         self.sync = messages.LatestBaseSynchronizer(model.joint_names)
