@@ -165,10 +165,9 @@ class Launcher:
 
 
 def node_parameters(node: str) -> set[str]:
-    """The parameters ``node`` declares: those of its YAML file (which lists every one)
-    and ``use_sim_time``."""
+    """The parameters ``node`` declares: those of its YAML file, which lists every one."""
     document = yaml.safe_load(paths.config_path(f"{node}.yaml").read_text())
-    return {*document[node]["ros__parameters"], "use_sim_time"}
+    return set(document[node]["ros__parameters"])
 
 
 def parse_overrides(values: list[str]) -> dict[str, list[str]]:

@@ -31,7 +31,8 @@ rejected, and so is one further ahead than the executor schedules: 600 s, a dyna
 Executor events that belong to no command have ``"id": null`` (``stale_state``,
 ``state_resumed``, ``reset``: the simulation went back in time, every primitive was
 aborted and the executor holds the new posture; ``fallen``, with ``pelvis_height_m``: the
-pelvis came down below the simulator's fall height, and every primitive was aborted,
+pelvis came down below the executor's ``fall_pelvis_height`` (the simulator's fall
+height), and every primitive was aborted,
 "the robot fell"); ``contact`` (with ``feet``, the feet now
 carrying load) whenever that set changes; ``fallback`` reports a learned primitive whose
 input left its training domain (the executor then drives those joints by its documented
