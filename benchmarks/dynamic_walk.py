@@ -6,7 +6,7 @@ one row per walk beside the issue's goal (0.3 m/s) and the paper's pace (two hal
 in 2.3 s).
 
 Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...] [--gait static]
-       [--no-step-adjustment] [--learned-swing] [--learned-set-down] [--no-learned-support]
+       [--no-step-adjustment] [--learned-swing] [--learned-set-down] [--learned-support]
        [--figures DIR [--figure-steps 8]]
 (each walk as step intensity : half-step duration s; a dynamic step of intensity I lands
 I × 0.35 m ahead of the other foot, a static one I × 0.15 m; ``--figures`` also walks the first one
@@ -90,10 +90,10 @@ def main() -> None:
         help="the executor's learned_set_down on (the learned stretching swings the legs forward)",
     )
     parser.add_argument(
-        "--no-learned-support",
-        dest="learned_support",
-        action="store_false",
-        help="the executor's learned_support off (the reflex drives the static gait's single support leg too)",
+        "--learned-support",
+        action="store_true",
+        help="the executor's learned_support on (the learned support-leg stretching drives the static gait's single "
+        "support leg)",
     )
     args = parser.parse_args()
     args.walks = args.walks or list(DEFAULT_STATIC_WALKS if args.gait == "static" else DEFAULT_WALKS)
@@ -103,11 +103,11 @@ def main() -> None:
         results = pool.map(walk, [(args.steps, spec, args.gait, options) for spec in args.walks])
     adjustment = "on" if args.step_adjustment else "off"
     swing = (", learned swing" if args.learned_swing else "") + (", learned set-down" if args.learned_set_down else "")
-    swing += "" if args.learned_support else ", without the learned support leg"
+    swing += ", learned support leg" if args.learned_support else ""
     print(f"{args.gait} walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment}{swing} "
           f"(goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")  # fmt: skip
     print(f"{'I':>5} {'D s':>5} {'step m':>7} {'half-steps':>11} {'outcome':>9} {'distance m':>11} {'drift m':>8} "
-          f"{'speed m/s':>10} {'learned':>8} {'landed m':>9} {'wall s':>7}  reason")  # fmt: skip
+          f"{'speed m/s':>10} {'learned':>8} {'landed m':>9} {'jump Nm':>8} {'wall s':>7}  reason")  # fmt: skip
     for spec, run, wall in results:
         intensity, duration = spec.split(":")
         s = run.summary
@@ -117,7 +117,7 @@ def main() -> None:
         length = float(intensity) * STEP_M_PER_INTENSITY[args.gait]
         print(f"{intensity:>5} {duration:>5} {length:7.3f} {done:>11} {outcome:>9} {s['distance_m']:11.3f} "
               f"{s['lateral_drift_m']:8.3f} {s['speed_mps']:10.3f} {s['learned_torque_share']:8.3f} {landed:>9} "
-              f"{wall:7.1f}  "
+              f"{run.torque_step_p99_nm():8.1f} {wall:7.1f}  "
               f"{(s['reason'] or '')[:70]}")  # fmt: skip
     if args.learned_support and args.gait == "static":
         for spec, run, _ in results:
@@ -127,7 +127,8 @@ def main() -> None:
                   + ", ".join(f"{name} {count} ({count / total:.0%})" for name, count in ticks.items()))  # fmt: skip
     print("step m: asked, ahead of the other foot; landed m: mean between landings; speed: pelvis distance over "
           "the time from the walk command to the walk's end (the first step starts 1 s after the command), or to "
-          "the last 1 Hz sample before a fall")  # fmt: skip
+          "the last 1 Hz sample before a fall; jump Nm: the 99th percentile over ticks of the largest change of a "
+          "joint's torque from the tick before")  # fmt: skip
     if args.figures is not None:
         draw(args.figures, args.figure_steps, args.walks[0], args.gait, **options)
 

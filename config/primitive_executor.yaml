@@ -14,7 +14,8 @@ primitive_executor:
     hold_refresh_ticks: 10        # ticks between refreshes of the static-equilibrium torque
     step_adjustment: true         # the dynamic walk moves a flying foot's foothold to catch a push (false: as planned)
     learned_set_down: false       # true: the learned leg stretching sets each dynamic step of 0.2 m or more down
-    learned_support: true         # the learned support-leg stretching drives the static gait's single support leg (false: the reflex)
+    learned_support: false        # true: the learned support-leg stretching drives the static gait's single support leg
+                                  # (off: its torques chatter at 500 Hz in the walk, docs/primitives.md)
     support_stretching_model: ""  # empty: the package's models/support_stretching (read with learned_support)
     fall_pelvis_height: 0.6       # m; the pelvis below it: fallen, every primitive aborted (keep it the simulator's)
     diagnostics_period: 1.0       # s between /executor_diagnostics messages; 0 disables

@@ -34,11 +34,17 @@ class LockstepRun:
     """A walk in-process: ``summary`` as :func:`~humanoid_primitives.scenario.summarize`
     gives it, ``record`` the statuses behind it; with ``sample_every`` ticks, ``samples``
     holds t (k,) s, q (k, n_joints) rad, base_position (k, 3) m, base_orientation (k, 4)
-    xyzw from the reset on."""
+    xyzw from the reset on. ``torque_steps_nm`` (ticks - 1,) N·m: every tick, the largest
+    change of any joint's commanded torque from the tick before (chatter shows here)."""
 
     summary: dict
     record: WalkRecord
     samples: dict[str, np.ndarray] = field(default_factory=dict)
+    torque_steps_nm: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def torque_step_p99_nm(self) -> float:
+        """N·m: the 99th percentile of :attr:`torque_steps_nm` (0 for no ticks)."""
+        return float(np.percentile(self.torque_steps_nm, 99)) if len(self.torque_steps_nm) else 0.0
 
 
 def walk_in_process(
@@ -51,7 +57,7 @@ def walk_in_process(
     learned_swing: bool = False,
     step_adjustment: bool = True,
     learned_set_down: bool = False,
-    learned_support: bool = True,
+    learned_support: bool = False,
     sample_every: int = 0,
     on_tick: Callable[[SimState, WalkRecord], list[dict]] | None = None,
 ) -> LockstepRun:
@@ -87,6 +93,8 @@ def walk_in_process(
 def _run(sim, core, planner, walk, stand_s, timeout_s, after_s, sample_every, on_tick) -> LockstepRun:
     record = WalkRecord()
     samples: list[tuple] = []
+    torque_steps: list[float] = []
+    previous_torques = None
 
     def route(messages: list[tuple[str, str]], t: float) -> None:
         for kind, text in messages:
@@ -120,6 +128,9 @@ def _run(sim, core, planner, walk, stand_s, timeout_s, after_s, sample_every, on
         if t >= next_pelvis:
             record.pelvis.append((t, *(float(v) for v in state.base_position)))
             next_pelvis += PELVIS_PERIOD_S
+        if previous_torques is not None:
+            torque_steps.append(float(np.max(np.abs(torques - previous_torques))))
+        previous_torques = np.array(torques)  # (a copy: the executor may reuse its array)
         sim.step(torques)
         state = sim.read_state()
         ticks += 1
@@ -145,4 +156,5 @@ def _run(sim, core, planner, walk, stand_s, timeout_s, after_s, sample_every, on
         names = ("t", "q", "base_position", "base_orientation")
         recorded = {name: np.array(column) for name, column in zip(names, zip(*samples))}
     steps = walk.get("steps")
-    return LockstepRun(summarize(record, steps if isinstance(steps, int) else 0), record, recorded)
+    summary = summarize(record, steps if isinstance(steps, int) else 0)
+    return LockstepRun(summary, record, recorded, np.array(torque_steps))

@@ -340,13 +340,14 @@ def test_learned_set_down_is_a_parameter_off_by_default(ros_context):
             node.destroy_node()
 
 
-def test_learned_support_is_a_parameter_on_by_default_and_its_model_is_checked(ros_context):
-    """``learned_support`` (on by default) loads the learned support leg into the executor
-    core; a ``support_stretching_model`` that holds another primitive's model is refused."""
+def test_learned_support_is_a_parameter_off_by_default_and_its_model_is_checked(ros_context):
+    """``learned_support`` (off by default: its torques chatter in the walk) loads the
+    learned support leg into the executor core; a ``support_stretching_model`` that holds
+    another primitive's model is refused."""
     from humanoid_primitives import paths
     from humanoid_primitives.core.svr_model import ModelFileError
 
-    for chosen, expected in (({}, "support_stretching"), ({"learned_support": False}, None)):
+    for chosen, expected in (({}, None), ({"learned_support": True}, "support_stretching")):
         node = ExecutorNode(context=ros_context, parameter_overrides=overrides(**chosen))
         try:
             model = node.core.support_model

@@ -121,25 +121,43 @@ def test_a_change_of_step_mid_walk_is_followed():
     assert len(steps) == 6
 
 
-def test_the_learned_support_leg_carries_the_static_gaits_single_support():
+@pytest.fixture(scope="module")
+def static_walks() -> dict[bool, lockstep.LockstepRun]:
+    """The paper's two static half-steps without the learned support leg and with it."""
+    runs = {}
+    for learned_support in (False, True):
+        with HumanoidSim(SimConfig.from_yaml()) as sim:
+            walk = {"v": 1, "op": "walk", "steps": 2, "gait": "static"}
+            runs[learned_support] = walk_in_process(sim, walk, timeout_s=20.0, learned_support=learned_support)
+    return runs
+
+
+def test_the_learned_support_leg_carries_the_static_gaits_single_support(static_walks):
     """With ``learned_support`` the learned support-leg stretching drives the single
     support leg's ankle pitch, knee and hip pitch in the static gait (limited to what the
     foot carries; its fallback on ticks outside its domain: the reflex's): two half-steps
     as in the paper still walk, a larger share of the torque is learned than without it,
-    and every single-support tick is counted."""
-    walk = {"v": 1, "op": "walk", "steps": 2, "gait": "static"}
-    summaries = {}
-    for learned_support in (False, True):
-        with HumanoidSim(SimConfig.from_yaml()) as sim:
-            run = walk_in_process(sim, walk, timeout_s=20.0, learned_support=learned_support)
-        summaries[learned_support] = run.summary
+    and every single-support tick is counted. Without it (the default) no joint's torque
+    jumps by more than a few N·m from one tick to the next."""
+    for learned_support, run in static_walks.items():
         ticks = run.record.diagnostics["/executor_diagnostics"]["support_ticks"]
         assert (sum(ticks.values()) > 1000) is learned_support, ticks  # two single supports of about 1 s
-    for summary in summaries.values():
+        summary = run.summary
         assert summary["outcome"] == "finished" and not summary["fell"] and summary["steps_completed"] == 2, summary
-    without, with_support = (summaries[k]["torque_shares"] for k in (False, True))
+    without, with_support = (static_walks[k].summary["torque_shares"] for k in (False, True))
     assert with_support["learned"] > without["learned"], (without, with_support)
     assert with_support["fallback"] > without["fallback"], "some single-support ticks outside its domain"
+    assert static_walks[False].torque_step_p99_nm() < 10.0, "the reflex's and the swing models' torques are smooth"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known, the reason learned_support is off by default: in the walk the learned support leg's torques "
+    "chatter at 500 Hz (the model's own outputs swing by 100-250 N·m from tick to tick, and its ticks alternate "
+    "with the reflex's fallback); smoothed, the robot fell in its first half-step; docs/primitives.md",
+)
+def test_the_learned_support_legs_torques_are_smooth(static_walks):
+    assert static_walks[True].torque_step_p99_nm() < 10.0
 
 
 def _pushed_walk(force_n, at_s: float, step_adjustment: bool, learned_set_down: bool):

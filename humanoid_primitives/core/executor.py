@@ -48,11 +48,18 @@ Torque laws:
   a point in the pelvis frame; the walk's swing ends at touchdown); with
   ``learned_set_down`` the learned stretching swings each dynamic step of
   0.2 m or more forward from mid-swing (:meth:`ExecutorCore._learned_set_down`). When an
-  input is outside the training domain, that tick uses the documented **fallback**: with
+  input is outside the training domain, that tick counts as a **fallback** tick: with
   a held pelvis the hold law towards the chain's posture that defines the intensity's
   target, on the ground the balance reflex's own torques on those joints (status
   ``fallback`` once per primitive, and the share of fallback ticks in ``finished``; for a
-  learned set-down in its dynamic step's result, without a status). A learned primitive
+  learned set-down in its dynamic step's result, without a status). The model and its
+  fallback are blended: the model's share of the torques moves by 1/20 a tick
+  (:data:`MODEL_BLEND_S`, 20 ms from one to the other), up while the input is in its
+  domain, down outside, and on the ground it starts at 0 (from the reflex that drove the
+  joints), so that neither the start nor a run of ticks in and out of the domain makes
+  the torques jump (switched tick by tick, a learned bending's first
+  50 ms in the static walk swung its hip by 100-160 N·m a tick). The learned set-down
+  switches without a blend. A learned primitive
   finishes once its duration has passed and its task point is slower than 2 cm/s (the
   trunk: 0.02 rad/s), or after three times its duration; a leg's joints then hold where
   they are (with a held pelvis; on the ground the reflex's swing path takes the leg on).
@@ -72,11 +79,12 @@ Torque laws:
   (and the trunk) has at most one learned primitive scheduled at a time.
 
 With a **learned support leg** (``support_model``: the executor node's ``learned_support``,
-on by default), the static gait's single support leg is driven by the learned
-support-leg stretching (trained with its foot held) on its ankle pitch, knee and hip
-pitch, limited to what the foot carries (the ankle's torque to a pressure inside the
-sole), the reflex keeping its roll and yaw, the swing leg and the trunk; on ticks outside
-the model's training domain those joints keep the reflex's torques
+off by default: in the walk its torques chatter from tick to tick), the static gait's
+single support leg is driven by the learned support-leg stretching (trained with its
+foot held) on its ankle pitch, knee and hip pitch, limited to what the foot carries (the
+ankle's torque to a pressure inside the sole), the reflex keeping its roll and yaw, the
+swing leg and the trunk; on ticks outside the model's training domain those joints keep
+the reflex's torques
 (:meth:`ExecutorCore._learned_support`).
 
 Whenever the set of feet carrying load changes (a foot with more than
@@ -138,6 +146,10 @@ SET_DOWN_DRIVEN = ("hip_y", "knee")  # the model's joints it drives; its hip rol
 # static walk's single support ends (measured: 5.0-5.7 cm); its speed that of the walk's 1.0 s of single support
 SUPPORT_INTENSITY = 0.8
 SUPPORT_DURATION_S = 1.0
+# A learned primitive's model takes its joints over from the fallback (and gives them back) gradually, its share of
+# their torques moving by at most one time step's worth of this per tick: towards 1 while its input is in its training
+# domain, towards 0 outside (a per-tick switch between model and fallback torques chattered, 100-160 N·m a tick)
+MODEL_BLEND_S = 0.02
 SETTLED_TASK_SPEED = 0.02  # m/s (the ankle), rad/s (the trunk): a learned primitive has arrived
 LEARNED_TIMEOUT_FACTOR = 3.0
 CAPTURE_POINT_ARRIVAL_M = 0.03  # a weight transfer ends once its capture point is this close to its target
@@ -368,6 +380,8 @@ class ExecutorCore:
         self.outbox: list[str] = []
         self.now = 0.0
         self.ticks = 0
+        # a chain's (side; None: the trunk) learned model: the tick it last ran, its share before and after that tick
+        self._model_shares: dict[str | None, tuple[int, float, float]] = {}
         self.torque_sums = {"learned": 0.0, "fallback": 0.0, "reflex": 0.0, "hold": 0.0}
         # the learned support leg's ticks: its torques as they are, limited to what the foot carries, outside its domain
         self.support_ticks = {"learned": 0, "limited": 0, "outside": 0}
@@ -647,7 +661,7 @@ class ExecutorCore:
             self.outbox.append(protocol.status_message("contact", None, t, feet=list(support)))
         refresh = fresh or self.ticks % self.hold_refresh_ticks == 0 or support != self._hold_support
         self._hold_support = support
-        modelled: list[tuple[float, bool, bool]] = []  # the learned models' this tick: Σ|τ| N·m, in domain, a leg's
+        modelled: list[tuple[float, float, bool]] = []  # the models' this tick: Σ|τ| N·m, model's share, a leg's
         if self.walk is None:  # a held pelvis: gravity and PD
             if refresh:
                 self._hold_torque = self.dynamics.generalized_gravity(q)[6:]
@@ -668,9 +682,9 @@ class ExecutorCore:
                 self._hand_over(run, state)
                 continue
             if run.learned:
-                torques, fell_back = self._learned_torques(run, state, tau[run.joints])
+                torques, share = self._learned_torques(run, state, tau[run.joints])
                 tau[run.joints] = torques
-                modelled.append((float(np.abs(torques).sum()), not fell_back, run.command.side is not None))
+                modelled.append((float(np.abs(torques).sum()), share, run.command.side is not None))
             elif run.command.primitive == "dynamic_step" and self.walk is not None:
                 continue  # it ends before the starts
             elif t >= run.instance.activation.end and not self._awaits_completion(run, t):  # (kinematic)
@@ -685,13 +699,13 @@ class ExecutorCore:
                 self.hold_posture += run.instance.contribution(t)[0]
                 self._end(run, "finished", result=self._kinematic_result(run, state, q_ref))
         if held is not None:
-            torques, in_domain, _, _ = self._model_torques(
+            torques, share, *_ = self._model_torques(
                 held.primitive, None, held.intensity, held.speed, state, tau[held.joints]
             )
             tau[held.joints] = torques
-            modelled.append((float(np.abs(torques).sum()), in_domain, False))
-        learned_sum = sum(applied for applied, in_domain, _ in modelled if in_domain)
-        fallback_sum = sum(applied for applied, in_domain, _ in modelled if not in_domain)
+            modelled.append((float(np.abs(torques).sum()), share, False))
+        learned_sum = sum(applied * share for applied, share, _ in modelled)
+        fallback_sum = sum(applied * (1.0 - share) for applied, share, _ in modelled)
         learned_on_legs = sum(applied for applied, _, on_leg in modelled if on_leg)
         total = float(np.abs(tau).sum())
         reflex_sum = 0.0  # on the ground the legs' torques (those not learned) are the balance reflex's
@@ -706,10 +720,10 @@ class ExecutorCore:
 
     def _walk_torques(
         self, state: SimState, q_ref: np.ndarray, refresh: bool
-    ) -> tuple[np.ndarray, tuple[float, bool, bool] | None]:
+    ) -> tuple[np.ndarray, tuple[float, float, bool] | None]:
         """The balance reflex's torques (n_joints,) N·m on the floating base (``q_ref``
         holds every joint but the legs), with a learned set-down's on its leg; and while
-        one runs, its Σ|τ| N·m, in domain (False: the reflex's fallback), True (a leg's)."""
+        one runs, its Σ|τ| N·m, the model's share (1.0, or 0.0 on the reflex's fallback), True (a leg's)."""
         walk, t = self.walk, state.time_s
         landed = walk.touched_down(state)
         if landed is not None:
@@ -746,7 +760,7 @@ class ExecutorCore:
             return tau, None
         if set_down.torques is not None:
             tau[set_down.driven] = set_down.torques
-        return tau, (float(np.abs(tau[set_down.driven]).sum()), set_down.torques is not None, True)
+        return tau, (float(np.abs(tau[set_down.driven]).sum()), float(set_down.torques is not None), True)
 
     def _learned_set_down(self, state: SimState) -> _SetDownTick | None:
         """With ``learned_set_down``, a dynamic step's swing leg is swung forward by the
@@ -811,7 +825,7 @@ class ExecutorCore:
 
     def _learned_support(
         self, state: SimState, support: tuple[str, ...], tau: np.ndarray
-    ) -> tuple[float, bool, bool] | None:
+    ) -> tuple[float, float, bool] | None:
         """With ``support_model``, in the static gait's single support (a swing running, no
         dynamic step, one foot carrying load: ``support``, this tick's :meth:`_support`)
         the support leg's ankle pitch, knee and hip pitch get the learned support-leg
@@ -821,8 +835,8 @@ class ExecutorCore:
         ankle's torque to a pressure inside the sole); on ticks outside its training domain
         they keep the reflex's (the fallback). Ticks are counted in :attr:`support_ticks`.
         The reflex keeps the rest: the leg's roll and yaw, the swing leg, the trunk. Returns
-        (Σ|τ| N·m of those joints, in domain, True: a leg's), or None when it does not
-        drive the leg."""
+        (Σ|τ| N·m of those joints, the model's share: 1.0 in domain, else 0.0, True: a
+        leg's), or None when it does not drive the leg."""
         if not self._support_legs or self.walk is None or self.walk.swing is None:
             return None
         dynamic = any(run.started and run.command.primitive == "dynamic_step" for run in self.runs.values())
@@ -838,7 +852,7 @@ class ExecutorCore:
             self.support_ticks["limited" if np.any(carried != prediction.outputs) else "learned"] += 1
         else:
             self.support_ticks["outside"] += 1
-        return float(np.abs(tau[leg.indices]).sum()), prediction.in_domain, True
+        return float(np.abs(tau[leg.indices]).sum()), float(prediction.in_domain), True
 
     def _hand_back_set_down(self, reason: str, state: SimState) -> None:
         """The learned set-down running now ends before its time: the reflex sets the foot
@@ -1056,29 +1070,44 @@ class ExecutorCore:
 
     def _model_torques(
         self, primitive: str, side: str | None, intensity: float, speed: float, state: SimState, reflex: np.ndarray
-    ) -> tuple[np.ndarray, bool, str, np.ndarray]:
-        """(torques on the chain's joints, in_domain, reason, task-point velocity): the
-        model's, or outside its training domain the fallback: on the ground the walk
-        reflex's own (``reflex``), with a held pelvis the hold law towards the target."""
+    ) -> tuple[np.ndarray, float, bool, str, np.ndarray]:
+        """(torques on the chain's joints, the model's share of them, in_domain, reason,
+        task-point velocity): the model's torques blended with the fallback's, on the
+        ground the walk reflex's own (``reflex``), with a held pelvis the hold law towards
+        the target. The model's share moves by ``time_step /`` :data:`MODEL_BLEND_S` a
+        tick, up while the input is in its training domain, down outside. A model that did
+        not drive the chain on the tick before starts on the ground at 0, from the reflex
+        that drove it; with a held pelvis at 1 (the hold law before it held another posture,
+        so starting from its fallback would be no smoother). A stretching that takes the leg
+        from a bending, and a lean held after its inclination, go on from that model's share."""
         learned = self.learned[primitive]
         joints = learned.chains[side].indices
         q_chain, dq_chain = state.q[joints], state.dq[joints]
         torques, in_domain, reason, velocity = learned.evaluate(side, intensity, speed, q_chain, dq_chain, state)
-        if not in_domain:
+        last_tick, before, after = self._model_shares.get(side, (-2, 0.0, 0.0))
+        fresh = 0.0 if self.walk is not None else 1.0
+        start = {self.ticks: before, self.ticks - 1: after}.get(last_tick, fresh)  # (run twice this tick: once)
+        change = self.time_step / MODEL_BLEND_S
+        share = min(start + change, 1.0) if in_domain else max(start - change, 0.0)
+        self._model_shares[side] = (self.ticks, start, share)
+        if share < 1.0:
             if self.walk is not None:
-                torques = reflex
+                fallback = reflex
             else:
                 kp, kd = self.controller.gains(())
                 target = learned.target_joint_posture(side, intensity)
-                torques = self._hold_torque[joints] + kp[joints] * (target - q_chain) - kd[joints] * dq_chain
-        return torques, in_domain, reason, velocity
+                fallback = self._hold_torque[joints] + kp[joints] * (target - q_chain) - kd[joints] * dq_chain
+            torques = share * torques + (1.0 - share) * fallback
+        return torques, share, in_domain, reason, velocity
 
-    def _learned_torques(self, run: _Run, state: SimState, reflex: np.ndarray) -> tuple[np.ndarray, bool]:
-        """The model's torques on ``run.joints``, or the fallback (:meth:`_model_torques`);
-        ends the run once it has arrived."""
+    def _learned_torques(self, run: _Run, state: SimState, reflex: np.ndarray) -> tuple[np.ndarray, float]:
+        """The torques on ``run.joints`` and the model's share of them (blended with the
+        fallback: :meth:`_model_torques`); ends the run once it has arrived."""
         side, joints, primitive = run.command.side, run.joints, run.command.primitive
         speed = speed_from_duration(run.duration)
-        torques, in_domain, reason, velocity = self._model_torques(primitive, side, run.intensity, speed, state, reflex)
+        torques, share, in_domain, reason, velocity = self._model_torques(
+            primitive, side, run.intensity, speed, state, reflex
+        )
         run.ticks += 1
         run.in_domain = in_domain
         if not in_domain:
@@ -1095,7 +1124,7 @@ class ExecutorCore:
                 self._held_lean = _LearnedHold(primitive, run.intensity, speed, joints)
                 extra["held_by_model"] = True
             self._end(run, "finished", result=self._learned_result(run, state, **extra))
-        return torques, not in_domain
+        return torques, share
 
     def _end(self, run: _Run, status: str, **fields) -> None:
         halted = (

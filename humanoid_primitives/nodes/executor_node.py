@@ -72,7 +72,7 @@ class ExecutorNode(Node):
             raise ValueError(f"parameter feedback_delay must be in [0, 0.05] s, got {delay}")
         step_adjustment = typed_parameter(self, "step_adjustment", True, bool)
         learned_set_down = typed_parameter(self, "learned_set_down", False, bool)
-        learned_support = typed_parameter(self, "learned_support", True, bool)
+        learned_support = typed_parameter(self, "learned_support", False, bool)
         support_path = typed_parameter(self, "support_stretching_model", "", str)
         diagnostics_period = typed_parameter(self, "diagnostics_period", 1.0, float)
         urdf_path = typed_parameter(self, "urdf_path", "", str)
