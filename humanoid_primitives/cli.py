@@ -137,11 +137,15 @@ def _train(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from humanoid_primitives import paths, plots
     from humanoid_primitives.core.robot_model import RobotModel
-    from humanoid_primitives.core.svr_model import SvrModel
+    from humanoid_primitives.core.svr_model import ModelFileError, SvrModel
     from humanoid_primitives.learning import evaluate
     from humanoid_primitives.learning.dataset import Recipe
 
-    model = SvrModel.load(args.model or paths.share_dir() / "models" / args.primitive)
+    try:
+        model = SvrModel.load(args.model or paths.share_dir() / "models" / args.primitive)
+    except ModelFileError as error:
+        print(f"hp evaluate: {error}", file=sys.stderr)
+        return 2
     if model.meta.get("robot_model_sha256") != RobotModel.load().sha256:
         print(
             "hp: the model was trained on another version of the robot's URDF; retrain it (make models)",
@@ -170,12 +174,14 @@ def _evaluate(args: argparse.Namespace) -> int:
         )
     stats = document["random"]
     if stats["n"]:
+        small = stats[f"max_error_{unit}"] < 0.001  # (all below 1 mm: in mm, not as 0.01 cm)
+
+        def error(name: str) -> str:
+            return evaluate.format_error(stats[f"{name}_error_{unit}"], unit, millimetres=small)
+
         print(
-            f"{stats['n']} random trials (seed {args.seed}): "
-            f"median {evaluate.format_error(stats[f'median_error_{unit}'], unit)}, "
-            f"p90 {evaluate.format_error(stats[f'p90_error_{unit}'], unit)}, "
-            f"max {evaluate.format_error(stats[f'max_error_{unit}'], unit)}, "
-            f"median t_prim {stats['median_t_prim_s']:.2f} s"
+            f"{stats['n']} random trials (seed {args.seed}): median {error('median')}, p90 {error('p90')}, "
+            f"max {error('max')}, median t_prim {stats['median_t_prim_s']:.2f} s"
         )
     if args.json:
         evaluate.write_json(args.json, document)
@@ -214,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation = sub.add_parser("evaluate", help="closed-loop evaluation of a learned primitive (paper Fig. 7)")
     evaluation.add_argument("primitive", choices=TRAINED_PRIMITIVES)
     evaluation.add_argument(
-        "--trials", type=int, default=20, help="random trials besides the paper's cases (default 20)"
+        "--trials", type=_count, default=20, help="random trials besides the paper's cases (default 20; 0: none)"
     )
     evaluation.add_argument("--seed", type=int, default=0, help="seed of the random trials (default 0)")
     evaluation.add_argument("--model", type=Path, help="model path without suffix (default: the shipped one)")

@@ -287,6 +287,8 @@ def scenario_problem(args: argparse.Namespace) -> str | None:
         return "--new-intensity and --new-duration need --change-after"
     if args.stand_after is not None and not 0 <= args.stand_after < args.walk:
         return f"--stand-after must be in [0, --walk), got {args.stand_after}"
+    if args.timeout is not None and not 0 < args.timeout < float("inf"):
+        return f"--timeout must be a positive number of seconds, got {args.timeout:g}"
     return None
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import struct
 import sys
 import time
 from dataclasses import dataclass, field
@@ -190,7 +191,8 @@ def _stamp(header) -> float:
 def read_recording(path: str | Path, joint_names: tuple[str, ...] | None = None) -> RecordedRun:
     """Decode a recording written by :class:`McapRecorder` (or any MCAP with those topics).
     Joint states are reordered into ``joint_names`` (default: those of the first message).
-    Raises ValueError when it holds no joint or base states."""
+    Raises ValueError when it is not an MCAP file or holds no joint or base states."""
+    from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -198,7 +200,11 @@ def read_recording(path: str | Path, joint_names: tuple[str, ...] | None = None)
     order = None
     topics = ["/joint_states", "/base_state", "/primitive_status", "/walk_status"]
     with open(path, "rb") as stream:
-        decoded = list(make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=topics))
+        try:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            decoded = list(reader.iter_decoded_messages(topics=topics))
+        except (McapError, struct.error, EOFError) as error:  # (a file too short for MCAP's magic: struct)
+            raise ValueError(f"{path}: not a readable MCAP recording ({type(error).__name__}: {error})") from None
     for _, channel, _, message in decoded:
         topic = channel.topic
         if topic == "/joint_states":

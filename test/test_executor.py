@@ -165,11 +165,41 @@ def test_a_fall_is_reported_and_aborts_every_primitive(robot_model):
             assert len(fallen) == 1 and fallen[0]["id"] is None and fallen[0]["pelvis_height_m"] < 0.3, statuses
             assert {"id": "t", "status": "aborted", "reason": "the robot fell"}.items() <= statuses[-1].items()
             assert not core.runs
-            core.step(state)  # up again (as after a reset): another fall is reported again
+            again = {"v": 1, "id": "t2", "primitive": "weight_transfer", "side": "right", "intensity": 0.5}
+            with pytest.raises(protocol.ProtocolError, match="the robot has fallen") as refused:
+                core.submit(protocol.parse_primitive_command(json.dumps(again)))
+            assert refused.value.field == "primitive" and refused.value.id == "t2"
+            schedule = {"v": 1, "op": "schedule", "commands": [{k: v for k, v in again.items() if k != "v"}]}
+            with pytest.raises(protocol.ProtocolError, match="/simulator/reset") as refused:
+                core.submit(protocol.parse_primitive_command(json.dumps(schedule)))
+            assert refused.value.field == "commands" and not core.runs
+            core.step(state)  # up again (as after a reset): commands are taken, another fall is reported again
+            core.submit(protocol.parse_primitive_command(json.dumps(again)))
+            assert "t2" in core.runs
+            core.take_statuses()
             core.step(down)
-            assert [json.loads(text)["status"] for text in core.take_statuses()] == ["fallen"]
+            assert [json.loads(text)["status"] for text in core.take_statuses()] == ["fallen", "aborted"]
         finally:
             core.close()
+
+
+def test_a_cancel_is_answered_too(robot_model):
+    """A cancel gets its ``accepted`` (``op`` cancel), then the primitive its ``aborted``; a
+    cancel of all with nothing running is answered all the same."""
+    core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), [], 0.001)
+    try:
+        later = {"v": 1, "id": "t", "primitive": "weight_transfer", "side": "right", "intensity": 0.5, "start": 5.0}
+        core.submit(protocol.parse_primitive_command(json.dumps(later)), 0.0)
+        core.take_statuses()
+        core.submit(protocol.parse_primitive_command('{"v": 1, "op": "cancel", "id": "t"}'), 0.1)
+        answered = [json.loads(text) for text in core.take_statuses()]
+        assert [(s["id"], s["status"], s.get("op")) for s in answered] == [("t", "accepted", "cancel"),
+                                                                          ("t", "aborted", None)]  # fmt: skip
+        core.submit(protocol.parse_primitive_command('{"v": 1, "op": "cancel", "all": true}'), 0.2)
+        (answer,) = map(json.loads, core.take_statuses())
+        assert answer["status"] == "accepted" and answer["id"] is None and answer["op"] == "cancel" and answer["all"]
+    finally:
+        core.close()
 
 
 def test_without_the_reflex_the_robot_falls_from_one_foot():

@@ -175,7 +175,7 @@ def test_every_parameter_a_node_declares_is_in_its_yaml_file():
         ("--walk 2 --change-after 1 --new-duration 2.0", "--new-duration must be in [0.9, 1.5]"),
         (
             "--walk 2 --gait static --duration 0.5",
-            "--duration must be in [2.5, 60] s per half-step for the static gait",
+            "--duration must be in [2.5, 15] s per half-step for the static gait",
         ),
         ("--walk 2 --change-after 2 --new-intensity 0.5", "--change-after must be in [0, --walk), got 2"),
         ("--walk 2 --change-after 1", "--change-after needs --new-intensity or --new-duration"),
@@ -183,6 +183,7 @@ def test_every_parameter_a_node_declares_is_in_its_yaml_file():
         ("--walk 2 --intensity 0", "--intensity must be in (0, 1]"),
         ("--walk 0", "--walk must be in [1, 10000]"),
         ("--walk 2 --stand-after 3", "--stand-after must be in [0, --walk)"),
+        ("--walk 2 --timeout -5", "--timeout must be a positive number of seconds, got -5"),
         ("--walk 4 --change-after 2 --new-intensity 0.5 --stand-after 3", None),
     ],
 )

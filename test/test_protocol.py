@@ -245,6 +245,21 @@ def test_the_planner_refuses_a_walk_while_no_executor_listens():
     assert statuses(planner.command(walk, 0.5), "walk")[0]["status"] == "accepted"
 
 
+def test_after_a_fall_the_planner_names_it_and_refuses_a_walk_until_a_reset():
+    planner = WalkPlanner()
+    walk = '{"v": 1, "op": "walk", "gait": "static", "id": "w"}'
+    identifier = statuses(planner.command(walk, 0.0), "primitive")[0]["id"]
+    assert planner.on_status({"v": 1, "id": None, "status": "fallen", "pelvis_height_m": 0.4}, 1.0) == []
+    out = planner.on_status({"v": 1, "id": identifier, "status": "aborted", "reason": protocol.FELL}, 1.0)
+    end = statuses(out, "walk")[-1]
+    assert end["status"] == "aborted" and end["reason"] == "the robot fell", end
+    (refused,) = statuses(planner.command(walk.replace('"w"', '"w2"'), 2.0), "walk")
+    assert refused["status"] == "rejected" and refused["id"] == "w2" and refused["field"] == "op"
+    assert refused["reason"] == protocol.FALLEN_REASON and "/simulator/reset" in refused["reason"]
+    planner.on_status({"v": 1, "id": None, "status": "reset"}, 0.0)
+    assert statuses(planner.command(walk.replace('"w"', '"w3"'), 0.5), "walk")[0]["status"] == "accepted"
+
+
 def test_the_planner_aborts_a_walk_whose_command_the_executor_never_answers():
     from humanoid_primitives.core.planner import ANSWER_TIMEOUT_S
 
@@ -442,7 +457,7 @@ def test_dynamic_steps_follow_each_other_as_sent_whatever_the_rounding():
 def test_a_walk_too_slow_for_the_default_gait_is_told_which_gait_takes_it():
     with pytest.raises(protocol.ProtocolError) as caught:
         protocol.parse_walk_command('{"v": 1, "op": "walk", "duration": 2.5}')
-    assert caught.value.field == "duration" and '"gait": "static" takes [2.5, 60]' in caught.value.reason
+    assert caught.value.field == "duration" and '"gait": "static" takes [2.5, 15]' in caught.value.reason
 
 
 def test_a_push_parses():

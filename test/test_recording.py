@@ -81,3 +81,7 @@ def test_a_recording_without_states_is_refused(tmp_path):
         writer.finish()
     with pytest.raises(ValueError, match="no /joint_states"):
         read_recording(path)
+    for junk in (b"junk", bytes(range(100))):  # too short for MCAP's magic; long, but not MCAP
+        path.write_bytes(junk)
+        with pytest.raises(ValueError, match="not a readable MCAP recording"):
+            read_recording(path)

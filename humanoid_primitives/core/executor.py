@@ -94,8 +94,9 @@ planner times touchdown by it without subscribing to the 1 kHz contact stream.
 When the pelvis comes down below ``fall_pelvis_height_m`` (the simulator's fall height;
 a non-foot link on the ground, which the simulator also counts, is not seen here) a
 ``fallen`` status (``"id": null``, with the pelvis's height) says the robot fell, and
-every primitive running or scheduled is ``aborted`` ("the robot fell"); new commands are
-taken as before (a reset of the simulation stands the robot up again).
+every primitive running or scheduled is ``aborted`` ("the robot fell"); a new primitive
+or schedule is then ``rejected`` (:data:`~protocol.FALLEN_REASON`) until the pelvis is up
+again (a reset of the simulation stands the robot up).
 
 Statuses are JSON texts (:func:`protocol.status_message`) collected in :attr:`outbox`.
 """
@@ -410,10 +411,15 @@ class ExecutorCore:
     # ---------------------------------------------------------------- commands
     def submit(self, command: protocol.PrimitiveCommand, now: float | None = None) -> None:
         """Validate and apply one command at sim time ``now`` (default: the last state's).
-        Raises ProtocolError (naming the field) and changes nothing when it is rejected;
-        otherwise ``accepted`` statuses go to the outbox."""
+        Raises ProtocolError (naming the field) and changes nothing when it is rejected
+        (a primitive or a schedule after a fall, too: :data:`~protocol.FALLEN_REASON`, until
+        the robot is up again); otherwise ``accepted`` statuses go to the outbox."""
         now = self.now if now is None else now
         steps_before = self._dynamic_steps()
+        if self.fallen and isinstance(command, protocol.StartCommand | protocol.ScheduleCommand):
+            single = isinstance(command, protocol.StartCommand)
+            identifier = command.id if single else next((c.id for c in command.commands), None)
+            raise protocol.ProtocolError("primitive" if single else "commands", protocol.FALLEN_REASON, identifier)
         if isinstance(command, protocol.StartCommand):
             self.outbox.append(self._accept([self._prepare(command, now)], now)[0])
         elif isinstance(command, protocol.ScheduleCommand):
@@ -428,9 +434,12 @@ class ExecutorCore:
             self._update(command, now)
         elif isinstance(command, protocol.CancelCommand):
             if command.id is None:
+                self.outbox.append(protocol.status_message("accepted", None, now, op="cancel", all=True))
                 self._end_all("cancelled (all)")
             else:
-                self._end(self._running(command.id), "aborted", reason="cancelled")
+                run = self._running(command.id)
+                self.outbox.append(protocol.status_message("accepted", command.id, now, op="cancel"))
+                self._end(run, "aborted", reason="cancelled")
         else:
             raise TypeError(f"not a primitive command: {command!r}")
         steps = self._dynamic_steps()
@@ -914,9 +923,9 @@ class ExecutorCore:
             return
         self.fallen = True
         self.outbox.append(protocol.status_message("fallen", None, state.time_s, pelvis_height_m=round(height, 4)))
-        self._end_all("the robot fell")
+        self._end_all(protocol.FELL)
         self._release_lean(state)
-        self._hand_back_set_down("the robot fell", state)
+        self._hand_back_set_down(protocol.FELL, state)
 
     def _riding(self, run: _Run) -> bool:
         """A learned leg bending in the dynamic gait drives its leg while a dynamic step of

@@ -126,6 +126,7 @@ class WalkPlanner:
         self.duration = protocol.DEFAULT_HALF_STEP_DURATION_S[protocol.DEFAULT_GAIT]
         self.swing_side = first_swing
         self.stop_requested = False
+        self.fallen = False  # the executor said ``fallen``, and no ``reset`` since: a walk is refused
         self._walks = 0
         self._pending: dict[str, str] = {}  # primitive command id -> its role, until it ends
         self._unanswered: dict[str, float | None] = {}  # id -> when first checked, until the executor answers
@@ -148,11 +149,14 @@ class WalkPlanner:
         """Handle one /walk_commands message (JSON text). A walk is refused (with
         :data:`NOT_READY_REASON`) while the node is not ``ready``: no executor listens for
         its primitives yet (its first command would be lost and the walk would never
-        start), or its clock has no sim time yet (the walk would be timed from 0)."""
+        start), or its clock has no sim time yet (the walk would be timed from 0); and with
+        :data:`~protocol.FALLEN_REASON` after the executor's ``fallen``, until its ``reset``."""
         try:
             command = protocol.parse_walk_command(text)
             if command.op == "walk" and not ready and not self.walking:
                 raise protocol.ProtocolError("op", NOT_READY_REASON, command.id)
+            if command.op == "walk" and self.fallen and not self.walking:
+                raise protocol.ProtocolError("op", protocol.FALLEN_REASON, command.id)
             return self._command(command, now)
         except protocol.ProtocolError as error:
             return [("walk", protocol.rejection(error, now))]
@@ -414,11 +418,17 @@ class WalkPlanner:
         if identifier is None and status.get("status") == "contact":
             feet = status.get("feet")
             return self._on_contact(feet, now) if isinstance(feet, list) else []
+        if identifier is None and status.get("status") == "fallen":  # no new walk until it is up again
+            self.fallen = True
+            return []
         if identifier is None and status.get("status") == "reset":  # the robot stands anew, arms down
+            self.fallen = False
             self._arm_offset, self._arms_cut_short = 0.0, False
             self._arm_swings.clear()
             return []
         if not self.walking or not isinstance(identifier, str) or identifier not in self._pending:
+            return []
+        if status.get("op") == "cancel":  # the answer to a cancel: its aborted follows
             return []
         self._unanswered.pop(identifier, None)  # any status of a command answers it
         kind = status.get("status")
@@ -434,6 +444,7 @@ class WalkPlanner:
         if kind in ("rejected", "aborted"):
             detail = " ".join(str(part) for part in (status.get("field"), status.get("reason")) if part)
             reason = f"{identifier} {kind}: {detail}" if detail else f"{identifier} {kind}"
+            reason = protocol.FELL if status.get("reason") == protocol.FELL else reason  # (not one primitive's doing)
             return self._abort(now, reason)
         if identifier == self._stand_update and kind == "accepted" and status.get("op") == "update":
             self._stand_update = None  # it is the closing step now

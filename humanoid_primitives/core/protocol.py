@@ -33,7 +33,8 @@ Executor events that belong to no command have ``"id": null`` (``stale_state``,
 aborted and the executor holds the new posture; ``fallen``, with ``pelvis_height_m``: the
 pelvis came down below the executor's ``fall_pelvis_height`` (the simulator's fall
 height), and every primitive was aborted,
-"the robot fell"); ``contact`` (with ``feet``, the feet now
+"the robot fell"; until the robot is up again a new primitive, schedule or walk is
+rejected with :data:`FALLEN_REASON`); ``contact`` (with ``feet``, the feet now
 carrying load) whenever that set changes; ``fallback`` reports a learned primitive whose
 input left its training domain (the executor then drives those joints by its documented
 fallback: with the pelvis held the hold law towards the intensity's target posture, on
@@ -92,6 +93,9 @@ STATUSES = (
     "reset", "fallen",
 )  # fmt: skip
 WALK_STATUSES = ("accepted", "rejected", "started", "step", "finished", "stopped", "aborted")
+# The rejection of a new primitive or walk after the executor's ``fallen`` (until the robot is up again)
+FALLEN_REASON = "the robot has fallen: stand it up first (the simulator's /simulator/reset service)"
+FELL = "the robot fell"  # why a fall aborted every primitive (and the walk)
 
 
 class ProtocolError(ValueError):
@@ -397,7 +401,9 @@ DEFAULT_HALF_STEP_DURATION_S = {"static": 2.5, "dynamic": 1.0}
 # until the robot fell sideways; benchmarks/dynamic_walk.py); 0.9-1.5 s walked 20 of 20 at
 # every intensity tried. The static gait's: 2.0 s fell at I = 0.8 (after 8 of 20 half-steps),
 # 1.5 s at I = 0.8-1.0 and 1.75 s at I = 1.0; from 2.5 s on every walk tried made 20 of 20 (I 0.3-1.0).
-HALF_STEP_DURATION_RANGE_S = {"static": (2.5, MAX_DURATION_S), "dynamic": (0.9, 1.5)}
+# Long ones: two half-steps of 6, 10 and 15 s walked at I = 0.15, 0.6 and 1.0 (and 10 s at 0.05), but 20 s
+# fell at I = 0.15 and 60 s at 0.15 and 0.6 (the body drifted sideways over the long single support).
+HALF_STEP_DURATION_RANGE_S = {"static": (2.5, 15.0), "dynamic": (0.9, 1.5)}
 MAX_WALK_STEPS = 10_000
 
 

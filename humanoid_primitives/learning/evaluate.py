@@ -161,6 +161,9 @@ def write_json(path, document: dict) -> None:
     paths.write_atomically(path, (json.dumps(document, indent=2) + "\n").encode())
 
 
-def format_error(value: float, unit: str) -> str:
-    """A task-point error for people: the ankle's in cm, the trunk's in degrees."""
-    return f"{100 * value:.2f} cm" if unit == "m" else f"{np.degrees(value):.2f} deg"
+def format_error(value: float, unit: str, millimetres: bool = False) -> str:
+    """A task-point error for people: the ankle's in cm (``millimetres``: in mm, for
+    errors below 1 mm), the trunk's in degrees."""
+    if unit != "m":
+        return f"{np.degrees(value):.2f} deg"
+    return f"{1000 * value:.3f} mm" if millimetres else f"{100 * value:.2f} cm"
