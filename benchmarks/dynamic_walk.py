@@ -107,7 +107,8 @@ def main() -> None:
     print(f"{args.gait} walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment}{swing} "
           f"(goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")  # fmt: skip
     print(f"{'I':>5} {'D s':>5} {'step m':>7} {'half-steps':>11} {'outcome':>9} {'distance m':>11} {'drift m':>8} "
-          f"{'speed m/s':>10} {'learned':>8} {'landed m':>9} {'jump Nm':>8} {'wall s':>7}  reason")  # fmt: skip
+          f"{'speed m/s':>10} {'learned':>8} {'landed m':>9} {'jump Nm':>8} {'max Nm':>7} "
+          f"{'wall s':>7}  reason")  # fmt: skip
     for spec, run, wall in results:
         intensity, duration = spec.split(":")
         s = run.summary
@@ -117,7 +118,7 @@ def main() -> None:
         length = float(intensity) * STEP_M_PER_INTENSITY[args.gait]
         print(f"{intensity:>5} {duration:>5} {length:7.3f} {done:>11} {outcome:>9} {s['distance_m']:11.3f} "
               f"{s['lateral_drift_m']:8.3f} {s['speed_mps']:10.3f} {s['learned_torque_share']:8.3f} {landed:>9} "
-              f"{run.torque_step_p99_nm():8.1f} {wall:7.1f}  "
+              f"{run.torque_step_p99_nm():8.1f} {run.torque_step_max_nm():7.1f} {wall:7.1f}  "
               f"{(s['reason'] or '')[:70]}")  # fmt: skip
     if args.learned_support and args.gait == "static":
         for spec, run, _ in results:
@@ -128,7 +129,7 @@ def main() -> None:
     print("step m: asked, ahead of the other foot; landed m: mean between landings; speed: pelvis distance over "
           "the time from the walk command to the walk's end (the first step starts 1 s after the command), or to "
           "the last 1 Hz sample before a fall; jump Nm: the 99th percentile over ticks of the largest change of a "
-          "joint's torque from the tick before")  # fmt: skip
+          "joint's torque from the tick before; max Nm: the largest of those")  # fmt: skip
     if args.figures is not None:
         draw(args.figures, args.figure_steps, args.walks[0], args.gait, **options)
 

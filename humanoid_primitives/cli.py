@@ -169,7 +169,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         print(f"{'case':28} {'error':>9} {'paper':>9} {'t_prim':>8} {'paper':>8}")
     for case in document["paper_cases"]:
         print(
-            f"I={case['intensity']:.2f} S={case['speed']:.2f}{'':14} {100 * case[f'error_{unit}']:7.2f}cm "
+            f"I={case['intensity']:.2f} S={case['speed']:.2f}{'':14} {100 * case[f'error_{unit}']:7.3f}cm "
             f"{100 * case['paper_error_m']:7.1f}cm {case['t_prim_s']:7.2f}s {case['paper_t_prim_s']:7.2f}s"
         )
     stats = document["random"]

@@ -20,10 +20,12 @@ and exit 0 only if the walk finished without a fall.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
@@ -164,16 +166,37 @@ class Launcher:
                 node.reader.join(timeout=2.0)
 
 
-def node_parameters(node: str) -> set[str]:
-    """The parameters ``node`` declares: those of its YAML file, which lists every one."""
+def node_parameters(node: str) -> dict[str, object]:
+    """The parameters ``node`` declares and their defaults: those of its YAML file, which
+    lists every one."""
     document = yaml.safe_load(paths.config_path(f"{node}.yaml").read_text())
-    return set(document[node]["ros__parameters"])
+    return dict(document[node]["ros__parameters"])
+
+
+ROS_BOOLEANS = {"true", "false", "yes", "no", "on", "off"}  # as a -p value, in any case
+
+
+def value_problem(default: object, text: str) -> str | None:
+    """Why ``text`` as a ``-p`` value is not of the type of a parameter whose default is
+    ``default`` (the nodes would refuse it, but only once started), else None. Integers
+    are taken for floats, as the nodes take them."""
+    if isinstance(default, bool):
+        return None if text.lower() in ROS_BOOLEANS else "must be true or false"
+    kind = "an integer" if isinstance(default, int) else "a number" if isinstance(default, float) else None
+    if kind is None:
+        return None
+    try:
+        int(text) if isinstance(default, int) else float(text)
+    except ValueError:
+        return f"must be {kind}"
+    return None
 
 
 def parse_overrides(values: list[str]) -> dict[str, list[str]]:
     """``NODE:NAME:=VALUE`` options into {node: ["NAME:=VALUE"]}; a parameter the node does
     not have is refused (rclpy would ignore it without a word), and so is one the launcher
-    sets from its own options (:data:`LAUNCHER_PARAMETERS`)."""
+    sets from its own options (:data:`LAUNCHER_PARAMETERS`), and a value not of the
+    parameter's type (:func:`value_problem`)."""
     overrides: dict[str, list[str]] = {}
     names = {name for name, _, _ in NODES}
     for value in values:
@@ -187,6 +210,9 @@ def parse_overrides(values: list[str]) -> dict[str, list[str]]:
         if name not in known:
             raise argparse.ArgumentTypeError(f"--param {value}: {node} has no parameter {name!r}; "
                                              f"its parameters: {', '.join(sorted(known))}")  # fmt: skip
+        problem = value_problem(known[name], parameter.partition(":=")[2])
+        if problem is not None:
+            raise argparse.ArgumentTypeError(f"--param {value}: {name} {problem} (default {json.dumps(known[name])})")
         overrides.setdefault(node, []).append(parameter)
     return overrides
 
@@ -292,6 +318,23 @@ def scenario_problem(args: argparse.Namespace) -> str | None:
     return None
 
 
+def output_problem(args: argparse.Namespace) -> str | None:
+    """Where the run is to write (``--output`` for a recording or a ``--walk``, the
+    ``--report`` file's directory) but cannot, else None; a missing directory is made."""
+    directories = []
+    if args.walk is not None or args.record:
+        directories.append(("--output", Path(args.output)))
+    if getattr(args, "report", None):
+        directories.append(("--report", Path(args.report).resolve().parent))
+    for flag, directory in directories:
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            tempfile.TemporaryFile(dir=directory).close()
+        except OSError as error:
+            return f"{flag}: cannot write in {directory}: {error.strerror or error}"
+    return None
+
+
 def run(args: argparse.Namespace, out=None) -> int:
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         print(f"hp launch: --domain-id must be in [0, 232], got {args.domain_id}", file=sys.stderr)
@@ -304,6 +347,8 @@ def run(args: argparse.Namespace, out=None) -> int:
     problem = scenario_problem(args) if args.walk is not None else without_walk_problem(args)
     if problem is None and args.gui and not os.environ.get("DISPLAY"):  # pybullet's window is an X11 one
         problem = "--gui opens pybullet's window, which needs a display: DISPLAY is not set"
+    if problem is None:
+        problem = output_problem(args)
     if problem is not None:
         print(f"hp launch: {problem}", file=sys.stderr)
         return 2

@@ -46,6 +46,11 @@ class LockstepRun:
         """N·m: the 99th percentile of :attr:`torque_steps_nm` (0 for no ticks)."""
         return float(np.percentile(self.torque_steps_nm, 99)) if len(self.torque_steps_nm) else 0.0
 
+    def torque_step_max_nm(self) -> float:
+        """N·m: the largest of :attr:`torque_steps_nm`, a one-tick jump the p99 does not see
+        (0 for no ticks)."""
+        return float(np.max(self.torque_steps_nm)) if len(self.torque_steps_nm) else 0.0
+
 
 def walk_in_process(
     sim: HumanoidSim,

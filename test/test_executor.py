@@ -173,11 +173,15 @@ def test_a_fall_is_reported_and_aborts_every_primitive(robot_model):
             with pytest.raises(protocol.ProtocolError, match="/simulator/reset") as refused:
                 core.submit(protocol.parse_primitive_command(json.dumps(schedule)))
             assert refused.value.field == "commands" and not core.runs
-            core.step(state)  # up again (as after a reset): commands are taken, another fall is reported again
+            up = dataclasses.replace(state, time_s=state.time_s + 0.002)
+            core.step(up)  # the pelvis up again, but no reset: still refused (as the planner refuses walks)
+            with pytest.raises(protocol.ProtocolError, match="the robot has fallen"):
+                core.submit(protocol.parse_primitive_command(json.dumps(again)))
+            core.step(state)  # the clock back: a reset, after which commands are taken and a fall is reported again
             core.submit(protocol.parse_primitive_command(json.dumps(again)))
             assert "t2" in core.runs
             core.take_statuses()
-            core.step(down)
+            core.step(dataclasses.replace(down, time_s=state.time_s + 0.001))
             assert [json.loads(text)["status"] for text in core.take_statuses()] == ["fallen", "aborted"]
         finally:
             core.close()
@@ -634,3 +638,36 @@ def test_a_dynamic_step_hands_a_held_lean_to_the_posture_hold():
     fell, state, statuses, core = run(commands, 2.7)
     assert any(s["id"] == "d" and s["status"] == "started" for s in statuses)
     assert not fell and not core.lean_held_by_model
+
+
+def test_a_learned_model_and_its_fallback_are_blended_not_switched(robot_model, monkeypatch):
+    """On the ground the model's share starts at 0 (from the reflex), moves by 1/20 a
+    tick towards 1 while its input is in its domain and back outside, and a chain no model
+    drove on the tick before starts at 0 again."""
+    core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), load_learned(), 0.001)
+    try:
+        with HumanoidSim(SimConfig.from_yaml(), robot_model) as sim:
+            state = sim.reset(robot_model.standing_posture())
+        learned = core.learned["leg_bending"]
+        model_torques, reflex = np.array([10.0, 20.0, 30.0]), np.array([-10.0, 0.0, 10.0])
+        in_domain = []
+        monkeypatch.setattr(learned, "evaluate", lambda *_: (model_torques, in_domain.pop(0), "test", np.zeros(3)))
+
+        def tick(inside: bool) -> tuple[np.ndarray, float]:
+            in_domain.append(inside)
+            torques, share, *_ = core._model_torques("leg_bending", "left", 0.5, 0.5, state, reflex)
+            core.ticks += 1
+            return torques, share
+
+        shares = []
+        for inside in [True] * 25 + [False] * 5 + [True] * 2:
+            torques, share = tick(inside)
+            np.testing.assert_allclose(torques, share * model_torques + (1 - share) * reflex)
+            shares.append(share)
+        np.testing.assert_allclose(shares[:3], [0.05, 0.10, 0.15])
+        assert shares[18] < 1.0 and shares[19:25] == [1.0] * 6, "20 ticks from the reflex to the model"
+        np.testing.assert_allclose(shares[25:], [0.95, 0.90, 0.85, 0.80, 0.75, 0.80, 0.85])
+        core.ticks += 1  # a tick without the model: it starts from the reflex again
+        assert tick(True)[1] == pytest.approx(0.05)
+    finally:
+        core.close()

@@ -112,21 +112,6 @@ def test_the_launcher_stops_everything_and_fails_when_a_node_dies():
     assert "time_step" in output, "the node's reason reaches the user"
 
 
-def test_an_output_that_cannot_be_written_fails_clearly_and_stops_the_nodes(tmp_path):
-    blocker = tmp_path / "a_file"
-    blocker.write_text("not a directory")
-    launcher = start_launcher("--walk", "1", "--output", str(blocker / "run"), *HELD_PELVIS)
-    output, _ = launcher.communicate(timeout=90)
-    assert launcher.returncode == 1
-    own = [
-        line
-        for line in output.splitlines()
-        if not line.startswith(("[simulator]", "[primitive_executor]", "[planner]"))
-    ]
-    assert any(line.startswith("[launch] failed:") and "a_file" in line for line in own), output[-2000:]
-    assert not any("Traceback" in line for line in own), "the launcher says why, without a traceback of its own"
-
-
 @pytest.mark.parametrize(
     "options, message, environment",
     [
@@ -136,11 +121,19 @@ def test_an_output_that_cannot_be_written_fails_clearly_and_stops_the_nodes(tmp_
         (["--gui"], "--gui opens pybullet's window, which needs a display: DISPLAY is not set", {"DISPLAY": ""}),
         (["--param", "simulator:gui:=true"], "the launcher sets gui: --gui", {}),
         (["--report", "r.json"], "--report: only a --walk scenario uses it", {}),
+        (["--walk", "1", "--output", "/dev/null/run"], "--output: cannot write in /dev/null/run", {}),
+        (["--walk", "1", "--report", "/dev/null/r.json"], "--report: cannot write in /dev/null", {}),
+        (["--record", "--output", "/dev/null/run"], "--output: cannot write in /dev/null/run", {}),
+        (["--param", "primitive_executor:learned_support:=maybe"], "learned_support must be true or false "
+         "(default false)", {}),
+        (["--param", "primitive_executor:rate_hz:=fast"], "rate_hz must be a number (default 1000.0)", {}),
+        (["--param", "primitive_executor:hold_refresh_ticks:=2.5"], "hold_refresh_ticks must be an integer", {}),
     ],
 )  # fmt: skip
 def test_bad_launcher_options_are_refused_before_anything_starts(options, message, environment):
     """Each refused with a message naming it, not ignored (a misspelled parameter, an
-    option only a scenario reads) or left to fail in a node (no display)."""
+    option only a scenario reads) or left to fail once the nodes run (no display, an
+    output that cannot be written, a parameter value of the wrong type)."""
     env = {**os.environ, **environment}
     result = subprocess.run([*LAUNCH, *options], capture_output=True, text=True, timeout=60, env=env)
     assert result.returncode == 2 and message in result.stderr, result.stderr
@@ -165,7 +158,8 @@ def test_every_parameter_a_node_declares_is_in_its_yaml_file():
         source = (nodes / f"{module.rsplit('.', 1)[1]}.py").read_text()
         declared = set(re.findall(r'_parameter\((?:self, )?"(\w+)"', source)) | looped.get(name, set())
         declared.add("spin_executor")  # every node's, declared in nodes/common.py
-        assert declared and declared <= launch.node_parameters(name), (name, declared - launch.node_parameters(name))
+        in_yaml = set(launch.node_parameters(name))
+        assert declared and declared <= in_yaml, (name, declared - in_yaml)
 
 
 @pytest.mark.parametrize(

@@ -257,7 +257,13 @@ def test_after_a_fall_the_planner_names_it_and_refuses_a_walk_until_a_reset():
     assert refused["status"] == "rejected" and refused["id"] == "w2" and refused["field"] == "op"
     assert refused["reason"] == protocol.FALLEN_REASON and "/simulator/reset" in refused["reason"]
     planner.on_status({"v": 1, "id": None, "status": "reset"}, 0.0)
-    assert statuses(planner.command(walk.replace('"w"', '"w3"'), 0.5), "walk")[0]["status"] == "accepted"
+    out = planner.command(walk.replace('"w"', '"w3"'), 0.5)
+    assert statuses(out, "walk")[0]["status"] == "accepted"
+    # the executor refuses the walk's first primitive for a fall the planner did not hear of: the same end
+    rejection = {"v": 1, "id": statuses(out, "primitive")[0]["id"], "status": "rejected", "field": "primitive",
+                 "reason": protocol.FALLEN_REASON}  # fmt: skip
+    end = statuses(planner.on_status(rejection, 0.6), "walk")[-1]
+    assert end["status"] == "aborted" and end["reason"] == "the robot fell", end
 
 
 def test_the_planner_aborts_a_walk_whose_command_the_executor_never_answers():

@@ -17,8 +17,8 @@ A chain has a few joints and a *task point* whose motion a primitive's intensity
   z, pitch]``: the hip joint centre forward of and above the ankle (m) and the pelvis's
   pitch (rad), inputs ``[I, S, v_hip_x, v_hip_z, pitch rate, q (3), q̇ (3)]``. Trained and
   evaluated with its foot held; in the walk as the executor's ``support_model`` (the
-  static gait's single support, on by default; otherwise the balance reflex places the
-  support legs).
+  static gait's single support with ``learned_support``, off by default: there its torques
+  chatter; otherwise the balance reflex places the support legs).
 
 The data are generated with the pelvis (or the support foot) held still, so its frame is
 an inertial one there. A chain's ``training_frame(q, dq, state)`` gives the joint vectors as

@@ -58,8 +58,11 @@ Torque laws:
   domain, down outside, and on the ground it starts at 0 (from the reflex that drove the
   joints), so that neither the start nor a run of ticks in and out of the domain makes
   the torques jump (switched tick by tick, a learned bending's first
-  50 ms in the static walk swung its hip by 100-160 N·m a tick). The learned set-down
-  switches without a blend. A learned primitive
+  50 ms in the static walk swung its hip by 100-160 N·m a tick); on the ground the swing
+  leg's other joints keep its foot flat by the same share (the rest: the reflex's swing
+  path). Not blended: the end of a learned primitive (the reflex takes the joints at
+  once; in four static half-steps the largest torque change at an end was 18 N·m), the learned
+  set-down and the learned support leg (both options, off by default). A learned primitive
   finishes once its duration has passed and its task point is slower than 2 cm/s (the
   trunk: 0.02 rad/s), or after three times its duration; a leg's joints then hold where
   they are (with a held pelvis; on the ground the reflex's swing path takes the leg on).
@@ -95,8 +98,8 @@ When the pelvis comes down below ``fall_pelvis_height_m`` (the simulator's fall 
 a non-foot link on the ground, which the simulator also counts, is not seen here) a
 ``fallen`` status (``"id": null``, with the pelvis's height) says the robot fell, and
 every primitive running or scheduled is ``aborted`` ("the robot fell"); a new primitive
-or schedule is then ``rejected`` (:data:`~protocol.FALLEN_REASON`) until the pelvis is up
-again (a reset of the simulation stands the robot up).
+or schedule is then ``rejected`` (:data:`~protocol.FALLEN_REASON`) until the simulation is
+reset (its clock goes back: the robot stands anew), as the planner refuses walks till then.
 
 Statuses are JSON texts (:func:`protocol.status_message`) collected in :attr:`outbox`.
 """
@@ -284,7 +287,6 @@ class _Run:
     ticks: int = 0
     fallback_ticks: int = 0
     fallback_reported: bool = False
-    in_domain: bool = True  # learned: the last tick's input was inside the training domain
     landing: dict | None = None  # a dynamic step on the ground: where its foot landed, once it has
     riding: bool = False  # a leg bending started while dynamic steps were scheduled: it rides on their swing
 
@@ -347,7 +349,7 @@ class ExecutorCore:
         self.step_adjustment = bool(step_adjustment)
         self.learned_set_down = bool(learned_set_down)
         self.fall_pelvis_height_m = float(fall_pelvis_height_m)
-        self.fallen = False  # the pelvis came down below the fall height (until a reset or it is up again)
+        self.fallen = False  # the pelvis came down below the fall height (until the simulation is reset)
         if support_model is not None and support_model.meta.get("primitive") != "support_stretching":
             raise ValueError(f"the support model is one of {support_model.meta.get('primitive')!r}")
         self.dynamics = RigidBodyDynamics(model, fixed_base=fixed_base)
@@ -752,17 +754,22 @@ class ExecutorCore:
         q_ref = balance.reference(state, target, q_ref)
         set_down = self._learned_set_down(state)
         swinging = "" if walk.swing is None else walk.swing[0]  # (the trunk's side is None)
-        learned_swing = {run.command.side: run.joints for run in self.runs.values()
-                         if run.started and run.learned and run.in_domain and run.command.side == swinging}  # fmt: skip
+        learned_swing = {  # side -> (the model's joints, its share of them on the tick before)
+            run.command.side: (run.joints, self._last_model_share(run.command.side))
+            for run in self.runs.values()
+            if run.started and run.learned and run.command.side == swinging
+        }
         if set_down is not None and set_down.torques is not None:
-            learned_swing[set_down.side] = set_down.joints
-        for side, joints in learned_swing.items():  # a learned swing: its other joints keep the foot flat where it is
+            learned_swing[set_down.side] = (set_down.joints, 1.0)
+        for side, (joints, share) in learned_swing.items():
+            # a learned swing: its other joints keep the foot flat where it is, blended with
+            # the reflex's swing path as the model's torques are with the reflex's
             leg = balance.legs[side]
             rotation = rotation_matrix(state.base_orientation)
             ankle = set_down.ankle if set_down is not None and side == set_down.side else balance.ankle(side, state)
             flat = leg.solve(state.base_position, rotation, ankle, np.eye(3))
             others = ~np.isin(leg.indices, joints)
-            q_ref[leg.indices[others]] = flat[others]
+            q_ref[leg.indices[others]] = share * flat[others] + (1.0 - share) * q_ref[leg.indices[others]]
         sources = {side: self._reference_source(side, target, side in learned_swing) for side in SIDES}
         tau = balance.torques(state, target, q_ref, self._reference_velocity(q_ref, sources))
         if set_down is None:
@@ -914,12 +921,9 @@ class ExecutorCore:
 
     def _check_fall(self, state: SimState) -> None:
         """The robot fell (its pelvis below the fall height): ``fallen``, once, and every
-        primitive aborted; up again (a reset), it may fall again."""
+        primitive aborted; after a reset (:meth:`_restart`) it may fall again."""
         height = float(state.base_position[2])
-        if self.fixed_base or height >= self.fall_pelvis_height_m:
-            self.fallen = False
-            return
-        if self.fallen:
+        if self.fallen or self.fixed_base or height >= self.fall_pelvis_height_m:
             return
         self.fallen = True
         self.outbox.append(protocol.status_message("fallen", None, state.time_s, pelvis_height_m=round(height, 4)))
@@ -1077,6 +1081,12 @@ class ExecutorCore:
         loads = state.foot_loads
         return tuple(side for side, load in zip(SIDES, loads) if load > SUPPORT_LOAD_N)
 
+    def _last_model_share(self, side: str | None) -> float:
+        """The share a chain's model had of its joints' torques on the tick before (0 if none
+        drove it then)."""
+        last_tick, _, share = self._model_shares.get(side, (-2, 0.0, 0.0))
+        return share if last_tick == self.ticks - 1 else 0.0
+
     def _model_torques(
         self, primitive: str, side: str | None, intensity: float, speed: float, state: SimState, reflex: np.ndarray
     ) -> tuple[np.ndarray, float, bool, str, np.ndarray]:
@@ -1095,7 +1105,7 @@ class ExecutorCore:
         torques, in_domain, reason, velocity = learned.evaluate(side, intensity, speed, q_chain, dq_chain, state)
         last_tick, before, after = self._model_shares.get(side, (-2, 0.0, 0.0))
         fresh = 0.0 if self.walk is not None else 1.0
-        start = {self.ticks: before, self.ticks - 1: after}.get(last_tick, fresh)  # (run twice this tick: once)
+        start = {self.ticks: before, self.ticks - 1: after}.get(last_tick, fresh)  # (twice a tick: superseded)
         change = self.time_step / MODEL_BLEND_S
         share = min(start + change, 1.0) if in_domain else max(start - change, 0.0)
         self._model_shares[side] = (self.ticks, start, share)
@@ -1118,7 +1128,6 @@ class ExecutorCore:
             primitive, side, run.intensity, speed, state, reflex
         )
         run.ticks += 1
-        run.in_domain = in_domain
         if not in_domain:
             run.fallback_ticks += 1
             if not run.fallback_reported:
@@ -1161,6 +1170,7 @@ class ExecutorCore:
         """The simulation went back in time, to ``t`` (s)."""
         self._end_all("the simulation was reset")
         self.outbox.append(protocol.status_message("reset", None, t))
+        self.fallen = False
         self.hold_posture = None
         self._held_lean = None
         self._set_down = None
@@ -1192,8 +1202,9 @@ class ExecutorCore:
 
     @property
     def torque_shares(self) -> dict[str, float]:
-        """Shares of the summed |τ| so far: learned (models in their domain), fallback (their
-        fallback law), reflex (the balance reflex on the legs), hold (posture PD elsewhere)."""
+        """Shares of the summed |τ| so far: learned (the models' share of their blended
+        torques), fallback (the rest of those), reflex (the balance reflex on the legs),
+        hold (posture PD elsewhere)."""
         total = sum(self.torque_sums.values())
         return {name: (value / total if total > 0 else 0.0) for name, value in self.torque_sums.items()}
 

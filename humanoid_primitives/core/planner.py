@@ -444,7 +444,8 @@ class WalkPlanner:
         if kind in ("rejected", "aborted"):
             detail = " ".join(str(part) for part in (status.get("field"), status.get("reason")) if part)
             reason = f"{identifier} {kind}: {detail}" if detail else f"{identifier} {kind}"
-            reason = protocol.FELL if status.get("reason") == protocol.FELL else reason  # (not one primitive's doing)
+            if status.get("reason") in (protocol.FELL, protocol.FALLEN_REASON):  # (not one primitive's doing)
+                reason = protocol.FELL
             return self._abort(now, reason)
         if identifier == self._stand_update and kind == "accepted" and status.get("op") == "update":
             self._stand_update = None  # it is the closing step now

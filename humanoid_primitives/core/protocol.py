@@ -33,12 +33,12 @@ Executor events that belong to no command have ``"id": null`` (``stale_state``,
 aborted and the executor holds the new posture; ``fallen``, with ``pelvis_height_m``: the
 pelvis came down below the executor's ``fall_pelvis_height`` (the simulator's fall
 height), and every primitive was aborted,
-"the robot fell"; until the robot is up again a new primitive, schedule or walk is
+"the robot fell"; until the simulation is reset a new primitive, schedule or walk is
 rejected with :data:`FALLEN_REASON`); ``contact`` (with ``feet``, the feet now
 carrying load) whenever that set changes; ``fallback`` reports a learned primitive whose
-input left its training domain (the executor then drives those joints by its documented
-fallback: with the pelvis held the hold law towards the intensity's target posture, on
-the ground the balance reflex's torques).
+input left its training domain (the executor then blends those joints' torques over 20 ms
+into its documented fallback: with the pelvis held the hold law towards the intensity's
+target posture, on the ground the balance reflex's torques).
 
 ``/walk_commands`` (to the planner)::
 
@@ -93,7 +93,7 @@ STATUSES = (
     "reset", "fallen",
 )  # fmt: skip
 WALK_STATUSES = ("accepted", "rejected", "started", "step", "finished", "stopped", "aborted")
-# The rejection of a new primitive or walk after the executor's ``fallen`` (until the robot is up again)
+# The rejection of a new primitive or walk after the executor's ``fallen`` (until the simulation is reset)
 FALLEN_REASON = "the robot has fallen: stand it up first (the simulator's /simulator/reset service)"
 FELL = "the robot fell"  # why a fall aborted every primitive (and the walk)
 
