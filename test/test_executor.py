@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.executor import ExecutorCore
+from humanoid_primitives.core.executor import ExecutorCore, ModelBlend
 from humanoid_primitives.core.planner import WalkPlanner
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import other_side
@@ -640,34 +640,34 @@ def test_a_dynamic_step_hands_a_held_lean_to_the_posture_hold():
     assert not fell and not core.lean_held_by_model
 
 
-def test_a_learned_model_and_its_fallback_are_blended_not_switched(robot_model, monkeypatch):
-    """On the ground the model's share starts at 0 (from the reflex), moves by 1/20 a
-    tick towards 1 while its input is in its domain and back outside, and a chain no model
-    drove on the tick before starts at 0 again."""
+def test_a_learned_models_share_moves_by_a_twentieth_a_tick_not_at_once():
+    """From the fallback (0) the model takes 20 ticks to drive its joints alone; outside its
+    domain it gives them back by the same steps; a chain no model drove on the tick before
+    starts again from ``fresh``; run twice on a tick (a stretching superseding a bending)
+    the second goes on from where the first began."""
+    blend = ModelBlend(0.001)
+    shares = [blend.advance("left", tick, inside, fresh=0.0)
+              for tick, inside in enumerate([True] * 25 + [False] * 5 + [True] * 2)]  # fmt: skip
+    np.testing.assert_allclose(shares[:3], [0.05, 0.10, 0.15])
+    assert shares[18] < 1.0 and shares[19:25] == [1.0] * 6
+    np.testing.assert_allclose(shares[25:], [0.95, 0.90, 0.85, 0.80, 0.75, 0.80, 0.85])
+    assert blend.last("left", 32) == pytest.approx(0.85) and blend.last("left", 33) == 0.0
+    assert blend.advance("left", 33, True, fresh=0.0) == pytest.approx(0.05), "after a gap: from the fallback"
+    assert blend.advance("left", 33, True, fresh=0.0) == pytest.approx(0.05), "the same tick again: not 0.10"
+    assert blend.advance(None, 33, False, fresh=1.0) == pytest.approx(0.95), "each chain its own (held pelvis: 1)"
+
+
+def test_on_the_ground_a_models_torques_are_mixed_with_the_reflexs_by_its_share(robot_model, monkeypatch):
     core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), load_learned(), 0.001)
     try:
         with HumanoidSim(SimConfig.from_yaml(), robot_model) as sim:
             state = sim.reset(robot_model.standing_posture())
-        learned = core.learned["leg_bending"]
         model_torques, reflex = np.array([10.0, 20.0, 30.0]), np.array([-10.0, 0.0, 10.0])
-        in_domain = []
-        monkeypatch.setattr(learned, "evaluate", lambda *_: (model_torques, in_domain.pop(0), "test", np.zeros(3)))
-
-        def tick(inside: bool) -> tuple[np.ndarray, float]:
-            in_domain.append(inside)
+        monkeypatch.setattr(core.learned["leg_bending"], "evaluate", lambda *_: (model_torques, True, "", np.zeros(3)))
+        for tick in range(3):
+            core.ticks = tick
             torques, share, *_ = core._model_torques("leg_bending", "left", 0.5, 0.5, state, reflex)
-            core.ticks += 1
-            return torques, share
-
-        shares = []
-        for inside in [True] * 25 + [False] * 5 + [True] * 2:
-            torques, share = tick(inside)
+            assert share == pytest.approx(0.05 * (tick + 1)), "on the ground it starts from the reflex"
             np.testing.assert_allclose(torques, share * model_torques + (1 - share) * reflex)
-            shares.append(share)
-        np.testing.assert_allclose(shares[:3], [0.05, 0.10, 0.15])
-        assert shares[18] < 1.0 and shares[19:25] == [1.0] * 6, "20 ticks from the reflex to the model"
-        np.testing.assert_allclose(shares[25:], [0.95, 0.90, 0.85, 0.80, 0.75, 0.80, 0.85])
-        core.ticks += 1  # a tick without the model: it starts from the reflex again
-        assert tick(True)[1] == pytest.approx(0.05)
     finally:
         core.close()

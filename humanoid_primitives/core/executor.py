@@ -272,6 +272,32 @@ class _LearnedHold:
     joints: np.ndarray
 
 
+class ModelBlend:
+    """The share (0 to 1) each chain's learned model has of its joints' torques, the rest
+    being its fallback's, keyed by chain (a side; None: the trunk). Each tick a model runs
+    its share moves by ``time_step /`` :data:`MODEL_BLEND_S` (20 ms from one end to the
+    other), up while its input is in its training domain, down outside; a chain no model
+    drove on the tick before starts again from ``fresh``."""
+
+    def __init__(self, time_step: float) -> None:
+        self.change = time_step / MODEL_BLEND_S
+        self._shares: dict[str | None, tuple[int, float, float]] = {}  # chain -> (tick, share before, after)
+
+    def advance(self, chain: str | None, tick: int, in_domain: bool, fresh: float) -> float:
+        """The share of a model running on ``tick``. Run twice on one tick (a stretching
+        that supersedes a bending), the second goes on from the share before the first."""
+        last_tick, before, after = self._shares.get(chain, (-2, 0.0, 0.0))
+        start = {tick: before, tick - 1: after}.get(last_tick, fresh)
+        share = min(start + self.change, 1.0) if in_domain else max(start - self.change, 0.0)
+        self._shares[chain] = (tick, start, share)
+        return share
+
+    def last(self, chain: str | None, tick: int) -> float:
+        """The share the chain's model had on the tick before ``tick`` (0 if none ran then)."""
+        last_tick, _, share = self._shares.get(chain, (-2, 0.0, 0.0))
+        return share if last_tick == tick - 1 else 0.0
+
+
 @dataclass
 class _Run:
     """A started or pending primitive."""
@@ -383,8 +409,7 @@ class ExecutorCore:
         self.outbox: list[str] = []
         self.now = 0.0
         self.ticks = 0
-        # a chain's (side; None: the trunk) learned model: the tick it last ran, its share before and after that tick
-        self._model_shares: dict[str | None, tuple[int, float, float]] = {}
+        self.model_blend = ModelBlend(time_step)
         self.torque_sums = {"learned": 0.0, "fallback": 0.0, "reflex": 0.0, "hold": 0.0}
         # the learned support leg's ticks: its torques as they are, limited to what the foot carries, outside its domain
         self.support_ticks = {"learned": 0, "limited": 0, "outside": 0}
@@ -755,7 +780,7 @@ class ExecutorCore:
         set_down = self._learned_set_down(state)
         swinging = "" if walk.swing is None else walk.swing[0]  # (the trunk's side is None)
         learned_swing = {  # side -> (the model's joints, its share of them on the tick before)
-            run.command.side: (run.joints, self._last_model_share(run.command.side))
+            run.command.side: (run.joints, self.model_blend.last(run.command.side, self.ticks))
             for run in self.runs.values()
             if run.started and run.learned and run.command.side == swinging
         }
@@ -1081,34 +1106,22 @@ class ExecutorCore:
         loads = state.foot_loads
         return tuple(side for side, load in zip(SIDES, loads) if load > SUPPORT_LOAD_N)
 
-    def _last_model_share(self, side: str | None) -> float:
-        """The share a chain's model had of its joints' torques on the tick before (0 if none
-        drove it then)."""
-        last_tick, _, share = self._model_shares.get(side, (-2, 0.0, 0.0))
-        return share if last_tick == self.ticks - 1 else 0.0
-
     def _model_torques(
         self, primitive: str, side: str | None, intensity: float, speed: float, state: SimState, reflex: np.ndarray
     ) -> tuple[np.ndarray, float, bool, str, np.ndarray]:
         """(torques on the chain's joints, the model's share of them, in_domain, reason,
         task-point velocity): the model's torques blended with the fallback's, on the
         ground the walk reflex's own (``reflex``), with a held pelvis the hold law towards
-        the target. The model's share moves by ``time_step /`` :data:`MODEL_BLEND_S` a
-        tick, up while the input is in its training domain, down outside. A model that did
-        not drive the chain on the tick before starts on the ground at 0, from the reflex
-        that drove it; with a held pelvis at 1 (the hold law before it held another posture,
-        so starting from its fallback would be no smoother). A stretching that takes the leg
+        the target; the model's share as :class:`ModelBlend` moves it. A model that did not
+        drive the chain on the tick before starts on the ground at 0, from the reflex that
+        drove it; with a held pelvis at 1 (the hold law before it held another posture, so
+        starting from its fallback would be no smoother). A stretching that takes the leg
         from a bending, and a lean held after its inclination, go on from that model's share."""
         learned = self.learned[primitive]
         joints = learned.chains[side].indices
         q_chain, dq_chain = state.q[joints], state.dq[joints]
         torques, in_domain, reason, velocity = learned.evaluate(side, intensity, speed, q_chain, dq_chain, state)
-        last_tick, before, after = self._model_shares.get(side, (-2, 0.0, 0.0))
-        fresh = 0.0 if self.walk is not None else 1.0
-        start = {self.ticks: before, self.ticks - 1: after}.get(last_tick, fresh)  # (twice a tick: superseded)
-        change = self.time_step / MODEL_BLEND_S
-        share = min(start + change, 1.0) if in_domain else max(start - change, 0.0)
-        self._model_shares[side] = (self.ticks, start, share)
+        share = self.model_blend.advance(side, self.ticks, in_domain, fresh=0.0 if self.walk is not None else 1.0)
         if share < 1.0:
             if self.walk is not None:
                 fallback = reflex
