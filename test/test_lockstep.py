@@ -121,6 +121,20 @@ def test_a_change_of_step_mid_walk_is_followed():
     assert len(steps) == 6
 
 
+def test_short_static_steps_lift_the_foot_and_land_it_where_it_was_sent():
+    """A static half-step of a small intensity (I = 0.1: 1.5 cm ahead) still lifts the foot
+    clear of the ground (the bending's intensity is at least MIN_BENDING_INTENSITY), so it
+    lands near its target, not where the bending left it beside the other foot."""
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        walk = {"v": 1, "op": "walk", "steps": 2, "gait": "static", "intensity": 0.1}
+        run = walk_in_process(sim, walk, timeout_s=20.0)
+    assert run.summary["outcome"] == "finished" and not run.summary["fell"], run.summary
+    landings = [s["result"] for s in run.record.primitive_statuses
+                if s["status"] == "finished" and s["id"].endswith("stretching")]  # fmt: skip
+    assert len(landings) == 2 and all(r["landing_error_m"] < 0.03 for r in landings), landings
+    assert abs(run.summary["lateral_drift_m"]) < 0.03, run.summary
+
+
 @pytest.fixture(scope="module")
 def static_walks() -> dict[bool, lockstep.LockstepRun]:
     """The paper's two static half-steps without the learned support leg and with it."""
@@ -154,7 +168,7 @@ def test_the_learned_support_leg_carries_the_static_gaits_single_support(static_
     strict=True,
     reason="known, the reason learned_support is off by default: in the walk the learned support leg's torques "
     "chatter at 500 Hz (the model's own outputs swing by 100-250 N·m from tick to tick, and its ticks alternate "
-    "with the reflex's fallback); smoothed, the robot fell in its first half-step; docs/primitives.md",
+    "with the reflex's fallback); low-passed, the robot fell in its first half-step; docs/primitives.md",
 )
 def test_the_learned_support_legs_torques_are_smooth(static_walks):
     assert static_walks[True].torque_step_p99_nm() < 10.0

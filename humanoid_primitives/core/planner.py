@@ -78,7 +78,8 @@ from humanoid_primitives.core.robot_model import SIDES, other_side
 
 DOUBLE_SUPPORT_SHARE = 0.6
 INCLINATION_INTENSITY = 0.35
-MIN_BENDING_INTENSITY = 0.2
+MIN_BENDING_INTENSITY = 0.3  # the foot's lift; at 0.2 and below, a static step's foot, barely lifted, touched down
+# at once where the bending had taken it with the pelvis (7 cm inside its target), at 0.3 within 2-3 cm
 CANCEL_ALL = json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})
 BENDING_DURATION_RANGE_S = (0.4, 0.9)
 INCLINATION_DURATION_RANGE_S = (0.6, 0.9)  # within the learned inclination's (0.55-1.10 s); a kinematic one too
