@@ -151,3 +151,38 @@ def test_a_detected_push_moves_the_flying_foot_within_its_bounds(walk_reflex, si
     assert walk.swing[2] is lift, "the lift goes on as it was"
     np.testing.assert_allclose(walk._set_down.end[:2] - set_down.end[:2], foothold - planned, atol=1e-12)
     np.testing.assert_allclose(walk._set_down.start, set_down.start)
+
+
+@pytest.mark.parametrize(
+    "end_dx, t, expected",
+    [(0.3, 0.1, "forward"), (0.3, 0.4, "back"), (0.0, 0.6, "none"), (0.9, 0.25, "none")],
+    ids=["accelerating", "decelerating", "still", "out-of-reach"],
+)
+def test_the_swing_legs_feedforward_pushes_it_along_its_path(walk_reflex, end_dx, t, expected):
+    """The swing leg's computed torque (the static gait's paths): its hip pitch flexes (negative) to speed the foot
+    up forward, extends to slow it down, is zero for a foot at rest and for a path the
+    stretched leg cannot follow (there the inverse kinematics' acceleration is not the
+    leg's), and nothing else gets any."""
+    import dataclasses
+
+    from humanoid_primitives.core.balance import BalanceTarget
+
+    walk, state = walk_reflex
+    balance = walk.balance
+    balance.reset(state)
+    ankle = balance.ankle("left", state)
+    lift = 0.05 if end_dx < 0.5 else 0.0
+    path = FootPath(0.0, 0.5, ankle, ankle + np.array([end_dx, 0.0, 0.0]), 0.0, lift, computed_torque=True)
+    target = BalanceTarget(com=balance.com.copy(), support=("right",), swing=("left", path))
+    later = dataclasses.replace(state, time_s=t)
+    balance.reference(later, target)
+    leg = balance.legs["left"].indices
+    hip_pitch = balance.swing_feedforward[leg[2]]
+    assert {"forward": hip_pitch < -5.0, "back": hip_pitch > 2.0, "none": hip_pitch == 0.0}[expected], hip_pitch
+    assert not np.delete(balance.swing_feedforward, leg).any()
+    balance.reference(
+        later, dataclasses.replace(target, swing=("left", dataclasses.replace(path, computed_torque=False)))
+    )
+    assert not balance.swing_feedforward.any(), "a path without it (the dynamic gait's): none"
+    balance.reference(state, dataclasses.replace(target, swing=None))
+    assert not balance.swing_feedforward.any(), "no swing, no feedforward"

@@ -124,14 +124,15 @@ def test_a_change_of_step_mid_walk_is_followed():
 def test_short_static_steps_lift_the_foot_and_land_it_where_it_was_sent():
     """A static half-step of a small intensity (I = 0.1: 1.5 cm ahead) still lifts the foot
     clear of the ground (the bending's intensity is at least MIN_BENDING_INTENSITY), so it
-    lands near its target, not where the bending left it beside the other foot."""
+    lands near its target, not where the bending left it beside the other foot; and the
+    swing's computed torque takes it there within 1 cm (PD alone: 1.5-2.7 cm beyond)."""
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         walk = {"v": 1, "op": "walk", "steps": 2, "gait": "static", "intensity": 0.1}
         run = walk_in_process(sim, walk, timeout_s=20.0)
     assert run.summary["outcome"] == "finished" and not run.summary["fell"], run.summary
     landings = [s["result"] for s in run.record.primitive_statuses
                 if s["status"] == "finished" and s["id"].endswith("stretching")]  # fmt: skip
-    assert len(landings) == 2 and all(r["landing_error_m"] < 0.03 for r in landings), landings
+    assert len(landings) == 2 and all(r["landing_error_m"] < 0.01 for r in landings), landings
     assert abs(run.summary["lateral_drift_m"]) < 0.03, run.summary
 
 

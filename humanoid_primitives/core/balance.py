@@ -19,7 +19,15 @@ human-humanoid interaction", IEEE T-RO 23(5), 2007):
 On top, PD holds a reference posture: the legs from :class:`LegKinematics` (a support
 foot flat where it stands, a swing foot along its :class:`FootPath`), every other joint
 as given. The support legs' knee and ankle PD is softened so that it does not fight the
-contact forces. The gains are bounded for explicit stability like every PD here
+contact forces. In the static gait a swing leg also gets the computed torque of its path
+(feedforward, :attr:`FootPath.computed_torque`): the leg's joint-space inertia (standing,
+the pelvis held) times the joint acceleration the path asks for (the inverse kinematics
+at ±:data:`SWING_FEEDFORWARD_STEP_S`, a central difference), fading out as the knee
+straightens; without it the foot lagged its path and landed 1.5–2.7 cm beyond its
+target. The dynamic gait's swings go without it: there it helped the short steps (I =
+0.3: landings 3 mm from the foothold instead of 2 cm) but made the default 0.35 m steps
+land further off (0.7–3.8 cm against 0.6–1.4 cm) and fewer pushes caught (35 of 48
+against 39), docs/walk.md. The gains are bounded for explicit stability like every PD here
 (:class:`PostureController`); the attitude gains are kept low because the contact
 forces are refreshed only every few ticks (1000 and 100 N·m·s/rad oscillated).
 
@@ -89,6 +97,7 @@ class FootPath:
     descent_mps: float = 0.0
     horizontal_window: tuple[float, float] = (0.0, 1.0)
     vertical_window: tuple[float, float] = (0.0, 1.0)
+    computed_torque: bool = False  # the swing leg also gets this path's computed torque (the static gait's)
 
     def at(self, t: float) -> np.ndarray:
         """(3,) m: the ankle's place at time ``t`` (s)."""
@@ -175,6 +184,10 @@ class ContactForceBalance:
             self._leg_pd_scale[support] = scale
         self._leg_pd_scale[SIDES] = np.minimum(*(self._leg_pd_scale[(side,)] for side in SIDES))
         self._pelvis_xy: np.ndarray | None = None  # (2,) m, low-passed
+        # side -> (6, 6) kg·m²: a leg's joint-space inertia (the pelvis held), standing; the swing's feedforward
+        inertia = dynamics.mass_matrix(self.posture, (0.0, 0.0, 0.9), (0.0, 0.0, 0.0, 1.0))
+        self._leg_inertia = {side: inertia[np.ix_(6 + leg.indices, 6 + leg.indices)] for side, leg in self.legs.items()}
+        self.swing_feedforward = np.zeros(self.model.n_joints)  # N·m: the swing leg's inertia times its path's q̈
         self._height_from = self._height_to = 0.0
         self._crouch = (0.0, 1.0)
 
@@ -309,20 +322,35 @@ class ContactForceBalance:
             foot = self.anchors[side] - np.array([0.0, 0.0, self.gains.foot_press_m])
             leg = self.legs[side]
             q_ref[leg.indices] = leg.solve(pelvis, upright, foot, upright)
+        self.swing_feedforward[:] = 0.0
         if target.swing is not None:
             side, path = target.swing
             leg = self.legs[side]
             rotation = rotation_matrix(state.base_orientation)
-            q_ref[leg.indices] = leg.solve(measured, rotation, path.at(state.time_s), upright)
+            t, h = state.time_s, SWING_FEEDFORWARD_STEP_S
+            here = leg.solve(measured, rotation, path.at(t), upright)
+            q_ref[leg.indices] = here
+        if target.swing is not None and path.computed_torque:
+            before = leg.solve(measured, rotation, path.at(t - h), upright)
+            after = leg.solve(measured, rotation, path.at(t + h), upright)
+            feedforward = self._leg_inertia[side] @ ((after - 2.0 * here + before) / (h * h))
+            knee = min(before[3], here[3], after[3])  # rad, flexion
+            low, high = SWING_FEEDFORWARD_KNEE_RAD
+            fade = min(max((knee - low) / (high - low), 0.0), 1.0)
+            limit = SWING_FEEDFORWARD_LIMIT_NM
+            self.swing_feedforward[leg.indices] = fade * np.clip(feedforward, -limit, limit)
         return q_ref
 
     def torques(self, state: SimState, target: BalanceTarget, q_ref: np.ndarray, dq_ref: np.ndarray) -> np.ndarray:
         """(n_joints,) N·m: the last contact-force torques plus PD towards ``q_ref``."""
         kp, kd = self.controller.gains(target.support)
         scale = self._leg_pd_scale[target.support]
-        return self.wrench_torque + scale * (kp * (q_ref - state.q) + kd * (dq_ref - state.dq))
+        return self.wrench_torque + scale * (kp * (q_ref - state.q) + kd * (dq_ref - state.dq)) + self.swing_feedforward
 
 
+SWING_FEEDFORWARD_STEP_S = 0.01  # s: the swing path's joint acceleration as a central difference over this
+SWING_FEEDFORWARD_KNEE_RAD = (0.1, 0.3)  # the feedforward fades out as the knee reference straightens below these
+SWING_FEEDFORWARD_LIMIT_NM = 50.0  # N·m per joint: near a stretched knee the inverse kinematics' q̈ grows without bound
 MAX_REFERENCE_SPEED_RAD_S = 10.0  # the reference velocity (a finite difference) is clipped to this
 
 
@@ -553,6 +581,7 @@ class WalkReflex:
                 intensity * LIFT_PER_INTENSITY_M,
                 horizontal_window=(0.3, 1.0),
                 vertical_window=(0.0, 0.7),
+                computed_torque=True,
             ),
         )
 
@@ -572,7 +601,7 @@ class WalkReflex:
         self.swing = (
             side,
             "stretching",
-            FootPath(t0, duration, start, end, lift, 0.0, DESCENT_MPS, (0.0, 0.7)),
+            FootPath(t0, duration, start, end, lift, 0.0, DESCENT_MPS, (0.0, 0.7), computed_torque=True),
         )
 
     def halt(self, t: float, ankle: np.ndarray | None = None) -> None:
