@@ -173,23 +173,45 @@ def node_parameters(node: str) -> dict[str, object]:
     return dict(document[node]["ros__parameters"])
 
 
-ROS_BOOLEANS = {"true", "false", "yes", "no", "on", "off"}  # as a -p value, in any case
+# the spellings rcl reads as booleans in a ``-p NAME:=VALUE`` (others, e.g. ``tRuE``, stay strings)
+ROS_BOOLEANS = {spelling for word in ("true", "yes", "on", "false", "no", "off") for spelling in
+                (word, word.capitalize(), word.upper())} | {"y", "Y", "n", "N"}  # fmt: skip
+ROS_SPECIAL_FLOATS = {sign + name for sign in ("", "+", "-") for name in (".inf", ".Inf", ".INF")}
+ROS_SPECIAL_FLOATS |= {".nan", ".NaN", ".NAN"}
+
+
+def ros_value_type(text: str) -> type:
+    """The type rcl gives ``text`` as a ``-p`` value: bool, int (decimal or 0x hex), float
+    (also ``1e3``, ``inf``, ``.inf``) or str (``1_000``, ``0o7``, ``tRuE``)."""
+    if text in ROS_BOOLEANS:
+        return bool
+    if "_" in text or not text.strip():
+        return str
+    hexadecimal = text.strip().lstrip("+-")[:2] in ("0x", "0X")
+    try:
+        int(text, 16 if hexadecimal else 10)
+        return int
+    except ValueError:
+        pass
+    try:
+        float(text)
+        return float
+    except ValueError:
+        return float if text in ROS_SPECIAL_FLOATS else str
 
 
 def value_problem(default: object, text: str) -> str | None:
     """Why ``text`` as a ``-p`` value is not of the type of a parameter whose default is
     ``default`` (the nodes would refuse it, but only once started), else None. Integers
     are taken for floats, as the nodes take them."""
+    kind = ros_value_type(text)
     if isinstance(default, bool):
-        return None if text.lower() in ROS_BOOLEANS else "must be true or false"
-    kind = "an integer" if isinstance(default, int) else "a number" if isinstance(default, float) else None
-    if kind is None:
-        return None
-    try:
-        int(text) if isinstance(default, int) else float(text)
-    except ValueError:
-        return f"must be {kind}"
-    return None
+        return None if kind is bool else "must be true or false"
+    if isinstance(default, int):
+        return None if kind is int else "must be an integer"
+    if isinstance(default, float):
+        return None if kind in (int, float) else "must be a number"
+    return None if kind is str else f"must be a string (this reads as {kind.__name__}; quote it: \"'{text}'\")"
 
 
 def parse_overrides(values: list[str]) -> dict[str, list[str]]:
@@ -320,18 +342,27 @@ def scenario_problem(args: argparse.Namespace) -> str | None:
 
 def output_problem(args: argparse.Namespace) -> str | None:
     """Where the run is to write (``--output`` for a recording or a ``--walk``, the
-    ``--report`` file's directory) but cannot, else None; a missing directory is made."""
-    directories = []
+    ``--report`` file) but could not, else None. Nothing is made here: a missing
+    directory is made by the run, so it needs its nearest existing parent writable."""
+    targets = []
     if args.walk is not None or args.record:
-        directories.append(("--output", Path(args.output)))
+        targets.append(("--output", Path(args.output), True))
     if getattr(args, "report", None):
-        directories.append(("--report", Path(args.report).resolve().parent))
-    for flag, directory in directories:
+        targets.append(("--report", Path(args.report), False))
+    for flag, path, is_directory in targets:
+        if path.exists() and path.is_dir() != is_directory:
+            return f"{flag}: {path} is {'not ' if is_directory else ''}a directory"
+        existing = path if is_directory and path.exists() else path.parent
+        while not existing.exists():
+            existing = existing.parent
+        if not existing.is_dir():
+            return f"{flag}: cannot write in {path}: {existing} is not a directory"
         try:
-            directory.mkdir(parents=True, exist_ok=True)
-            tempfile.TemporaryFile(dir=directory).close()
+            tempfile.TemporaryFile(dir=existing).close()  # (gone again at once)
         except OSError as error:
-            return f"{flag}: cannot write in {directory}: {error.strerror or error}"
+            return f"{flag}: cannot write in {existing}: {error.strerror or error}"
+        if path.is_file() and not os.access(path, os.W_OK):
+            return f"{flag}: cannot write {path}: permission denied"
     return None
 
 

@@ -128,6 +128,8 @@ def test_the_launcher_stops_everything_and_fails_when_a_node_dies():
          "(default false)", {}),
         (["--param", "primitive_executor:rate_hz:=fast"], "rate_hz must be a number (default 1000.0)", {}),
         (["--param", "primitive_executor:hold_refresh_ticks:=2.5"], "hold_refresh_ticks must be an integer", {}),
+        (["--param", "primitive_executor:urdf_path:=123"], "urdf_path must be a string (this reads as int", {}),
+        (["--walk", "1", "--report", "/tmp"], "--report: /tmp is a directory", {}),
     ],
 )  # fmt: skip
 def test_bad_launcher_options_are_refused_before_anything_starts(options, message, environment):
@@ -138,6 +140,26 @@ def test_bad_launcher_options_are_refused_before_anything_starts(options, messag
     result = subprocess.run([*LAUNCH, *options], capture_output=True, text=True, timeout=60, env=env)
     assert result.returncode == 2 and message in result.stderr, result.stderr
     assert not result.stdout, "no node was started"
+
+
+@pytest.mark.parametrize(
+    "text, kind",
+    [("true", bool), ("TRUE", bool), ("Y", bool), ("off", bool), ("tRuE", str), ("1e3", float), ("0x10", int),
+     ("-0x10", int), ("1_000", str), (".inf", float), ("-5", int), ("007", int), ("0o7", str), ("1.", float),
+     ("abc", str), ("''", str)],
+)  # fmt: skip
+def test_a_param_value_is_typed_as_rcl_types_it(text, kind):
+    """As rclpy's nodes read ``-p p:=TEXT`` on this machine (checked with a node declaring
+    its overrides), so that the launcher refuses before any node starts exactly what a
+    node would refuse once started."""
+    assert launch.ros_value_type(text) is kind
+
+
+def test_a_refused_output_leaves_nothing_behind(tmp_path):
+    result = subprocess.run([*LAUNCH, "--walk", "1", "--report", "/dev/null/r.json"], capture_output=True, text=True,
+                            timeout=60, cwd=tmp_path)  # fmt: skip
+    assert result.returncode == 2 and "--report: cannot write" in result.stderr, result.stderr
+    assert not list(tmp_path.iterdir()), "no walk_output directory made for a run that never started"
 
 
 def test_every_parameter_a_node_declares_is_in_its_yaml_file():

@@ -264,6 +264,8 @@ def test_after_a_fall_the_planner_names_it_and_refuses_a_walk_until_a_reset():
                  "reason": protocol.FALLEN_REASON}  # fmt: skip
     end = statuses(planner.on_status(rejection, 0.6), "walk")[-1]
     assert end["status"] == "aborted" and end["reason"] == "the robot fell", end
+    (refused,) = statuses(planner.command(walk.replace('"w"', '"w4"'), 0.7), "walk")
+    assert refused["status"] == "rejected", "remembered: no walk until the reset"
 
 
 def test_the_planner_aborts_a_walk_whose_command_the_executor_never_answers():

@@ -323,14 +323,15 @@ class ContactForceBalance:
             leg = self.legs[side]
             q_ref[leg.indices] = leg.solve(pelvis, upright, foot, upright)
         self.swing_feedforward[:] = 0.0
-        if target.swing is not None:
-            side, path = target.swing
-            leg = self.legs[side]
-            rotation = rotation_matrix(state.base_orientation)
-            t, h = state.time_s, SWING_FEEDFORWARD_STEP_S
-            here = leg.solve(measured, rotation, path.at(t), upright)
-            q_ref[leg.indices] = here
-        if target.swing is not None and path.computed_torque:
+        if target.swing is None:
+            return q_ref
+        side, path = target.swing
+        leg = self.legs[side]
+        rotation = rotation_matrix(state.base_orientation)
+        t, h = state.time_s, SWING_FEEDFORWARD_STEP_S
+        here = leg.solve(measured, rotation, path.at(t), upright)
+        q_ref[leg.indices] = here
+        if path.computed_torque:
             before = leg.solve(measured, rotation, path.at(t - h), upright)
             after = leg.solve(measured, rotation, path.at(t + h), upright)
             feedforward = self._leg_inertia[side] @ ((after - 2.0 * here + before) / (h * h))
@@ -628,7 +629,8 @@ class WalkReflex:
             self.com_path = (t, 1.0, here, here)
         if self.swing is not None and ankle is not None:
             side = self.swing[0]
-            self.swing = (side, "stretching", self._set_down_path(side, ankle, t, 0.5))
+            path = self._set_down_path(side, ankle, t, 0.5)
+            self.swing = (side, "stretching", replace(path, computed_torque=self.swing[2].computed_torque))
 
     def _set_down_path(self, side: str, ankle: np.ndarray, t: float, duration: float,
                        end: np.ndarray | None = None) -> FootPath:  # fmt: skip

@@ -797,6 +797,9 @@ class ExecutorCore:
             q_ref[leg.indices[others]] = share * flat[others] + (1.0 - share) * q_ref[leg.indices[others]]
         sources = {side: self._reference_source(side, target, side in learned_swing) for side in SIDES}
         tau = balance.torques(state, target, q_ref, self._reference_velocity(q_ref, sources))
+        for side, (joints, share) in learned_swing.items():  # the reflex path's computed torque: its share only
+            others = balance.legs[side].indices[~np.isin(balance.legs[side].indices, joints)]
+            tau[others] -= share * balance.swing_feedforward[others]
         if set_down is None:
             return tau, None
         if set_down.torques is not None:

@@ -79,7 +79,7 @@ from humanoid_primitives.core.robot_model import SIDES, other_side
 DOUBLE_SUPPORT_SHARE = 0.6
 INCLINATION_INTENSITY = 0.35
 MIN_BENDING_INTENSITY = 0.3  # the foot's lift; at 0.2 and below, a static step's foot, barely lifted, touched down
-# at once where the bending had taken it with the pelvis (7 cm inside its target), at 0.3 within 2-3 cm
+# at once where the bending had taken it with the pelvis (7 cm inside its target)
 CANCEL_ALL = json.dumps({"v": protocol.PROTOCOL_VERSION, "op": "cancel", "all": True})
 BENDING_DURATION_RANGE_S = (0.4, 0.9)
 INCLINATION_DURATION_RANGE_S = (0.6, 0.9)  # within the learned inclination's (0.55-1.10 s); a kinematic one too
@@ -419,7 +419,7 @@ class WalkPlanner:
         if identifier is None and status.get("status") == "contact":
             feet = status.get("feet")
             return self._on_contact(feet, now) if isinstance(feet, list) else []
-        if identifier is None and status.get("status") == "fallen":  # no new walk until it is up again
+        if identifier is None and status.get("status") == "fallen":  # no new walk until the reset
             self.fallen = True
             return []
         if identifier is None and status.get("status") == "reset":  # the robot stands anew, arms down
@@ -446,7 +446,7 @@ class WalkPlanner:
             detail = " ".join(str(part) for part in (status.get("field"), status.get("reason")) if part)
             reason = f"{identifier} {kind}: {detail}" if detail else f"{identifier} {kind}"
             if status.get("reason") in (protocol.FELL, protocol.FALLEN_REASON):  # (not one primitive's doing)
-                reason = protocol.FELL
+                reason, self.fallen = protocol.FELL, True  # (no new walk until the reset, as after ``fallen``)
             return self._abort(now, reason)
         if identifier == self._stand_update and kind == "accepted" and status.get("op") == "update":
             self._stand_update = None  # it is the closing step now
