@@ -187,7 +187,8 @@ class ContactForceBalance:
         # side -> (6, 6) kg·m²: a leg's joint-space inertia (the pelvis held), standing; the swing's feedforward
         inertia = dynamics.mass_matrix(self.posture, (0.0, 0.0, 0.9), (0.0, 0.0, 0.0, 1.0))
         self._leg_inertia = {side: inertia[np.ix_(6 + leg.indices, 6 + leg.indices)] for side, leg in self.legs.items()}
-        self.swing_feedforward = np.zeros(self.model.n_joints)  # N·m: the swing leg's inertia times its path's q̈
+        # N·m: the swing leg's inertia times its path's q̈ (the executor scales it down where a learned model drives)
+        self.swing_feedforward = np.zeros(self.model.n_joints)
         self._height_from = self._height_to = 0.0
         self._crouch = (0.0, 1.0)
 

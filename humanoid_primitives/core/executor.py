@@ -440,7 +440,7 @@ class ExecutorCore:
         """Validate and apply one command at sim time ``now`` (default: the last state's).
         Raises ProtocolError (naming the field) and changes nothing when it is rejected
         (a primitive or a schedule after a fall, too: :data:`~protocol.FALLEN_REASON`, until
-        the robot is up again); otherwise ``accepted`` statuses go to the outbox."""
+        the simulation is reset); otherwise ``accepted`` statuses go to the outbox."""
         now = self.now if now is None else now
         steps_before = self._dynamic_steps()
         if self.fallen and isinstance(command, protocol.StartCommand | protocol.ScheduleCommand):
@@ -788,18 +788,17 @@ class ExecutorCore:
             learned_swing[set_down.side] = (set_down.joints, 1.0)
         for side, (joints, share) in learned_swing.items():
             # a learned swing: its other joints keep the foot flat where it is, blended with
-            # the reflex's swing path as the model's torques are with the reflex's
+            # the reflex's swing path (and that path's computed torque) as the model's torques
+            # are with the reflex's
             leg = balance.legs[side]
             rotation = rotation_matrix(state.base_orientation)
             ankle = set_down.ankle if set_down is not None and side == set_down.side else balance.ankle(side, state)
             flat = leg.solve(state.base_position, rotation, ankle, np.eye(3))
             others = ~np.isin(leg.indices, joints)
             q_ref[leg.indices[others]] = share * flat[others] + (1.0 - share) * q_ref[leg.indices[others]]
+            balance.swing_feedforward[leg.indices[others]] *= 1.0 - share
         sources = {side: self._reference_source(side, target, side in learned_swing) for side in SIDES}
         tau = balance.torques(state, target, q_ref, self._reference_velocity(q_ref, sources))
-        for side, (joints, share) in learned_swing.items():  # the reflex path's computed torque: its share only
-            others = balance.legs[side].indices[~np.isin(balance.legs[side].indices, joints)]
-            tau[others] -= share * balance.swing_feedforward[others]
         if set_down is None:
             return tau, None
         if set_down.torques is not None:
