@@ -171,6 +171,26 @@ def test_leg_inverse_kinematics_inverts_the_forward_kinematics(dynamics, robot_m
         np.testing.assert_allclose(solved, q[leg.indices], atol=1e-6)
 
 
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_leg_forward_kinematics_and_jacobian_agree_with_the_model(dynamics, robot_model, side):
+    """The closed-form ankle and its Jacobian (the 1 kHz loop's) against pybullet's, for
+    any pelvis pose."""
+    from humanoid_primitives.core.leg import LegKinematics
+
+    leg = LegKinematics(robot_model, side)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q = robot_model.standing_posture(0.5) + rng.uniform(-0.5, 0.5, robot_model.n_joints)
+        base_position = rng.normal(0, 0.5, 3)
+        base_orientation = rng.normal(0, 1, 4)
+        base_orientation /= np.linalg.norm(base_orientation)
+        ankle, jacobian = leg.ankle_jacobian(q[leg.indices], base_position, _rotation(base_orientation))
+        expected = dynamics.point_jacobian(f"{side}_foot", q, (0, 0, 0), base_position, base_orientation)
+        np.testing.assert_allclose(ankle, dynamics.link_pose(f"{side}_foot", q, base_position, base_orientation)[0],
+                                   atol=1e-6)  # fmt: skip
+        np.testing.assert_allclose(jacobian, expected[:3, 6 + leg.indices], atol=1e-6)
+
+
 def test_leg_inverse_kinematics_stretches_towards_an_out_of_reach_target(robot_model):
     from humanoid_primitives.core.leg import LegKinematics
 

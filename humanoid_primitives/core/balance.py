@@ -221,7 +221,8 @@ class ContactForceBalance:
 
     def ankle(self, side: str, state: SimState) -> np.ndarray:
         """(3,) m: where a foot's ankle (the foot link's origin) is in the world."""
-        return self.dynamics.link_pose(f"{side}_foot", state.q, state.base_position, state.base_orientation)[0]
+        leg = self.legs[side]
+        return leg.ankle(state.q[leg.indices], state.base_position, rotation_matrix(state.base_orientation))
 
     def touchdown(self, side: str, state: SimState) -> None:
         """A swing foot has landed: it stands where it is (at the nominal ankle height)."""
@@ -251,7 +252,8 @@ class ContactForceBalance:
         a few dynamics queries and one small NNLS)."""
         g = self.gains
         q, position, orientation = state.q, state.base_position, state.base_orientation
-        com = self.dynamics.center_of_mass(q, position, orientation)
+        terms = self.dynamics.contact_terms(q, position, orientation, [self._soles[side] for side in target.support])
+        com = terms.com
         if self._last_com_time is not None and state.time_s > self._last_com_time:
             raw = (com[:2] - self.com[:2]) / (state.time_s - self._last_com_time)
             self.com_velocity += g.velocity_filter * (raw - self.com_velocity)
@@ -274,17 +276,14 @@ class ContactForceBalance:
                                           rotation[1, 0] - rotation[0, 1]])  # fmt: skip
         weights = np.array([1.0, 1.0, g.yaw_share])
         moment = weights * (g.attitude_stiffness * attitude_error - g.attitude_damping * state.base_angular_velocity)
-        gravity = self.dynamics.generalized_gravity(q, position, orientation)
+        gravity = terms.gravity
         wanted = gravity[:6] + np.concatenate([force, skew(com - position) @ force + moment])
 
-        columns, regularization, jacobians, soles = [], [], [], []
+        columns, regularization, soles = [], [], []
         directions = self._corner_directions
-        for side in target.support:
-            link, sole = self._soles[side]
-            jacobians.append(self.dynamics.point_jacobian(link, q, sole, position, orientation))
-            foot_position, foot_orientation = self.dynamics.link_pose(link, q, position, orientation)
-            foot_rotation = rotation_matrix(foot_orientation)
-            soles.append(foot_position + foot_rotation @ sole)
+        for k, side in enumerate(target.support):
+            foot_position, foot_rotation = terms.link_positions[k], terms.link_rotations[k]
+            soles.append(foot_position + foot_rotation @ self._soles[side][1])
             since = state.time_s - self.touchdown_time.get(side, -np.inf)
             ramp = min(max(since / g.touchdown_ramp_s, 0.0), 1.0)
             levers = foot_position + self.corners[side] @ foot_rotation.T - position  # (4, 3) corners from the pelvis
@@ -304,7 +303,7 @@ class ContactForceBalance:
             block = A[:, k * per_foot : (k + 1) * per_foot] @ forces  # the foot's wrench about the pelvis
             wrench = np.concatenate([block[:3], block[3:] - skew(soles[k] - position) @ block[:3]])
             self.foot_wrenches[side] = wrench
-            tau -= jacobians[k][:, 6:].T @ wrench
+            tau -= terms.jacobians[k][:, 6:].T @ wrench
         self.wrench_torque = tau
         return tau
 

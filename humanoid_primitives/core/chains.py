@@ -47,6 +47,7 @@ from __future__ import annotations
 import numpy as np
 
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
+from humanoid_primitives.core.leg import LegKinematics
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import RobotModel, other_side
 from humanoid_primitives.core.simulator import GRAVITY_MPS2
@@ -193,6 +194,7 @@ class SwingLeg(HeldChain):
         super().__init__(model, tuple(f"{side}_{j}" for j in LEG_JOINTS), posture, dynamics)
         self.side = side
         self.ankle_link = f"{side}_foot"
+        self._leg = LegKinematics(model, side)  # its columns 1-3 are LEG_JOINTS
 
     def ankle_position(self, q_leg: np.ndarray) -> np.ndarray:
         """(3,) m: the ankle in the pelvis frame."""
@@ -201,9 +203,8 @@ class SwingLeg(HeldChain):
     task_position = ankle_position
 
     def jacobian(self, q_leg: np.ndarray) -> np.ndarray:
-        """(3, 3): d(ankle position) / d(q_leg)."""
-        full = self.dynamics.point_jacobian(self.ankle_link, self.full(q_leg))
-        return full[:3, 6 + self.indices]
+        """(3, 3): d(ankle position) / d(q_leg) (closed form: the executor asks every tick)."""
+        return self._leg.ankle_jacobian(self.full(q_leg)[self._leg.indices])[1][:, 1:4]
 
     inputs = staticmethod(task_space_inputs)
     valid = knee_bent_in_range

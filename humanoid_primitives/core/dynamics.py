@@ -13,6 +13,8 @@ the pelvis centre of mass, see the URDF).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pybullet
 
@@ -20,6 +22,16 @@ from humanoid_primitives.core.robot_model import SIDES, RobotModel
 from humanoid_primitives.core.simulator import GRAVITY_MPS2, _ClientBound, load_robot, robot_indices
 
 IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+class ContactTerms(NamedTuple):
+    """One configuration's terms of :meth:`RigidBodyDynamics.contact_terms` (world frame)."""
+
+    com: np.ndarray  # (3,) m: the whole robot's centre of mass
+    gravity: np.ndarray  # (6 + n,): the generalized gravity, as generalized_gravity()
+    link_positions: list[np.ndarray]  # (3,) m per point: its link frame's origin
+    link_rotations: list[np.ndarray]  # (3, 3) per point: its link frame's rotation
+    jacobians: list[np.ndarray]  # (6, 6 + n) per point, as point_jacobian()
 
 
 def rotation_matrix(quaternion) -> np.ndarray:
@@ -112,28 +124,30 @@ class RigidBodyDynamics:
         q = self._check(q)
         self._set_configuration(q, base_position, base_orientation)
         index = self._link_index[link]
+        return self._jacobian(index, local_point, q, self._world_point(index, local_point))
+
+    def _jacobian(self, index: int, local_point, q: np.ndarray, world_point: np.ndarray) -> np.ndarray:
+        """:meth:`point_jacobian` of link ``index`` with the model already at ``q`` and the
+        point at ``world_point`` (3,) m."""
         # pybullet 3.2.7 takes the point in the link (URDF) frame, whatever its docs say about
         # the centre of mass, and returns joint columns in the base frame; test_dynamics
         # checks both against finite differences.
-        point_in_link = np.asarray(local_point, float)
         zeros = [0.0] * self.n
         linear, angular = self._pb.calculateJacobian(
-            self.robot_id, index, point_in_link.tolist(), q[self._to_pybullet].tolist(), zeros, zeros
+            self.robot_id, index, list(local_point), q[self._to_pybullet].tolist(), zeros, zeros
         )
         # pybullet gives the joint columns in the base frame; rotate them into the world.
-        _, base_orientation_now = self._pb.getBasePositionAndOrientation(self.robot_id)
-        base_rotation = rotation_matrix(base_orientation_now)
+        base_position, base_orientation = self._pb.getBasePositionAndOrientation(self.robot_id)
+        base_rotation = rotation_matrix(base_orientation)
         jacobian = np.zeros((6, 6 + self.n))
-        jacobian[:3, 6:] = base_rotation @ np.asarray(linear)[:, -self.n :][:, self._from_pybullet]
-        jacobian[3:, 6:] = base_rotation @ np.asarray(angular)[:, -self.n :][:, self._from_pybullet]
+        columns = np.array((linear, angular))[:, :, -self.n :][:, :, self._from_pybullet]  # (2, 3, n)
+        jacobian[:3, 6:] = base_rotation @ columns[0]
+        jacobian[3:, 6:] = base_rotation @ columns[1]
         if not self.fixed_base:
             # Base columns for a world-frame base twist (v, ω) about the pelvis origin:
             # the point moves with v + ω × (p − p_base) and turns with ω.
-            point = self._world_point(index, local_point)
-            base = np.asarray(self._pb.getBasePositionAndOrientation(self.robot_id)[0])
-            jacobian[:3, :3] = np.eye(3)
-            jacobian[:3, 3:6] = -skew(point - base)
-            jacobian[3:, 3:6] = np.eye(3)
+            jacobian[:3, :3] = jacobian[3:, 3:6] = np.eye(3)
+            jacobian[:3, 3:6] = -skew(world_point - np.asarray(base_position))
         return jacobian
 
     def _world_point(self, index: int, local_point) -> np.ndarray:
@@ -144,6 +158,31 @@ class RigidBodyDynamics:
             position, orientation = state[4], state[5]
         rotation = rotation_matrix(orientation)
         return np.asarray(position) + rotation @ np.asarray(local_point, float)
+
+    def contact_terms(
+        self, q: np.ndarray, base_position, base_orientation, points: list[tuple[str, np.ndarray]]
+    ) -> ContactTerms:
+        """What a contact-force balance needs of one configuration, the model set to it
+        once and one forward kinematics for the centre of mass and every link frame: the
+        centre of mass, the generalized gravity and, for each ``(link, local point)`` of
+        ``points``, the link's frame and the point's Jacobian (as :meth:`center_of_mass`,
+        :meth:`generalized_gravity`, :meth:`link_pose` and :meth:`point_jacobian`)."""
+        q = self._check(q)
+        self._set_configuration(q, base_position, base_orientation)
+        states = self._pb.getLinkStates(self.robot_id, self._all_links, computeForwardKinematics=True)
+        base = self._pb.getBasePositionAndOrientation(self.robot_id)[0]
+        com = self._link_masses @ np.array([base, *(s[0] for s in states)]) / self._link_masses.sum()
+        positions, rotations, jacobians = [], [], []
+        for link, local_point in points:
+            index = self._link_index[link]
+            if index < 0:
+                raise ValueError(f"contact_terms takes points on links other than the root, got {link!r}")
+            position, rotation = np.asarray(states[index][4]), rotation_matrix(states[index][5])
+            positions.append(position)
+            rotations.append(rotation)
+            jacobians.append(self._jacobian(index, local_point, q, position + rotation @ np.asarray(local_point)))
+        gravity = self.generalized_gravity(q, base_position, base_orientation)
+        return ContactTerms(com, gravity, positions, rotations, jacobians)
 
     # --------------------------------------------------------------- dynamics
     def inverse_dynamics(

@@ -1,5 +1,7 @@
-"""Closed-form inverse kinematics of a whole six-joint leg (the balance reflex's leg
-postures). The swing leg of the learned primitives, with the pelvis held, is
+"""Closed-form kinematics of a whole six-joint leg: the inverse (the balance reflex's leg
+postures) and the forward kinematics of the ankle with its Jacobian (what the 1 kHz loop
+asks of a leg; pybullet's answer to the same questions costs ten times as much). The swing
+leg of the learned primitives, with the pelvis held, is
 :class:`humanoid_primitives.core.chains.SwingLeg`."""
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ class LegKinematics:
         ):
             raise ValueError(f"the {side} leg of {model.source} is not a yaw-roll-pitch / pitch / pitch-roll leg")
         self.hip_offset = origin[names[0]].copy()  # (3,) m, the hip in the pelvis frame
+        self._hip_offset = self.hip_offset.tolist()
         self.thigh_m = float(-thigh[2])
         self.shank_m = float(-shank[2])
         self.knee_lower = float(model.lower_limits[self.indices[3]])
@@ -77,3 +80,49 @@ class LegKinematics:
         hip_x = math.atan2(h21, -h01 * math.sin(hip_z) + h11 * math.cos(hip_z))
         hip_y = math.atan2(-h20, h22)
         return np.array([hip_z, hip_x, hip_y, knee, ankle_y, ankle_x])
+
+    def ankle(self, q_leg, pelvis_position=(0.0, 0.0, 0.0), pelvis_rotation: np.ndarray | None = None) -> np.ndarray:
+        """(3,) m: the ankle for the leg's angles ``q_leg`` (6,) rad (:data:`WHOLE_LEG_JOINTS`
+        order) with the pelvis at ``pelvis_position`` turned ``pelvis_rotation`` (default
+        upright)."""
+        return self.ankle_jacobian(q_leg, pelvis_position, pelvis_rotation)[0]
+
+    def ankle_jacobian(
+        self, q_leg, pelvis_position=(0.0, 0.0, 0.0), pelvis_rotation: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The ankle (3,) m, as :meth:`ankle`, and its Jacobian (3, 6) m/rad: the ankle's
+        velocity per unit speed of each of the leg's joints, the pelvis still (the ankle
+        joints' columns are zero: they turn about the ankle). (Scalar work, as in :meth:`solve`.)"""
+        hz, hx, hy, knee = (float(angle) for angle in q_leg[:4])
+        pelvis = np.eye(3) if pelvis_rotation is None else np.asarray(pelvis_rotation, float)
+        x, y, z = pelvis.T.tolist()  # the pelvis's axes
+        # each joint's frame as its three axes: about z, then x, then y (hip), then y (knee)
+        c, s = math.cos(hz), math.sin(hz)
+        roll_axis, y1 = _sum(c, x, s, y), _sum(-s, x, c, y)
+        c, s = math.cos(hx), math.sin(hx)
+        pitch_axis, z2 = _sum(c, y1, s, z), _sum(-s, y1, c, z)
+        c, s = math.cos(hy), math.sin(hy)
+        x3, z3 = _sum(c, roll_axis, -s, z2), _sum(s, roll_axis, c, z2)
+        c, s = math.cos(knee), math.sin(knee)
+        shank_axis = _sum(s, x3, c, z3)
+        ox, oy, oz = self._hip_offset
+        px, py, pz = (float(v) for v in pelvis_position)
+        hip = [px + ox * x[0] + oy * y[0] + oz * z[0], py + ox * x[1] + oy * y[1] + oz * z[1],
+               pz + ox * x[2] + oy * y[2] + oz * z[2]]  # fmt: skip
+        knee_point = _sum(1.0, hip, -self.thigh_m, z3)
+        ankle = _sum(1.0, knee_point, -self.shank_m, shank_axis)
+        from_hip, from_knee = _sum(1.0, ankle, -1.0, hip), _sum(1.0, ankle, -1.0, knee_point)
+        jacobian = np.zeros((3, 6))
+        jacobian[:, :4] = np.array([_cross(z, from_hip), _cross(roll_axis, from_hip), _cross(pitch_axis, from_hip),
+                                    _cross(pitch_axis, from_knee)]).T  # fmt: skip
+        return np.array(ankle), jacobian
+
+
+def _sum(a: float, u: list[float], b: float, v: list[float]) -> list[float]:
+    """a u + b v for two 3-vectors as lists."""
+    return [a * u[0] + b * v[0], a * u[1] + b * v[1], a * u[2] + b * v[2]]
+
+
+def _cross(a: list[float], b: list[float]) -> list[float]:
+    """a × b for two 3-vectors as lists."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
