@@ -2,8 +2,10 @@
 the robot standing, for each of rclpy's SingleThreadedExecutor and EventsExecutor.
 
 Prints, side by side: the executor loop's achieved rate and share of periods over 2 ms
-(counted over the measured span), its per-tick compute p50/p99/max (last 10 s, from
-/executor_diagnostics), the simulator loop's rate, and the sim -> executor -> sim round
+(counted over the measured span), its per-tick compute p50/p99/max (from the tick's start
+to its torques being published; last 10 s, from /executor_diagnostics) and the same of its
+whole work (which also holds the contact-force refresh every 10th tick, done after the
+torques are out), the simulator loop's rate, and the sim -> executor -> sim round
 trip (from publishing a state to receiving the command stamped with it; last 10 s), the
 longest executor period, the simulator watchdog's expiries (20 ms of sim time without a
 valid command: safe damping) and when the robot fell, if it did.
@@ -88,6 +90,9 @@ def measure(kind: str, args, domain_id: int) -> dict:
         "compute p50 (us)": loop_b["compute_p50_us"],
         "compute p99 (us)": loop_b["compute_p99_us"],
         "compute max (us)": loop_b["compute_max_us"],
+        "tick work p50 (us)": loop_b["work_p50_us"],
+        "tick work p99 (us)": loop_b["work_p99_us"],
+        "tick work max (us)": loop_b["work_max_us"],
         "sim steps per s": (sim_b["steps"] - sim_a["steps"]) / (sim_wall_b - sim_wall_a),
         "round trip p50 (ms)": sim_b["round_trip_p50_ms"],
         "round trip p99 (ms)": sim_b["round_trip_p99_ms"],

@@ -11,7 +11,7 @@ primitive_executor:
     time_step: 0.001              # s, the simulator's step (bounds the PD gains)
     feedback_delay: 0.008         # s: the PD gains are bounded for time_step + this (state-to-command delay;
                                   # measured round trips are 2-5 ms; standing holds with up to 5 ms of constant delay)
-    hold_refresh_ticks: 10        # ticks between refreshes of the static-equilibrium torque
+    hold_refresh_ticks: 10        # ticks between refreshes of the contact forces (pelvis held: the gravity term)
     step_adjustment: true         # the dynamic walk moves a flying foot's foothold to catch a push (false: as planned)
     learned_set_down: false       # true: the learned leg stretching sets each dynamic step of 0.2 m or more down
     learned_support: false        # true: the learned support-leg stretching drives the static gait's single support leg

@@ -342,6 +342,34 @@ def test_standing_still_is_not_disturbed():
     assert np.linalg.norm(state.base_position[:2]) < 0.02, "the pelvis only moves back as the knees bend"
 
 
+def test_the_contact_forces_are_refreshed_after_the_torques_and_apply_from_the_next_tick(robot_model):
+    """command() leaves the refresh to refresh() (the node calls it once the torques are
+    out), except on a walk's first tick, which has no contact forces yet: every 10th tick,
+    and on the tick the contacts change (here the first after the reset, both feet down)."""
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        core = ExecutorCore(robot_model, PrimitiveLibrary.load(model=robot_model), [], sim.time_step)
+        try:
+            balance = core.walk.balance
+            state = sim.reset(robot_model.standing_posture())
+            refreshed_on = []
+            for tick in range(2 * core.hold_refresh_ticks + 1):
+                before = balance.wrench_torque.copy()
+                tau = core.command(state)
+                if tick == 0:
+                    assert np.abs(balance.wrench_torque).max() > 1.0, "the first tick has its contact forces"
+                else:
+                    np.testing.assert_array_equal(balance.wrench_torque, before)
+                before = balance.wrench_torque.copy()
+                core.refresh()
+                if not np.array_equal(balance.wrench_torque, before):
+                    refreshed_on.append(tick)
+                sim.step(tau)
+                state = sim.read_state()
+            assert refreshed_on == [1, 10, 20]
+        finally:
+            core.close()
+
+
 def test_two_half_steps_of_the_planner_walk_on_the_ground():
     """The paper's walk (two half-steps) through planner and executor, no ROS: no fall, the
     feet land where they were sent, one after the other, and the pelvis moves forward."""

@@ -22,6 +22,21 @@ def test_counts_late_periods_and_drops_a_long_backlog():
     assert summary["compute_max_us"] >= 10_000
 
 
+def test_compute_ends_at_the_output_and_work_at_the_end_of_the_tick():
+    timer = LoopTimer(0.001)
+    for _ in range(3):
+        timer.tick_started()
+        timer.output_sent()
+        time.sleep(0.003)  # work after the output (the executor's deferred refresh)
+        timer.tick_done()
+    timer.tick_started()
+    time.sleep(0.003)  # a tick that marks no output: all of it is compute
+    timer.tick_done()
+    summary = timer.summary()
+    assert summary["compute_p50_us"] < 1000 and summary["compute_max_us"] >= 3000
+    assert summary["work_p50_us"] >= 3000
+
+
 def test_a_pause_starts_a_fresh_deadline_and_is_not_counted():
     timer = LoopTimer(0.001)
     timer.tick_started()

@@ -12,7 +12,9 @@ Torque laws:
 * **On the ground** the **balance reflex** of :mod:`humanoid_primitives.core.balance`
   carries the robot: contact forces for the centre of mass and trunk attitude (refreshed
   every ``hold_refresh_ticks`` ticks and whenever the measured contacts change) plus PD
-  towards a posture whose legs come from inverse kinematics. The walk primitives set its
+  towards a posture whose legs come from inverse kinematics. Both refreshes are done
+  after the tick's torques are out (:meth:`ExecutorCore.refresh`) and apply from the next
+  tick. The walk primitives set its
   targets (:class:`WalkReflex`): ``weight_transfer`` moves the centre of mass over a foot,
   ``leg_bending`` lifts the other foot (single support), ``leg_stretching`` places it
   ahead and ends at **touchdown** (the foot carrying more than 30 N). A bending or a
@@ -106,8 +108,9 @@ Statuses are JSON texts (:func:`protocol.status_message`) collected in :attr:`ou
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -118,6 +121,7 @@ from humanoid_primitives.core.balance import (
     DYNAMIC_STEP_LENGTH_PER_INTENSITY_M,
     LANDING_TOLERANCE_M,
     SUPPORT_LOAD_N,
+    BalanceTarget,
     ContactForceBalance,
     DynamicStep,
     ReferenceVelocity,
@@ -418,6 +422,7 @@ class ExecutorCore:
         self._last_state: SimState | None = None
         self._reference_velocity = ReferenceVelocity(self.walk.balance.legs, time_step) if self.walk else None
         self._walk_started = False
+        self._deferred: Callable[[], None] | None = None  # the refresh command() left to refresh()
         self._planned_landing: dict[str, np.ndarray] = {}  # side -> (3,) m, where a stretching foot is sent
         self._held_lean: _LearnedHold | None = None  # the trunk's lean, held by its model after it finished
         self._set_down: _LearnedSetDown | None = None  # the last dynamic step set down by the learned stretching
@@ -648,9 +653,23 @@ class ExecutorCore:
 
     # -------------------------------------------------------------------- loop
     def step(self, state: SimState) -> np.ndarray:
+        """One whole tick, as the in-process runs take it: :meth:`command` for ``state``,
+        then :meth:`refresh`."""
+        tau = self.command(state)
+        self.refresh()
+        return tau
+
+    def command(self, state: SimState) -> np.ndarray:
         """(n_joints,) N·m for ``state``; statuses of what started or ended go to the outbox.
         A state older than the last one means the simulation was reset: every primitive is
-        aborted and the new posture is held."""
+        aborted and the new posture is held.
+
+        The slow part of a tick, the model-based terms refreshed every
+        ``hold_refresh_ticks`` ticks and when the contacts change (the contact forces, about
+        0.8 ms; the held pelvis's gravity term), is left to :meth:`refresh`, to be done once
+        the torques are out: they apply from the next tick on. Only a walk's first tick (or
+        the first tick at all) computes them before its torques."""
+        self._deferred = None
         if self.ticks and state.time_s < self.now - 1e-6:
             self._restart(state.time_s)
         self.now = t = state.time_s
@@ -700,11 +719,11 @@ class ExecutorCore:
         modelled: list[tuple[float, float, bool]] = []  # the models' this tick: Σ|τ| N·m, model's share, a leg's
         if self.walk is None:  # a held pelvis: gravity and PD
             if refresh:
-                self._hold_torque = self.dynamics.generalized_gravity(q)[6:]
+                self._defer(partial(self._refresh_hold, q), now=self.ticks == 0)
             kp, kd = self.controller.gains(())
             tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
         else:
-            tau, set_down = self._walk_torques(state, q_ref, refresh)
+            tau, set_down = self._walk_torques(state, q_ref, refresh, fresh)
             if set_down is not None:
                 modelled.append(set_down)
             support_leg = self._learned_support(state, support, tau)
@@ -754,12 +773,37 @@ class ExecutorCore:
         self.ticks += 1
         return tau
 
+    def refresh(self) -> None:
+        """The refresh the last :meth:`command` left to be done after its torques (none
+        on most ticks)."""
+        work, self._deferred = self._deferred, None
+        if work is not None:
+            work()
+
+    def _defer(self, work: Callable[[], None], now: bool) -> None:
+        """Do ``work`` now, or leave it to :meth:`refresh`."""
+        if now:
+            work()
+        else:
+            self._deferred = work
+
+    def _refresh_hold(self, q: np.ndarray) -> None:
+        self._hold_torque = self.dynamics.generalized_gravity(q)[6:]
+
+    def _refresh_walk(self, state: SimState, target: BalanceTarget) -> None:
+        """The contact forces for ``state`` and ``target``, and the step adjustment's look
+        at the centre of mass just measured."""
+        self.walk.balance.update_wrenches(state, target)
+        self.walk.adjust_step(state.time_s, state)
+
     def _walk_torques(
-        self, state: SimState, q_ref: np.ndarray, refresh: bool
+        self, state: SimState, q_ref: np.ndarray, refresh: bool, first: bool
     ) -> tuple[np.ndarray, tuple[float, float, bool] | None]:
         """The balance reflex's torques (n_joints,) N·m on the floating base (``q_ref``
         holds every joint but the legs), with a learned set-down's on its leg; and while
-        one runs, its Σ|τ| N·m, the model's share (1.0, or 0.0 on the reflex's fallback), True (a leg's)."""
+        one runs, its Σ|τ| N·m, the model's share (1.0, or 0.0 on the reflex's fallback), True (a leg's).
+        ``refresh``: the contact forces are refreshed for this tick's state (before these
+        torques on the ``first`` tick of a walk, after them otherwise)."""
         walk, t = self.walk, state.time_s
         landed = walk.touched_down(state)
         if landed is not None:
@@ -774,8 +818,7 @@ class ExecutorCore:
         target = walk.target(t)
         balance = walk.balance
         if refresh:
-            balance.update_wrenches(state, target)
-            walk.adjust_step(t, state)
+            self._defer(partial(self._refresh_walk, state, target), now=first)
         q_ref = balance.reference(state, target, q_ref)
         set_down = self._learned_set_down(state)
         swinging = "" if walk.swing is None else walk.swing[0]  # (the trunk's side is None)

@@ -4,8 +4,11 @@ Both the simulator's realtime loop and the primitive executor's 1 kHz loop run o
 deadlines (``next += period``): a late tick is caught up by not sleeping, and a backlog over
 ``max_backlog_s`` (the machine was busy) is dropped and counted rather than raced through.
 :class:`LoopTimer` also counts, since the start, the ticks, the periods between tick starts
-that were late (over :data:`LATE_PERIOD_S`) and the longest period, and keeps the compute
-time of the last ``window`` ticks for percentiles.
+that were late (over :data:`LATE_PERIOD_S`) and the longest period, and keeps, for the last
+``window`` ticks, two times for percentiles: the **compute** time, from the tick's start to
+its output (:meth:`~LoopTimer.output_sent`; the whole tick when it marks none), and the
+**work** time of the whole tick, which also holds work done after the output (the
+executor's deferred refresh of its model-based terms).
 
 A loop thread beside rclpy's executor thread in one Python process competes for the GIL,
 which by default changes hands only every 5 ms: :func:`prefer_loop_threads` shortens that.
@@ -39,6 +42,8 @@ class LoopTimer:
         self.period_s = period_s
         self.max_backlog_s = max_backlog_s
         self.compute_s: deque[float] = deque(maxlen=window)
+        self.work_s: deque[float] = deque(maxlen=window)
+        self._output_at: float | None = None
         self.dropped_s = 0.0
         self.ticks = 0
         self.periods = 0
@@ -59,9 +64,15 @@ class LoopTimer:
         self._tick_start = now
         self.ticks += 1
 
+    def output_sent(self) -> None:
+        """The tick's output is out: its compute time ends here."""
+        self._output_at = time.perf_counter()
+
     def tick_done(self) -> None:
+        now, output_at, self._output_at = time.perf_counter(), self._output_at, None
         if self._tick_start is not None:
-            self.compute_s.append(time.perf_counter() - self._tick_start)
+            self.compute_s.append((now if output_at is None else output_at) - self._tick_start)
+            self.work_s.append(now - self._tick_start)
 
     def next_deadline(self) -> float:
         """The ``time.perf_counter()`` at which the next tick is due (a backlog over
@@ -83,13 +94,19 @@ class LoopTimer:
         """The loop stops ticking for a while (e.g. waiting for input): the next tick starts
         a fresh deadline and its period is not counted."""
         self._deadline = None
-        self._tick_start = None
+        self._tick_start = self._output_at = None
 
     def summary(self) -> dict:
         """Since the start: ticks, mean rate, share of late periods, longest period; over
-        the window: compute-time percentiles (JSON-ready; None where nothing was measured)."""
-        compute = np.array(self.compute_s) * 1e6
+        the window: compute- and work-time percentiles (JSON-ready; None where nothing was
+        measured)."""
         measured = self.periods > 0
+        times = {}
+        for name, window in (("compute", self.compute_s), ("work", self.work_s)):
+            us = np.array(window) * 1e6
+            for label, value in (("p50", 50), ("p99", 99), ("max", None)):
+                figure = (us.max() if value is None else np.percentile(us, value)) if len(us) else None
+                times[f"{name}_{label}_us"] = None if figure is None else round(float(figure), 1)
         return {
             "ticks": self.ticks,
             "periods": self.periods,
@@ -97,8 +114,6 @@ class LoopTimer:
             "rate_hz": round(self.periods / self.period_sum_s, 2) if measured else None,
             "late_period_share": round(self.late_periods / self.periods, 6) if measured else None,
             "period_max_ms": round(self.period_max_s * 1e3, 3) if measured else None,
-            "compute_p50_us": round(float(np.percentile(compute, 50)), 1) if len(compute) else None,
-            "compute_p99_us": round(float(np.percentile(compute, 99)), 1) if len(compute) else None,
-            "compute_max_us": round(float(compute.max()), 1) if len(compute) else None,
+            **times,
             "dropped_s": round(self.dropped_s, 4),
         }

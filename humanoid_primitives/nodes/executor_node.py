@@ -8,7 +8,8 @@ chatter and fall in realtime) and ``/primitive_commands``
 (std_msgs/String, JSON, see :mod:`humanoid_primitives.core.protocol`); publishes
 ``/effort_commands`` (stamped with the time of the state they were computed from),
 ``/primitive_status`` and, every ``diagnostics_period`` s, ``/executor_diagnostics`` (JSON:
-loop rate, share of periods over 2 ms, per-tick compute p50/p99/max, learned torque share).
+loop rate, share of periods over 2 ms, per-tick compute p50/p99/max from the tick's start
+to its torques' publication, the same of the tick's whole work, learned torque share).
 
 Callbacks only validate and store. The fixed-rate loop (``rate_hz``, default 1000) runs
 apart from them: as its own process's main loop (``main``: between ticks it lets the rclpy
@@ -16,7 +17,9 @@ executor run the callbacks that are ready, up to the next deadline, so that no s
 Python thread competes for the interpreter), or, for a node built in-process
 (``ExecutorNode()``, as the tests do), on a thread of its own. Each tick it takes the
 newest complete state and, if it is new, computes the torques and publishes them (a tick without a new state publishes
-nothing, so a lockstep simulator advances one step per computed command). When no state
+nothing, so a lockstep simulator advances one step per computed command), then does the
+refresh of the contact forces that is due (every 10th tick: :meth:`ExecutorCore.refresh`),
+while the simulator steps. When no state
 arrived for ``state_timeout`` s of wall time, running learned primitives are aborted, no
 torques are sent (the simulator's watchdog then damps the joints) and ``stale_state`` is
 published; ``state_resumed`` when states come back.
@@ -170,7 +173,7 @@ class ExecutorNode(Node):
             state, received = self._latest_state, self._latest_state_wall
             if state is not None and state is not self._last_state:
                 self._last_state = state
-                tau = self.core.step(state)
+                tau = self.core.command(state)
                 if self._stale:
                     self._stale = False
                     self.core.outbox.append(protocol.status_message("state_resumed", None, state.time_s))
@@ -181,11 +184,15 @@ class ExecutorNode(Node):
                     protocol.status_message("stale_state", None, self.core.now, timeout_s=self.state_timeout)
                 )
                 self.get_logger().warning(f"no state for {self.state_timeout * 1e3:g} ms: no torques sent")
-            statuses = self.core.take_statuses()
         if tau is not None:
             self._effort_pub.publish(messages.effort_message(self._joint_names, tau, state.time_s))
+            self.timer.output_sent()
+            with self._lock:
+                self.core.refresh()  # the model-based terms for the next ticks, once the torques are out
         else:
             self.stats["ticks_without_state"] += 1
+        with self._lock:
+            statuses = self.core.take_statuses()
         for status in statuses:
             self._status_pub.publish(String(data=status))
 
