@@ -200,13 +200,37 @@ def test_leg_inverse_kinematics_stretches_towards_an_out_of_reach_target(robot_m
     assert solved[3] == pytest.approx(robot_model.lower_limits[leg.indices[3]], abs=1e-3)
 
 
-def test_leg_inverse_kinematics_refuses_another_leg_structure(robot_model):
+@pytest.mark.parametrize(
+    "original, changed",
+    [
+        ('<origin xyz="0 0 -0.42875"', '<origin xyz="0.02 0 -0.42875"'),  # the knee off the thigh's axis
+        ('<origin xyz="0 0 -0.42875" rpy="0 0 0"', '<origin xyz="0 0 -0.42875" rpy="0 0 0.3"'),  # a turned knee frame
+    ],
+)
+def test_leg_kinematics_refuses_another_leg_structure(robot_model, original, changed):
     from humanoid_primitives.core.leg import LegKinematics
     from humanoid_primitives.core.robot_model import RobotModel
 
-    text = robot_model.urdf_text.replace('<origin xyz="0 0 -0.42875"', '<origin xyz="0.02 0 -0.42875"', 1)
+    assert original in robot_model.urdf_text
     with pytest.raises(ValueError, match="not a yaw-roll-pitch"):
-        LegKinematics(RobotModel(text), "left")
+        LegKinematics(RobotModel(robot_model.urdf_text.replace(original, changed, 1)), "left")
+
+
+def test_contact_terms_are_the_separate_queries_answers(dynamics, robot_model):
+    q = robot_model.standing_posture(0.5) + np.random.default_rng(2).uniform(-0.3, 0.3, robot_model.n_joints)
+    position, orientation = np.array([0.1, -0.2, 0.85]), np.array([0.05, -0.1, 0.2, 0.97])
+    orientation /= np.linalg.norm(orientation)
+    points = [dynamics.sole_point(side) for side in ("left", "right")]
+    dynamics.generalized_gravity(q, position, orientation)  # (leaves the model turned upright)
+    terms = dynamics.contact_terms(q, position, orientation, points)
+    np.testing.assert_allclose(terms.com, dynamics.center_of_mass(q, position, orientation), atol=1e-12)
+    np.testing.assert_allclose(terms.gravity, dynamics.generalized_gravity(q, position, orientation), atol=1e-9)
+    for k, (link, point) in enumerate(points):
+        link_position, link_orientation = dynamics.link_pose(link, q, position, orientation)
+        np.testing.assert_allclose(terms.link_positions[k], link_position, atol=1e-12)
+        np.testing.assert_allclose(terms.link_rotations[k], _rotation(link_orientation), atol=1e-12)
+        np.testing.assert_allclose(terms.jacobians[k], dynamics.point_jacobian(link, q, point, position, orientation),
+                                   atol=1e-12)  # fmt: skip
 
 
 # ------------------------------------------------------------- a foot held on the ground

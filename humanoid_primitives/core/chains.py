@@ -198,7 +198,7 @@ class SwingLeg(HeldChain):
 
     def ankle_position(self, q_leg: np.ndarray) -> np.ndarray:
         """(3,) m: the ankle in the pelvis frame."""
-        return self.dynamics.link_pose(self.ankle_link, self.full(q_leg))[0]
+        return self._leg.ankle(self.full(q_leg)[self._leg.indices])
 
     task_position = ankle_position
 

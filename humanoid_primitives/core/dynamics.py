@@ -124,11 +124,12 @@ class RigidBodyDynamics:
         q = self._check(q)
         self._set_configuration(q, base_position, base_orientation)
         index = self._link_index[link]
-        return self._jacobian(index, local_point, q, self._world_point(index, local_point))
+        base = self._pb.getBasePositionAndOrientation(self.robot_id)  # (a fixed base: as loaded)
+        return self._jacobian(index, local_point, q, self._world_point(index, local_point), base)
 
-    def _jacobian(self, index: int, local_point, q: np.ndarray, world_point: np.ndarray) -> np.ndarray:
-        """:meth:`point_jacobian` of link ``index`` with the model already at ``q`` and the
-        point at ``world_point`` (3,) m."""
+    def _jacobian(self, index: int, local_point, q: np.ndarray, world_point: np.ndarray, base) -> np.ndarray:
+        """:meth:`point_jacobian` of link ``index`` at ``q``, the point at ``world_point``
+        (3,) m and the base at ``base`` (position, quaternion)."""
         # pybullet 3.2.7 takes the point in the link (URDF) frame, whatever its docs say about
         # the centre of mass, and returns joint columns in the base frame; test_dynamics
         # checks both against finite differences.
@@ -137,7 +138,7 @@ class RigidBodyDynamics:
             self.robot_id, index, list(local_point), q[self._to_pybullet].tolist(), zeros, zeros
         )
         # pybullet gives the joint columns in the base frame; rotate them into the world.
-        base_position, base_orientation = self._pb.getBasePositionAndOrientation(self.robot_id)
+        base_position, base_orientation = base
         base_rotation = rotation_matrix(base_orientation)
         jacobian = np.zeros((6, 6 + self.n))
         columns = np.array((linear, angular))[:, :, -self.n :][:, :, self._from_pybullet]  # (2, 3, n)
@@ -170,8 +171,8 @@ class RigidBodyDynamics:
         q = self._check(q)
         self._set_configuration(q, base_position, base_orientation)
         states = self._pb.getLinkStates(self.robot_id, self._all_links, computeForwardKinematics=True)
-        base = self._pb.getBasePositionAndOrientation(self.robot_id)[0]
-        com = self._link_masses @ np.array([base, *(s[0] for s in states)]) / self._link_masses.sum()
+        base = self._pb.getBasePositionAndOrientation(self.robot_id)  # (a fixed base: as loaded)
+        com = self._link_masses @ np.array([base[0], *(s[0] for s in states)]) / self._link_masses.sum()
         positions, rotations, jacobians = [], [], []
         for link, local_point in points:
             index = self._link_index[link]
@@ -180,7 +181,8 @@ class RigidBodyDynamics:
             position, rotation = np.asarray(states[index][4]), rotation_matrix(states[index][5])
             positions.append(position)
             rotations.append(rotation)
-            jacobians.append(self._jacobian(index, local_point, q, position + rotation @ np.asarray(local_point)))
+            point = position + rotation @ np.asarray(local_point)
+            jacobians.append(self._jacobian(index, local_point, q, point, base))
         gravity = self.generalized_gravity(q, base_position, base_orientation)
         return ContactTerms(com, gravity, positions, rotations, jacobians)
 

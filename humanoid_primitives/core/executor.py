@@ -665,17 +665,20 @@ class ExecutorCore:
         aborted and the new posture is held.
 
         The slow part of a tick, the model-based terms refreshed every
-        ``hold_refresh_ticks`` ticks and when the contacts change (the contact forces, about
-        0.8 ms; the held pelvis's gravity term), is left to :meth:`refresh`, to be done once
-        the torques are out: they apply from the next tick on. Only a walk's first tick (or
-        the first tick at all) computes them before its torques."""
+        ``hold_refresh_ticks`` ticks and when the measured contacts change (the contact
+        forces, about 0.7 ms; the held pelvis's gravity term), is left to :meth:`refresh`,
+        to be done once the torques are out: they apply from the next tick on (on the tick
+        a contact changes, the torques still have the forces of the support before). Only a
+        walk's first tick, and a held pelvis's first after a start or a reset, compute them
+        before their torques."""
         self._deferred = None
         if self.ticks and state.time_s < self.now - 1e-6:
             self._restart(state.time_s)
         self.now = t = state.time_s
         q, dq = state.q, state.dq
         self._last_state = state
-        if self.hold_posture is None:
+        first_hold = self.hold_posture is None  # the first tick, or the first after a reset
+        if first_hold:
             self.hold_posture = q.copy()
         fresh = self.walk is not None and not self._walk_started
         if fresh:  # before any walk primitive starts
@@ -719,7 +722,7 @@ class ExecutorCore:
         modelled: list[tuple[float, float, bool]] = []  # the models' this tick: Σ|τ| N·m, model's share, a leg's
         if self.walk is None:  # a held pelvis: gravity and PD
             if refresh:
-                self._defer(partial(self._refresh_hold, q), now=self.ticks == 0)
+                self._defer(partial(self._refresh_hold, q), now=first_hold)
             kp, kd = self.controller.gains(())
             tau = self._hold_torque + kp * (q_ref - q) + kd * (dq_ref - dq)
         else:

@@ -37,11 +37,16 @@ class LegKinematics:
         axes = [model.joints[i].axis for i in self.indices]
         expected = [(0, 0, 1), (1, 0, 0), (0, 1, 0), (0, 1, 0), (0, 1, 0), (1, 0, 0)]
         thigh, shank = origin[names[3]], origin[names[4]]
+        joints = [model.joints[i] for i in self.indices]
+        links = [model.base_link] + [joint.child for joint in joints]  # pelvis, ..., foot: one chain
         if (
             any(np.linalg.norm(v) > 1e-9 for v in between)
             or [tuple(a) for a in axes] != expected
             or np.linalg.norm(thigh[:2]) > 1e-9
             or np.linalg.norm(shank[:2]) > 1e-9
+            or any(np.any(model.joint_origin_rpy[n] != 0.0) for n in names)  # no turned joint frames
+            or [joint.parent for joint in joints] != links[:-1]
+            or links[-1] != f"{side}_foot"
         ):
             raise ValueError(f"the {side} leg of {model.source} is not a yaw-roll-pitch / pitch / pitch-roll leg")
         self.hip_offset = origin[names[0]].copy()  # (3,) m, the hip in the pelvis frame

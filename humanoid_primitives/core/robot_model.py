@@ -72,6 +72,7 @@ class RobotModel:
         self.parent_of: dict[str, str] = {}
         self.fixed_offset: dict[str, np.ndarray] = {}
         self.joint_origin: dict[str, np.ndarray] = {}  # joint name -> xyz (m) in the parent link frame
+        self.joint_origin_rpy: dict[str, np.ndarray] = {}  # joint name -> its frame's roll, pitch, yaw (rad) there
         for element in root.findall("joint"):
             parent = element.find("parent").get("link")
             child = element.find("child").get("link")
@@ -79,6 +80,9 @@ class RobotModel:
             origin = element.find("origin")
             self.joint_origin[element.get("name")] = np.array(
                 _triple(origin.get("xyz") if origin is not None else None)
+            )
+            self.joint_origin_rpy[element.get("name")] = np.array(
+                _triple(origin.get("rpy") if origin is not None else None)
             )
             if element.get("type") == "fixed":
                 self.fixed_offset[child] = self.joint_origin[element.get("name")]

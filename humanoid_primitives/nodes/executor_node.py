@@ -18,8 +18,9 @@ Python thread competes for the interpreter), or, for a node built in-process
 (``ExecutorNode()``, as the tests do), on a thread of its own. Each tick it takes the
 newest complete state and, if it is new, computes the torques and publishes them (a tick without a new state publishes
 nothing, so a lockstep simulator advances one step per computed command), then does the
-refresh of the contact forces that is due (every 10th tick: :meth:`ExecutorCore.refresh`),
-while the simulator steps. When no state
+refresh that is due while the simulator steps (:meth:`ExecutorCore.refresh`: the contact
+forces every ``hold_refresh_ticks`` ticks and when the contacts change; with the pelvis
+held, the gravity term). When no state
 arrived for ``state_timeout`` s of wall time, running learned primitives are aborted, no
 torques are sent (the simulator's watchdog then damps the joints) and ``stale_state`` is
 published; ``state_resumed`` when states come back.
@@ -184,14 +185,12 @@ class ExecutorNode(Node):
                     protocol.status_message("stale_state", None, self.core.now, timeout_s=self.state_timeout)
                 )
                 self.get_logger().warning(f"no state for {self.state_timeout * 1e3:g} ms: no torques sent")
-        if tau is not None:
-            self._effort_pub.publish(messages.effort_message(self._joint_names, tau, state.time_s))
-            self.timer.output_sent()
-            with self._lock:
+            if tau is not None:  # (in the lock: no command is taken between the torques and their refresh)
+                self._effort_pub.publish(messages.effort_message(self._joint_names, tau, state.time_s))
+                self.timer.output_sent()
                 self.core.refresh()  # the model-based terms for the next ticks, once the torques are out
-        else:
-            self.stats["ticks_without_state"] += 1
-        with self._lock:
+            else:
+                self.stats["ticks_without_state"] += 1
             statuses = self.core.take_statuses()
         for status in statuses:
             self._status_pub.publish(String(data=status))
