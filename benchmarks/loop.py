@@ -3,12 +3,13 @@ the robot standing, for each of rclpy's SingleThreadedExecutor and EventsExecuto
 
 Prints, side by side: the executor loop's achieved rate and share of periods over 2 ms
 (counted over the measured span), its per-tick compute p50/p99/max (from the tick's start
-to its torques being published; last 10 s, from /executor_diagnostics) and the same of its
-whole work (which also holds the contact-force refresh every 10th tick, done after the
-torques are out), the simulator loop's rate, and the sim -> executor -> sim round
-trip (from publishing a state to receiving the command stamped with it; last 10 s), the
-longest executor period, the simulator watchdog's expiries (20 ms of sim time without a
-valid command: safe damping) and when the robot fell, if it did.
+to its torques being published, over the ticks that had a new state to compute them for;
+last 10 s, from /executor_diagnostics) and the same of every tick's whole work (which also
+holds the contact-force refresh every 10th tick, done after the torques are out), the
+simulator loop's rate, and the sim -> executor -> sim round trip (from publishing a state
+to receiving the command stamped with it; last 10 s), the longest executor period, the
+simulator watchdog's expiries (20 ms of sim time without a valid command: safe damping)
+and when the robot fell, if it did.
 
 Usage: python benchmarks/loop.py [--seconds 30] [--warmup 5] [--clock-mode realtime]
 Goals (issue 5): rate >= 999 Hz, <= 0.1 % of periods over 2 ms, compute p99 <= 200 us.

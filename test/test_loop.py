@@ -29,12 +29,21 @@ def test_compute_ends_at_the_output_and_work_at_the_end_of_the_tick():
         timer.output_sent()
         time.sleep(0.003)  # work after the output (the executor's deferred refresh)
         timer.tick_done()
-    timer.tick_started()
-    time.sleep(0.003)  # a tick that marks no output: all of it is compute
-    timer.tick_done()
+    for _ in range(3):
+        timer.tick_started()
+        timer.tick_done()  # no output (no new state): work only
     summary = timer.summary()
-    assert summary["compute_p50_us"] < 1000 and summary["compute_max_us"] >= 3000
-    assert summary["work_p50_us"] >= 3000
+    assert len(timer.compute_s) == 3 and len(timer.work_s) == 6
+    assert summary["compute_max_us"] < 1000
+    assert summary["work_max_us"] >= 3000
+
+
+def test_a_loop_that_marks_no_output_computes_the_whole_tick():
+    timer = LoopTimer(0.001)
+    timer.tick_started()
+    time.sleep(0.003)
+    timer.tick_done()
+    assert timer.summary()["compute_max_us"] >= 3000
 
 
 def test_a_pause_starts_a_fresh_deadline_and_is_not_counted():

@@ -6,9 +6,11 @@ deadlines (``next += period``): a late tick is caught up by not sleeping, and a 
 :class:`LoopTimer` also counts, since the start, the ticks, the periods between tick starts
 that were late (over :data:`LATE_PERIOD_S`) and the longest period, and keeps, for the last
 ``window`` ticks, two times for percentiles: the **compute** time, from the tick's start to
-its output (:meth:`~LoopTimer.output_sent`; the whole tick when it marks none), and the
-**work** time of the whole tick, which also holds work done after the output (the
-executor's deferred refresh of its model-based terms).
+its output (:meth:`~LoopTimer.output_sent`), and the **work** time of the whole tick, which
+also holds work done after the output (the executor's deferred refresh of its model-based
+terms). In a loop that marks its outputs, a tick without one (the executor's, when no new
+state came) counts in the work times only; in one that never does (the simulator's), compute
+is the whole tick.
 
 A loop thread beside rclpy's executor thread in one Python process competes for the GIL,
 which by default changes hands only every 5 ms: :func:`prefer_loop_threads` shortens that.
@@ -44,6 +46,7 @@ class LoopTimer:
         self.compute_s: deque[float] = deque(maxlen=window)
         self.work_s: deque[float] = deque(maxlen=window)
         self._output_at: float | None = None
+        self._marks_output = False  # output_sent() was called at least once
         self.dropped_s = 0.0
         self.ticks = 0
         self.periods = 0
@@ -67,11 +70,15 @@ class LoopTimer:
     def output_sent(self) -> None:
         """The tick's output is out: its compute time ends here."""
         self._output_at = time.perf_counter()
+        self._marks_output = True
 
     def tick_done(self) -> None:
         now, output_at, self._output_at = time.perf_counter(), self._output_at, None
         if self._tick_start is not None:
-            self.compute_s.append((now if output_at is None else output_at) - self._tick_start)
+            if output_at is not None:
+                self.compute_s.append(output_at - self._tick_start)
+            elif not self._marks_output:
+                self.compute_s.append(now - self._tick_start)
             self.work_s.append(now - self._tick_start)
 
     def next_deadline(self) -> float:

@@ -9,7 +9,8 @@ chatter and fall in realtime) and ``/primitive_commands``
 ``/effort_commands`` (stamped with the time of the state they were computed from),
 ``/primitive_status`` and, every ``diagnostics_period`` s, ``/executor_diagnostics`` (JSON:
 loop rate, share of periods over 2 ms, per-tick compute p50/p99/max from the tick's start
-to its torques' publication, the same of the tick's whole work, learned torque share).
+to its torques' publication (ticks with a new state), the same of every tick's whole work,
+learned torque share).
 
 Callbacks only validate and store. The fixed-rate loop (``rate_hz``, default 1000) runs
 apart from them: as its own process's main loop (``main``: between ticks it lets the rclpy
