@@ -78,8 +78,7 @@ class RigidBodyDynamics:
     # ------------------------------------------------------------------ state
     def _set_configuration(self, q: np.ndarray, base_position, base_orientation) -> None:
         """Put the model at ``q`` and the base pose; the base and the joints are reset only
-        when they change (the inverse dynamics turns the base upright between two queries
-        at the same ``q``)."""
+        when they change."""
         pb = self._pb
         base_key = (np.asarray(base_position, float).tobytes(), np.asarray(base_orientation, float).tobytes())
         if not self.fixed_base and base_key != self._base_key:
@@ -218,7 +217,9 @@ class RigidBodyDynamics:
             )
             return np.concatenate([np.zeros(6), np.asarray(forces)[self._from_pybullet]])
         rotation = rotation_matrix(base_orientation)
-        self._set_configuration(q, base_position, IDENTITY_QUATERNION)
+        # (pybullet's inverse dynamics takes the whole configuration as its arguments and does
+        # not look at the body's state: measured equal with the body elsewhere, so it is not
+        # moved there, which would cost a reset now and another at the next query)
         self._pb.setGravity(*(rotation.T @ np.array([0.0, 0.0, -GRAVITY_MPS2])).tolist())
         try:
             positions = list(base_position) + IDENTITY_QUATERNION.tolist() + q[order].tolist()
