@@ -229,6 +229,8 @@ def test_contact_terms_are_the_separate_queries_answers(dynamics, robot_model):
         link_position, link_orientation = dynamics.link_pose(link, q, position, orientation)
         np.testing.assert_allclose(terms.link_positions[k], link_position, atol=1e-12)
         np.testing.assert_allclose(terms.link_rotations[k], _rotation(link_orientation), atol=1e-12)
+        side = ("left", "right")[k]
+        np.testing.assert_allclose(terms.points[k], dynamics.sole_centre(side, q, position, orientation), atol=1e-12)
         np.testing.assert_allclose(terms.jacobians[k], dynamics.point_jacobian(link, q, point, position, orientation),
                                    atol=1e-12)  # fmt: skip
 

@@ -279,11 +279,10 @@ class ContactForceBalance:
         gravity = terms.gravity
         wanted = gravity[:6] + np.concatenate([force, skew(com - position) @ force + moment])
 
-        columns, regularization, soles = [], [], []
+        columns, regularization = [], []
         directions = self._corner_directions
         for k, side in enumerate(target.support):
             foot_position, foot_rotation = terms.link_positions[k], terms.link_rotations[k]
-            soles.append(foot_position + foot_rotation @ self._soles[side][1])
             since = state.time_s - self.touchdown_time.get(side, -np.inf)
             ramp = min(max(since / g.touchdown_ramp_s, 0.0), 1.0)
             levers = foot_position + self.corners[side] @ foot_rotation.T - position  # (4, 3) corners from the pelvis
@@ -301,7 +300,7 @@ class ContactForceBalance:
         for k, side in enumerate(target.support):
             forces = magnitudes[k * per_foot : (k + 1) * per_foot]
             block = A[:, k * per_foot : (k + 1) * per_foot] @ forces  # the foot's wrench about the pelvis
-            wrench = np.concatenate([block[:3], block[3:] - skew(soles[k] - position) @ block[:3]])
+            wrench = np.concatenate([block[:3], block[3:] - skew(terms.points[k] - position) @ block[:3]])
             self.foot_wrenches[side] = wrench
             tau -= terms.jacobians[k][:, 6:].T @ wrench
         self.wrench_torque = tau

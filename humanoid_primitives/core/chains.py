@@ -193,7 +193,6 @@ class SwingLeg(HeldChain):
     ) -> None:
         super().__init__(model, tuple(f"{side}_{j}" for j in LEG_JOINTS), posture, dynamics)
         self.side = side
-        self.ankle_link = f"{side}_foot"
         self._leg = LegKinematics(model, side)  # its columns 1-3 are LEG_JOINTS
 
     def ankle_position(self, q_leg: np.ndarray) -> np.ndarray:

@@ -31,6 +31,7 @@ class ContactTerms(NamedTuple):
     gravity: np.ndarray  # (6 + n,): the generalized gravity, as generalized_gravity()
     link_positions: list[np.ndarray]  # (3,) m per point: its link frame's origin
     link_rotations: list[np.ndarray]  # (3, 3) per point: its link frame's rotation
+    points: list[np.ndarray]  # (3,) m per point: where it is
     jacobians: list[np.ndarray]  # (6, 6 + n) per point, as point_jacobian()
 
 
@@ -165,14 +166,14 @@ class RigidBodyDynamics:
         """What a contact-force balance needs of one configuration, the model set to it
         once and one forward kinematics for the centre of mass and every link frame: the
         centre of mass, the generalized gravity and, for each ``(link, local point)`` of
-        ``points``, the link's frame and the point's Jacobian (as :meth:`center_of_mass`,
+        ``points``, the link's frame, the point's place and its Jacobian (as :meth:`center_of_mass`,
         :meth:`generalized_gravity`, :meth:`link_pose` and :meth:`point_jacobian`)."""
         q = self._check(q)
         self._set_configuration(q, base_position, base_orientation)
         states = self._pb.getLinkStates(self.robot_id, self._all_links, computeForwardKinematics=True)
         base = self._pb.getBasePositionAndOrientation(self.robot_id)  # (a fixed base: as loaded)
         com = self._link_masses @ np.array([base[0], *(s[0] for s in states)]) / self._link_masses.sum()
-        positions, rotations, jacobians = [], [], []
+        positions, rotations, world_points, jacobians = [], [], [], []
         for link, local_point in points:
             index = self._link_index[link]
             if index < 0:
@@ -180,10 +181,10 @@ class RigidBodyDynamics:
             position, rotation = np.asarray(states[index][4]), rotation_matrix(states[index][5])
             positions.append(position)
             rotations.append(rotation)
-            point = position + rotation @ np.asarray(local_point)
-            jacobians.append(self._jacobian(index, local_point, q, point, base))
+            world_points.append(position + rotation @ np.asarray(local_point))
+            jacobians.append(self._jacobian(index, local_point, q, world_points[-1], base))
         gravity = self.generalized_gravity(q, base_position, base_orientation)
-        return ContactTerms(com, gravity, positions, rotations, jacobians)
+        return ContactTerms(com, gravity, positions, rotations, world_points, jacobians)
 
     # --------------------------------------------------------------- dynamics
     def inverse_dynamics(

@@ -90,14 +90,25 @@ class LegKinematics:
         """(3,) m: the ankle for the leg's angles ``q_leg`` (6,) rad (:data:`WHOLE_LEG_JOINTS`
         order) with the pelvis at ``pelvis_position`` turned ``pelvis_rotation`` (default
         upright)."""
-        return self.ankle_jacobian(q_leg, pelvis_position, pelvis_rotation)[0]
+        return np.array(self._chain(q_leg, pelvis_position, pelvis_rotation)[0])
 
     def ankle_jacobian(
         self, q_leg, pelvis_position=(0.0, 0.0, 0.0), pelvis_rotation: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """The ankle (3,) m, as :meth:`ankle`, and its Jacobian (3, 6) m/rad: the ankle's
         velocity per unit speed of each of the leg's joints, the pelvis still (the ankle
-        joints' columns are zero: they turn about the ankle). (Scalar work, as in :meth:`solve`.)"""
+        joints' columns are zero: they turn about the ankle)."""
+        ankle, hip, knee_point, (yaw_axis, roll_axis, pitch_axis) = self._chain(q_leg, pelvis_position, pelvis_rotation)
+        from_hip, from_knee = _sum(1.0, ankle, -1.0, hip), _sum(1.0, ankle, -1.0, knee_point)
+        jacobian = np.zeros((3, 6))
+        jacobian[:, :4] = np.array([_cross(yaw_axis, from_hip), _cross(roll_axis, from_hip),
+                                    _cross(pitch_axis, from_hip), _cross(pitch_axis, from_knee)]).T  # fmt: skip
+        return np.array(ankle), jacobian
+
+    def _chain(self, q_leg, pelvis_position, pelvis_rotation: np.ndarray | None) -> tuple:
+        """The forward kinematics down to the ankle, as 3-vectors in lists (scalar work, as in
+        :meth:`solve`): the ankle, the hip, the knee, and the hip's yaw, roll and pitch axes
+        (the knee turns about the pitch axis too)."""
         hz, hx, hy, knee = (float(angle) for angle in q_leg[:4])
         pelvis = np.eye(3) if pelvis_rotation is None else np.asarray(pelvis_rotation, float)
         x, y, z = pelvis.T.tolist()  # the pelvis's axes
@@ -116,11 +127,7 @@ class LegKinematics:
                pz + ox * x[2] + oy * y[2] + oz * z[2]]  # fmt: skip
         knee_point = _sum(1.0, hip, -self.thigh_m, z3)
         ankle = _sum(1.0, knee_point, -self.shank_m, shank_axis)
-        from_hip, from_knee = _sum(1.0, ankle, -1.0, hip), _sum(1.0, ankle, -1.0, knee_point)
-        jacobian = np.zeros((3, 6))
-        jacobian[:, :4] = np.array([_cross(z, from_hip), _cross(roll_axis, from_hip), _cross(pitch_axis, from_hip),
-                                    _cross(pitch_axis, from_knee)]).T  # fmt: skip
-        return np.array(ankle), jacobian
+        return ankle, hip, knee_point, (z, roll_axis, pitch_axis)
 
 
 def _sum(a: float, u: list[float], b: float, v: list[float]) -> list[float]:
