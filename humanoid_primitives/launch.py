@@ -221,6 +221,7 @@ def parse_overrides(values: list[str]) -> dict[str, list[str]]:
     parameter's type (:func:`value_problem`)."""
     overrides: dict[str, list[str]] = {}
     names = {name for name, _, _ in NODES}
+    declared: dict[str, dict[str, object]] = {}  # node -> its parameters, each YAML file read once
     for value in values:
         node, _, parameter = value.partition(":")
         if node not in names or ":=" not in parameter:
@@ -228,7 +229,9 @@ def parse_overrides(values: list[str]) -> dict[str, list[str]]:
         name = parameter.partition(":=")[0]
         if name in LAUNCHER_PARAMETERS:
             raise argparse.ArgumentTypeError(f"--param {value}: the launcher sets {name}: {LAUNCHER_PARAMETERS[name]}")
-        known = node_parameters(node)
+        if node not in declared:
+            declared[node] = node_parameters(node)
+        known = declared[node]
         if name not in known:
             raise argparse.ArgumentTypeError(f"--param {value}: {node} has no parameter {name!r}; "
                                              f"its parameters: {', '.join(sorted(known))}")  # fmt: skip

@@ -27,7 +27,10 @@ plus the pelvis's pitch (and rates), i.e. the upper body's lean in the world, wh
 its torque depends on (its weight's moment) and what it should damp. Fed the relative angle
 on the ground, the learned damping (about 58 N·m·s/rad, the upper body's 4.5 kg·m² on a
 held pelvis) acted on a joint whose effective inertia on the free pelvis is 0.028 kg·m²:
-beyond the bound of an explicit 1 ms step, the lumbar chattered at about 110 Hz.
+beyond the bound of an explicit 1 ms step, the lumbar chattered at about 110 Hz. Even in
+the world frame, that damping (62-91 N·m·s/rad at the static walk's held lean) is more than
+the free trunk and pelvis carry with a tick of delay between state and torque, so the
+trunk's rate input is low-passed (:class:`RateFilter`, ``RATE_FILTER_S``).
 
 All (on :class:`HeldChain`) expose ``joint_names``, ``indices``, ``lower``, ``upper``
 (rad), ``held_link`` (the link bolted to the world), ``posture`` (the whole body's, the
@@ -39,7 +42,8 @@ state)`` and the class attributes ``JOINTS``, ``SIDED``, ``TASK`` (the name of t
 point), ``TASK_UNIT``, ``PLANE`` (the task components a figure plots against each other,
 with their labels; None: the task against time), ``INPUT_NAMES``, ``OUTPUT_NAMES``,
 ``MIRROR_Q`` and ``MIRROR_TASK`` (the signs that map the trained side's vectors onto the
-other side).
+other side) and ``RATE_FILTER_S`` (the time constant of the low-pass its rate inputs get
+before the model sees them, in the walk and in the closed-loop evaluation alike; 0: none).
 """
 
 from __future__ import annotations
@@ -63,6 +67,31 @@ SPINE_PITCH_JOINTS = ("lumbar_y", "thoracolumbar_y", "midthoracic_y")
 SOLE_MARGIN_M = 0.01  # a support leg's centre of pressure at least this far inside its sole
 # a support leg's movements start with the pelvis's pitch in this range (rad; negative: tilted back)
 START_PITCH_RANGE_RAD = (-0.10, 0.15)
+RATE_FILTER_GAP_S = 0.02  # s: a rate filter sampled after a longer pause starts again from the raw rates
+
+
+class RateFilter:
+    """A first-order low-pass of a chain's rate inputs (its ``training_frame`` q̇), time
+    constant ``time_constant_s`` (0: the rates pass unchanged), sampled at sim times ``t``
+    (s). It starts again from the raw rates when time goes back (a reset) or more than
+    :data:`RATE_FILTER_GAP_S` passed since the last sample (the model did not run)."""
+
+    def __init__(self, time_constant_s: float) -> None:
+        if not time_constant_s >= 0:
+            raise ValueError(f"a rate filter's time constant must be >= 0 s, got {time_constant_s!r}")
+        self.time_constant_s = float(time_constant_s)
+        self._last: tuple[float, np.ndarray] | None = None  # (t, filtered rates)
+
+    def __call__(self, t: float, rates: np.ndarray) -> np.ndarray:
+        """(n,) the filtered rates at time ``t`` for the raw ``rates`` (n,)."""
+        if self.time_constant_s == 0.0:
+            return rates
+        rates = np.asarray(rates, dtype=float)
+        if self._last is not None and 0.0 < t - self._last[0] <= RATE_FILTER_GAP_S:
+            dt = t - self._last[0]
+            rates = self._last[1] + dt / (self.time_constant_s + dt) * (rates - self._last[1])
+        self._last = (t, rates.copy())
+        return rates
 
 
 class HeldChain:
@@ -72,6 +101,7 @@ class HeldChain:
     rad/s, rad/s²)."""
 
     PLANE: tuple | None = None
+    RATE_FILTER_S = 0.0  # s: no low-pass on the rate inputs
 
     def __init__(
         self,
@@ -225,6 +255,12 @@ class TrunkLean(HeldChain):
     OUTPUT_NAMES = tuple(f"tau_{j}" for j in TRUNK_JOINTS)
     MIRROR_Q = np.ones(1)  # a pitch joint on the body's plane of symmetry: nothing to mirror
     MIRROR_TASK = np.ones(1)
+    # s: the lean rate's low-pass. Unfiltered, with one tick of delay between state and torque
+    # (in-process, static walks of 8 half-steps), the held lean's torque chattered by up to
+    # 120-130 N·m a tick in single support and the learned share of the torque went from 4 %
+    # to 17-19 %; filtered over 5 ms four walks (I 0.3-1.0, 2.5-4.0 s) walked 8 of 8 with no such chatter (2 ms:
+    # still 14 N·m a tick), and without delay three of them walked as far as unfiltered, to the centimetre.
+    RATE_FILTER_S = 0.005
 
     def __init__(
         self,

@@ -127,7 +127,7 @@ from humanoid_primitives.core.balance import (
     ReferenceVelocity,
     WalkReflex,
 )
-from humanoid_primitives.core.chains import SupportLeg, chain_class
+from humanoid_primitives.core.chains import RateFilter, SupportLeg, chain_class
 from humanoid_primitives.core.control import PostureController
 from humanoid_primitives.core.dynamics import RigidBodyDynamics, rotation_matrix
 from humanoid_primitives.core.primitives import (
@@ -190,6 +190,7 @@ class LearnedPrimitive:
         self.intensity_range = tuple(recipe["intensity_range"])
         self.speed_range = tuple(recipe["speed_range"])
         self.chains = {side: chain(robot, side, dynamics=fixed) for side in (SIDES if chain.SIDED else (None,))}
+        self._rate_filters = {side: RateFilter(chain.RATE_FILTER_S) for side in self.chains}
         indices = self.chains[self.trained_side].indices
         amplitudes = library[self.primitive].amplitudes(robot, self.trained_side)[indices]
         reference = np.asarray(recipe["target_reference"], float)
@@ -227,6 +228,7 @@ class LearnedPrimitive:
         frame, rad/s)) for the chain's joints ``q``, ``dq`` in ``state`` (its pelvis)."""
         chain = self.chains[side]
         q, dq = chain.training_frame(q, dq, state)
+        dq = self._rate_filters[side](state.time_s, dq)
         velocity = chain.jacobian(q) @ dq
         joint_sign, task_sign = self._signs[side]
         x = chain.inputs(intensity, speed, joint_sign * q, joint_sign * dq, task_sign * velocity, out=self._input)

@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from humanoid_primitives import paths
-from humanoid_primitives.core.chains import chain_class, primitive_target
+from humanoid_primitives.core.chains import RateFilter, chain_class, primitive_target
 from humanoid_primitives.core.control import bounded_gains, gains_by_pattern
 from humanoid_primitives.core.primitives import PrimitiveLibrary, duration_from_speed
 from humanoid_primitives.core.robot_model import RobotModel
@@ -98,9 +98,11 @@ class PrimitiveEvaluation:
         duration = duration_from_speed(speed)
         steps = int(max(3.0 * duration, 1.5) / self.sim.time_step)
         path, speeds, outside = np.empty((steps, len(start))), np.empty(steps), 0
+        rate_filter = RateFilter(self.chain.RATE_FILTER_S)  # as the executor feeds the model
         for k in range(steps):
             joints = self.chain.indices
             q_chain, dq_chain = self.chain.training_frame(state.q[joints], state.dq[joints], state)
+            dq_chain = rate_filter(state.time_s, dq_chain)
             jacobian = self.chain.jacobian(q_chain)
             velocity = jacobian @ dq_chain
             prediction = self.model.evaluate(self.chain.inputs(intensity, speed, q_chain, dq_chain, velocity))
