@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from humanoid_primitives.core import protocol
-from humanoid_primitives.core.executor import ExecutorCore, ModelBlend
+from humanoid_primitives.core.executor import ExecutorCore
+from humanoid_primitives.core.learned import ModelBlend
 from humanoid_primitives.core.planner import WalkPlanner
 from humanoid_primitives.core.primitives import PrimitiveLibrary
 from humanoid_primitives.core.robot_model import other_side
