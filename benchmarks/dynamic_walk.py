@@ -7,11 +7,13 @@ in 2.3 s).
 
 Usage: python benchmarks/dynamic_walk.py [--steps 20] [--walks 1.0:0.9 0.8:1.2 ...] [--gait static]
        [--no-step-adjustment] [--learned-swing] [--learned-set-down] [--learned-support]
-       [--figures DIR [--figure-steps 8]]
+       [--no-learned] [--delay-steps N] [--figures DIR [--figure-steps 8]]
 (each walk as step intensity : half-step duration s; a dynamic step of intensity I lands
 I × 0.35 m ahead of the other foot, a static one I × 0.15 m; ``--figures`` also walks the first one
 ``--figure-steps`` half-steps and draws DIR/dynamic_walk_stick.png and
-DIR/dynamic_walk.gif from it).
+DIR/dynamic_walk.gif from it). ``--delay-steps N``: every torque acts N simulator steps
+(ms) after the state it was computed from, a constant delay (the graph's realtime clock has
+one to two); ``--no-learned``: no learned model (the reflex's and kinematic laws instead).
 """
 
 from __future__ import annotations
@@ -95,15 +97,23 @@ def main() -> None:
         help="the executor's learned_support on (the learned support-leg stretching drives the static gait's single "
         "support leg)",
     )
+    parser.add_argument("--no-learned", dest="use_learned", action="store_false", help="no learned model at all")
+    parser.add_argument("--delay-steps", type=int, default=0, metavar="N",
+                        help="every torque acts N steps (ms) after its state (default 0: the next step)")  # fmt: skip
     args = parser.parse_args()
+    if args.delay_steps < 0:
+        parser.error(f"--delay-steps must be >= 0, got {args.delay_steps}")
     args.walks = args.walks or list(DEFAULT_STATIC_WALKS if args.gait == "static" else DEFAULT_WALKS)
     options = {"step_adjustment": args.step_adjustment, "learned_swing": args.learned_swing,
-               "learned_set_down": args.learned_set_down, "learned_support": args.learned_support}  # fmt: skip
+               "learned_set_down": args.learned_set_down, "learned_support": args.learned_support,
+               "use_learned": args.use_learned, "command_delay_steps": args.delay_steps}  # fmt: skip
     with Pool(2) as pool:
         results = pool.map(walk, [(args.steps, spec, args.gait, options) for spec in args.walks])
     adjustment = "on" if args.step_adjustment else "off"
     swing = (", learned swing" if args.learned_swing else "") + (", learned set-down" if args.learned_set_down else "")
     swing += ", learned support leg" if args.learned_support else ""
+    swing += ", no learned model" if not args.use_learned else ""
+    swing += f", torques {args.delay_steps} ms late" if args.delay_steps else ""
     print(f"{args.gait} walk in-process (lockstep), {args.steps} half-steps each, step adjustment {adjustment}{swing} "
           f"(goal {GOAL_MPS} m/s; the paper: 2 half-steps in 2.3 s)")  # fmt: skip
     print(f"{'I':>5} {'D s':>5} {'step m':>7} {'half-steps':>11} {'outcome':>9} {'distance m':>11} {'drift m':>8} "

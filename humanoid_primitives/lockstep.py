@@ -12,6 +12,7 @@ runs the real graph of three processes.
 from __future__ import annotations
 
 import json
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -65,13 +66,19 @@ def walk_in_process(
     learned_support: bool = False,
     sample_every: int = 0,
     on_tick: Callable[[SimState, WalkRecord], list[dict]] | None = None,
+    command_delay_steps: int = 0,
 ) -> LockstepRun:
     """Reset ``sim`` to the standing posture, stand ``stand_s`` (s), send the walk
     command ``walk`` (a /walk_commands document) and run until the walk ends (then
     ``after_s`` more), the robot falls, or ``timeout_s`` of sim time. ``on_tick`` may
     return more /walk_commands documents to send (e.g. a ``set`` after some steps).
     ``use_learned``, ``step_adjustment``, ``learned_set_down``, ``learned_support``,
-    ``learned_swing``: as the executor's and the planner's parameters."""
+    ``learned_swing``: as the executor's and the planner's parameters.
+    ``command_delay_steps``: each tick's torques act that many steps later than computed (a
+    constant state-to-torque delay, as the graph's realtime clock has one to two; the first
+    torques act until then)."""
+    if not (isinstance(command_delay_steps, int) and command_delay_steps >= 0):
+        raise ValueError(f"command_delay_steps must be a non-negative integer, got {command_delay_steps!r}")
     model = sim.model
     learned = load_learned() if use_learned else []
     support = load_model("support_stretching") if use_learned and learned_support else None
@@ -90,16 +97,18 @@ def walk_in_process(
             after_s,
             sample_every,
             on_tick,
+            command_delay_steps,
         )
     finally:
         core.close()
 
 
-def _run(sim, core, planner, walk, stand_s, timeout_s, after_s, sample_every, on_tick) -> LockstepRun:
+def _run(sim, core, planner, walk, stand_s, timeout_s, after_s, sample_every, on_tick, delay_steps) -> LockstepRun:
     record = WalkRecord()
     samples: list[tuple] = []
     torque_steps: list[float] = []
     previous_torques = None
+    computed: deque[np.ndarray] = deque()  # the torques of the last ticks, the oldest acting now
 
     def route(messages: list[tuple[str, str]], t: float) -> None:
         for kind, text in messages:
@@ -136,7 +145,8 @@ def _run(sim, core, planner, walk, stand_s, timeout_s, after_s, sample_every, on
         if previous_torques is not None:
             torque_steps.append(float(np.max(np.abs(torques - previous_torques))))
         previous_torques = np.array(torques)  # (a copy: the executor may reuse its array)
-        sim.step(torques)
+        computed.append(previous_torques)
+        sim.step(computed.popleft() if len(computed) > delay_steps else computed[0])
         state = sim.read_state()
         ticks += 1
         if fell_at is None and sim.has_fallen(state):

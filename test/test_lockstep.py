@@ -136,22 +136,14 @@ def test_short_static_steps_lift_the_foot_and_land_it_where_it_was_sent():
     assert abs(run.summary["lateral_drift_m"]) < 0.03, run.summary
 
 
-class DelayedSim(HumanoidSim):
-    """Applies each torque one step late, as a command that arrives after the step it was
-    computed for has begun (the graph's realtime clock has one or two of these)."""
-
-    def step(self, tau):
-        late, self._waiting = getattr(self, "_waiting", tau), np.array(tau, dtype=float)
-        return super().step(late)
-
-
 def test_static_half_steps_carry_a_tick_of_delay_without_the_learned_lean_chattering():
     """The paper's two static half-steps with every torque applied a step late still walk,
     and the learned models' torques stay smooth: with the trunk's lean rate unfiltered
     (TrunkLean.RATE_FILTER_S = 0) the held lean chattered by 100-130 N·m a tick in the second
-    half-step's single support and the learned share of the torque rose from 4 % to 17 %."""
-    with DelayedSim(SimConfig.from_yaml()) as sim:
-        run = walk_in_process(sim, {"v": 1, "op": "walk", "steps": 2, "gait": "static"}, timeout_s=20.0)
+    half-step's single support and the learned share of the torque rose from 4 % to 12 %."""
+    with HumanoidSim(SimConfig.from_yaml()) as sim:
+        walk = {"v": 1, "op": "walk", "steps": 2, "gait": "static"}
+        run = walk_in_process(sim, walk, timeout_s=20.0, command_delay_steps=1)
     summary = run.summary
     assert summary["outcome"] == "finished" and not summary["fell"] and summary["steps_completed"] == 2, summary
     assert 0.0 < summary["torque_shares"]["learned"] < 0.08, summary["torque_shares"]

@@ -256,10 +256,10 @@ class TrunkLean(HeldChain):
     MIRROR_Q = np.ones(1)  # a pitch joint on the body's plane of symmetry: nothing to mirror
     MIRROR_TASK = np.ones(1)
     # s: the lean rate's low-pass. Unfiltered, with one tick of delay between state and torque
-    # (in-process, static walks of 8 half-steps), the held lean's torque chattered by up to
-    # 120-130 N·m a tick in single support and the learned share of the torque went from 4 %
-    # to 17-19 %; filtered over 5 ms four walks (I 0.3-1.0, 2.5-4.0 s) walked 8 of 8 with no such chatter (2 ms:
-    # still 14 N·m a tick), and without delay three of them walked as far as unfiltered, to the centimetre.
+    # (in-process, four static walks of 8 half-steps), the held lean's torque chattered by up to
+    # 120-130 N·m a tick in single support (the walks' torque steps p99 111-150 N·m) and the learned
+    # share of the torque went from 4 % to 19-21 %; filtered over 5 ms, p99 4-8 N·m and 3-4 % learned
+    # (2 ms: the lumbar still 14 N·m a tick); without delay the walks are as unfiltered (docs/primitives.md).
     RATE_FILTER_S = 0.005
 
     def __init__(
