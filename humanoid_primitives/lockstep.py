@@ -77,7 +77,9 @@ def walk_in_process(
     ``command_delay_steps``: each tick's torques act that many steps later than computed (a
     constant state-to-torque delay, as the graph's realtime clock has one to two; the first
     torques act until then)."""
-    if not (isinstance(command_delay_steps, int) and command_delay_steps >= 0):
+    if not (
+        isinstance(command_delay_steps, int) and not isinstance(command_delay_steps, bool) and command_delay_steps >= 0
+    ):
         raise ValueError(f"command_delay_steps must be a non-negative integer, got {command_delay_steps!r}")
     model = sim.model
     learned = load_learned() if use_learned else []

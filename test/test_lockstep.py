@@ -261,3 +261,9 @@ def test_a_stale_state_hands_the_learned_set_down_back_to_the_reflex(monkeypatch
     assert results["step3"]["learned_set_down"]["handed_back"] == "joint state stale", results["step3"]
     assert results["step4"]["learned_set_down"]["ticks"] > 100, "the next step's is the model's again"
     assert results["step4"]["learned_set_down"].get("handed_back") != "joint state stale"
+
+
+@pytest.mark.parametrize("delay", [-1, 1.5, True])
+def test_a_delay_that_is_not_a_whole_number_of_steps_is_refused(delay):
+    with pytest.raises(ValueError, match="command_delay_steps must be a non-negative integer"):
+        walk_in_process(None, {}, command_delay_steps=delay)
