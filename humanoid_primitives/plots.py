@@ -238,6 +238,7 @@ def plot_learned_primitive(
 
 # ------------------------------------------------------------------ recorded runs
 RECORDED_JOINTS = ("hip_y", "knee", "ankle_y", "hip_x")
+LEGEND_COLUMNS = 4
 
 
 def _primitive_intervals(statuses: list[dict]) -> list[tuple[str, float, float]]:
@@ -278,11 +279,12 @@ def plot_recorded_joints(path: Path, run, model: RobotModel | None = None) -> Pa
         axis.grid(alpha=0.3)
     axes[0].legend(fontsize=8, loc="upper right")
     handles = [plt.Rectangle((0, 0), 1, 1, color=colours[label], alpha=0.4) for label in labels]
+    rows = -(-len(handles) // LEGEND_COLUMNS)  # the primitives' legend, under the time axis's label
+    figure.subplots_adjust(bottom=0.08 + 0.03 * rows)
     if handles:
-        figure.legend(handles, labels, fontsize=7, loc="lower center", ncol=4)
+        figure.legend(handles, labels, fontsize=7, loc="lower center", ncol=LEGEND_COLUMNS, bbox_to_anchor=(0.5, 0.0))
     axes[-1].set_xlabel("sim time (s)")
     axes[0].set_title("recorded leg joints (solid left, dashed right) and the primitives that ran")
-    figure.subplots_adjust(bottom=0.16)
     save_figure(figure, path)
     return Path(path)
 
