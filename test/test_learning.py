@@ -14,6 +14,8 @@ from sklearn.svm import SVR
 
 from humanoid_primitives import paths
 from humanoid_primitives.core.chains import (
+    RATE_FILTER_GAP_S,
+    RateFilter,
     SupportLeg,
     SwingLeg,
     TrunkLean,
@@ -428,3 +430,21 @@ def test_closed_loop_evaluation_of_the_shipped_support_leg(tmp_path):
     for trial in report["random"]["trials"]:
         assert abs(trial["residual"][2]) < np.radians(2.0), "the pelvis's pitch reached too"
     assert png.stat().st_size > 10_000
+
+
+def test_the_rate_filter_is_a_first_order_low_pass_that_restarts_after_a_pause():
+    """Fed a step, it follows as a first-order lag of its time constant; it starts again
+    from the raw rates when time goes back (a reset) or after a pause; with a time constant
+    of 0 (every chain but the trunk) the rates pass unchanged."""
+    low_pass = RateFilter(0.005)
+    assert low_pass(0.0, np.zeros(1)) == pytest.approx([0.0])
+    for k in range(1, 6):
+        filtered = low_pass(k * 0.001, np.ones(1))
+    assert filtered[0] == pytest.approx(1.0 - (0.005 / 0.006) ** 5), "five 1 ms samples of a unit step"
+    assert low_pass(0.0, np.full(1, 3.0)) == pytest.approx([3.0]), "time went back: the raw rate"
+    assert low_pass(RATE_FILTER_GAP_S + 0.01, np.full(1, -2.0)) == pytest.approx([-2.0]), "after a pause: the raw rate"
+    rates = np.array([1.0, -2.0, 3.0])
+    assert RateFilter(0.0)(0.0, rates) is rates
+    assert TrunkLean.RATE_FILTER_S == 0.005 and SwingLeg.RATE_FILTER_S == 0.0 and SupportLeg.RATE_FILTER_S == 0.0
+    with pytest.raises(ValueError, match="time constant must be >= 0 s"):
+        RateFilter(-0.001)
