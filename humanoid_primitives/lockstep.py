@@ -78,7 +78,9 @@ def walk_in_process(
     constant state-to-torque delay, as the graph's realtime clock has one to two; the first
     torques act until then)."""
     if not (
-        isinstance(command_delay_steps, int) and not isinstance(command_delay_steps, bool) and command_delay_steps >= 0
+        isinstance(command_delay_steps, int | np.integer)
+        and not isinstance(command_delay_steps, bool)
+        and command_delay_steps >= 0
     ):
         raise ValueError(f"command_delay_steps must be a non-negative integer, got {command_delay_steps!r}")
     model = sim.model
@@ -99,7 +101,7 @@ def walk_in_process(
             after_s,
             sample_every,
             on_tick,
-            command_delay_steps,
+            int(command_delay_steps),
         )
     finally:
         core.close()

@@ -441,6 +441,7 @@ def test_the_rate_filter_is_a_first_order_low_pass_that_restarts_after_a_pause()
     for k in range(1, 6):
         filtered = low_pass(k * 0.001, np.ones(1))
     assert filtered[0] == pytest.approx(1.0 - (0.005 / 0.006) ** 5), "five 1 ms samples of a unit step"
+    assert low_pass(0.005, np.full(1, 9.0)) == pytest.approx(filtered), "asked again at the same time: the same"
     assert low_pass(0.0, np.full(1, 3.0)) == pytest.approx([3.0]), "time went back: the raw rate"
     assert low_pass(RATE_FILTER_GAP_S + 0.01, np.full(1, -2.0)) == pytest.approx([-2.0]), "after a pause: the raw rate"
     rates = np.array([1.0, -2.0, 3.0])

@@ -139,7 +139,7 @@ def test_short_static_steps_lift_the_foot_and_land_it_where_it_was_sent():
 def test_static_half_steps_carry_a_tick_of_delay_without_the_learned_lean_chattering():
     """The paper's two static half-steps with every torque applied a step late still walk,
     and the learned models' torques stay smooth: with the trunk's lean rate unfiltered
-    (TrunkLean.RATE_FILTER_S = 0) the held lean chattered by 100-130 N·m a tick in the second
+    (TrunkLean.RATE_FILTER_S = 0) the held lean chattered by up to 120-130 N·m a tick in the second
     half-step's single support and the learned share of the torque rose from 4 % to 12 %."""
     with HumanoidSim(SimConfig.from_yaml()) as sim:
         walk = {"v": 1, "op": "walk", "steps": 2, "gait": "static"}
@@ -267,3 +267,25 @@ def test_a_stale_state_hands_the_learned_set_down_back_to_the_reflex(monkeypatch
 def test_a_delay_that_is_not_a_whole_number_of_steps_is_refused(delay):
     with pytest.raises(ValueError, match="command_delay_steps must be a non-negative integer"):
         walk_in_process(None, {}, command_delay_steps=delay)
+
+
+def test_a_command_delay_applies_each_ticks_torques_that_many_steps_later(monkeypatch):
+    """The executor's torques numbered by their tick: with a delay of N steps the simulator
+    is given, at tick k, the torques of tick k - N (the first ones until then)."""
+    from humanoid_primitives.core.executor import ExecutorCore
+
+    def numbered(self, state):
+        self.ticks = getattr(self, "ticks", 0) + 1
+        return np.full(self.model.n_joints, float(self.ticks))
+
+    monkeypatch.setattr(ExecutorCore, "step", numbered)
+    applied = []
+
+    class Recording(HumanoidSim):
+        def step(self, tau):
+            applied.append(float(tau[0]))
+            return super().step(np.zeros_like(tau))
+
+    with Recording(SimConfig.from_yaml()) as sim:
+        walk_in_process(sim, {}, stand_s=10.0, timeout_s=0.0095, command_delay_steps=np.int64(3))
+    assert applied == [1.0, 1.0, 1.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0], applied

@@ -43,7 +43,9 @@ point), ``TASK_UNIT``, ``PLANE`` (the task components a figure plots against eac
 with their labels; None: the task against time), ``INPUT_NAMES``, ``OUTPUT_NAMES``,
 ``MIRROR_Q`` and ``MIRROR_TASK`` (the signs that map the trained side's vectors onto the
 other side) and ``RATE_FILTER_S`` (the time constant of the low-pass its rate inputs get
-before the model sees them, in the walk and in the closed-loop evaluation alike; 0: none).
+before the model sees them, in the executor's :class:`~humanoid_primitives.core.learned.LearnedPrimitive`
+and in the closed-loop evaluation alike; 0: none, as for the support leg, whose learned
+model the executor evaluates unfiltered).
 """
 
 from __future__ import annotations
@@ -87,6 +89,8 @@ class RateFilter:
         if self.time_constant_s == 0.0:
             return rates
         rates = np.asarray(rates, dtype=float)
+        if self._last is not None and t == self._last[0]:  # asked again for the same sample
+            return self._last[1].copy()
         if self._last is not None and 0.0 < t - self._last[0] <= RATE_FILTER_GAP_S:
             dt = t - self._last[0]
             rates = self._last[1] + dt / (self.time_constant_s + dt) * (rates - self._last[1])
@@ -259,7 +263,8 @@ class TrunkLean(HeldChain):
     # (in-process, four static walks of 8 half-steps), the held lean's torque chattered by up to
     # 120-130 N·m a tick in single support (the walks' torque steps p99 111-150 N·m) and the learned
     # share of the torque went from 4 % to 19-21 %; filtered over 5 ms, p99 4-8 N·m and 3-4 % learned
-    # (2 ms: the lumbar still 14 N·m a tick); without delay the walks are as unfiltered (docs/primitives.md).
+    # (with a 2 ms time constant the lumbar still 14 N·m a tick); without delay three of the walks went
+    # as far as unfiltered, to the centimetre (docs/primitives.md).
     RATE_FILTER_S = 0.005
 
     def __init__(

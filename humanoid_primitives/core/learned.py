@@ -76,7 +76,9 @@ class LearnedPrimitive:
 
     def evaluate(self, side: str | None, intensity: float, speed: float, q: np.ndarray, dq: np.ndarray, state):
         """(torques (n,) N·m, in_domain, reason, task-point velocity (m/s in the pelvis
-        frame, rad/s)) for the chain's joints ``q``, ``dq`` in ``state`` (its pelvis)."""
+        frame, rad/s)) for the chain's joints ``q``, ``dq`` in ``state`` (its pelvis and
+        time). The rates are the chain's rate filter's (``RATE_FILTER_S``), in the model's
+        input and in the velocity returned alike."""
         chain = self.chains[side]
         q, dq = chain.training_frame(q, dq, state)
         dq = self._rate_filters[side](state.time_s, dq)
