@@ -177,6 +177,31 @@ class HeldChain:
         relative to the held link)."""
         return q, dq
 
+    def model_input(
+        self,
+        intensity: float,
+        speed: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        state,
+        rate_filter: RateFilter | None = None,
+        signs: tuple[np.ndarray, np.ndarray] | None = None,
+        out: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(the model's input, the task point's velocity) for the chain's joints ``q``,
+        ``dq`` (n,) in ``state``: the joint vectors in the training frame, their rates through
+        ``rate_filter`` (None: as they are), the velocity ``J q̇`` in this chain's own frame,
+        and ``signs`` (joint, task; None: the trained side's own) mapping the input onto the
+        side the model was trained on; written into ``out`` when given."""
+        q, dq = self.training_frame(q, dq, state)
+        if rate_filter is not None:
+            dq = rate_filter(state.time_s, dq)
+        velocity = self.jacobian(q) @ dq
+        if signs is None:
+            return self.inputs(intensity, speed, q, dq, velocity, out=out), velocity
+        joint_sign, task_sign = signs
+        return self.inputs(intensity, speed, joint_sign * q, joint_sign * dq, task_sign * velocity, out=out), velocity
+
     def close(self) -> None:
         if self._owns_dynamics:
             self.dynamics.close()

@@ -841,8 +841,9 @@ class ExecutorCore:
         if len(support) != 1 or dynamic:
             return None
         leg = self._support_legs[support[0]]
-        q, dq = leg.training_frame(state.q[leg.indices], state.dq[leg.indices], state)
-        x = leg.inputs(SUPPORT_INTENSITY, self._support_speed, q, dq, leg.jacobian(q) @ dq)
+        x, _ = leg.model_input(
+            SUPPORT_INTENSITY, self._support_speed, state.q[leg.indices], state.dq[leg.indices], state
+        )
         prediction = self.support_model.evaluate(x)  # (trained on the left: its vectors are the same on the right)
         if prediction.in_domain:
             carried = leg.carried(prediction.outputs)

@@ -79,14 +79,11 @@ class LearnedPrimitive:
         frame, rad/s)) for the chain's joints ``q``, ``dq`` in ``state`` (its pelvis and
         time). The rates are the chain's rate filter's (``RATE_FILTER_S``), in the model's
         input and in the velocity returned alike."""
-        chain = self.chains[side]
-        q, dq = chain.training_frame(q, dq, state)
-        dq = self._rate_filters[side](state.time_s, dq)
-        velocity = chain.jacobian(q) @ dq
-        joint_sign, task_sign = self._signs[side]
-        x = chain.inputs(intensity, speed, joint_sign * q, joint_sign * dq, task_sign * velocity, out=self._input)
+        signs = self._signs[side]
+        x, velocity = self.chains[side].model_input(intensity, speed, q, dq, state, self._rate_filters[side], signs,
+                                                    out=self._input)  # fmt: skip
         prediction = self.model.evaluate(x)
-        return joint_sign * prediction.outputs, prediction.in_domain, prediction.reason, velocity
+        return signs[0] * prediction.outputs, prediction.in_domain, prediction.reason, velocity
 
 
 class ModelBlend:

@@ -101,11 +101,8 @@ class PrimitiveEvaluation:
         rate_filter = RateFilter(self.chain.RATE_FILTER_S)  # as the executor feeds the model
         for k in range(steps):
             joints = self.chain.indices
-            q_chain, dq_chain = self.chain.training_frame(state.q[joints], state.dq[joints], state)
-            dq_chain = rate_filter(state.time_s, dq_chain)
-            jacobian = self.chain.jacobian(q_chain)
-            velocity = jacobian @ dq_chain
-            prediction = self.model.evaluate(self.chain.inputs(intensity, speed, q_chain, dq_chain, velocity))
+            x, _ = self.chain.model_input(intensity, speed, state.q[joints], state.dq[joints], state, rate_filter)
+            prediction = self.model.evaluate(x)
             outside += not prediction.in_domain
             tau = self.held.generalized_gravity(state.q)[6:] + self.kp * (self.posture - state.q) - self.kd * state.dq
             tau[self.chain.indices] = prediction.outputs
